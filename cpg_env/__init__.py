@@ -1,0 +1,1 @@
+"""CPGQuad: a CPG-driven quadruped (GhostDog-like) for MuJoCo and Gymnasium."""

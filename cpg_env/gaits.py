@@ -1,0 +1,110 @@
+"""Gait phase tables: loaded from ``configs/gaits.yaml``, keyed by name, never by integer.
+
+A gait is a table of each leg's phase after LF, as a fraction of a cycle. Anywhere a gait
+name is accepted, a mapping ``{"LF": 0, "LH": .5, "RH": 0, "RF": .5}`` is accepted too.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+LEGS: tuple[str, ...] = ("LF", "LH", "RH", "RF")
+"""Leg order everywhere in CPGQuad: the order in which the CPG's chains visit the legs."""
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+GAITS_FILE = CONFIG_DIR / "gaits.yaml"
+
+GaitSpec = str | Mapping[str, float]
+"""A gait name from ``configs/gaits.yaml`` or a leg -> phase mapping."""
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A resolved gait: its name and each leg's phase after LF (cycles, in [0, 1))."""
+
+    name: str
+    phases: tuple[float, float, float, float]
+
+    @property
+    def chain_lags(self) -> tuple[float, float, float]:
+        """The three chain lags (theta12, theta23, theta34) in cycles, each in [0, 1).
+
+        The seed's wrap rule: walking LF -> LH -> RH -> RF, each lag is the phase still to add
+        to reach the next leg, with one cycle subtracted past 1.0.
+        """
+        lf, lh, rh, rf = self.phases
+        return ((lh - lf) % 1.0, (rh - lh) % 1.0, (rf - rh) % 1.0)
+
+    def as_dict(self) -> dict[str, float]:
+        """The table as a plain ``{leg: phase}`` dict (for ``info`` and YAML)."""
+        return dict(zip(LEGS, self.phases, strict=True))
+
+
+@functools.cache
+def _load_tables(path: Path) -> dict[str, Gait]:
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"gait table {path} not found; CPGQuad reads its gaits from configs/gaits.yaml in "
+            "the source tree (install with `pip install -e .`)"
+        )
+    raw = yaml.safe_load(path.read_text())
+    return {name: phase_table(entry["phases"], name=name) for name, entry in raw["gaits"].items()}
+
+
+def gait_names() -> tuple[str, ...]:
+    """Names of the gaits in ``configs/gaits.yaml``, in file order."""
+    return tuple(_load_tables(GAITS_FILE))
+
+
+def gait_sources() -> dict[str, str]:
+    """Each named gait's literature source, as written in ``configs/gaits.yaml``."""
+    raw = yaml.safe_load(GAITS_FILE.read_text())
+    return {name: str(entry.get("source", "")) for name, entry in raw["gaits"].items()}
+
+
+def phase_table(phases: Mapping[str, float], name: str = "custom") -> Gait:
+    """Validate a leg -> phase mapping and wrap each phase into [0, 1)."""
+    if not isinstance(phases, Mapping):
+        raise ValueError(f"a phase table must be a mapping of {list(LEGS)} to phases, got {phases!r}")
+    missing = [leg for leg in LEGS if leg not in phases]
+    unknown = [key for key in phases if key not in LEGS]
+    if missing or unknown:
+        raise ValueError(
+            f"phase table {dict(phases)!r}: missing legs {missing}, unknown keys {unknown}; "
+            f"it needs exactly the legs {list(LEGS)}"
+        )
+    values = []
+    for leg in LEGS:
+        value = phases[leg]
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"phase of {leg} must be a number of cycles, got {value!r}") from None
+        if not math.isfinite(value):
+            raise ValueError(f"phase of {leg} must be finite, got {value!r}")
+        values.append(value % 1.0)
+    return Gait(name=name, phases=tuple(values))  # type: ignore[arg-type]
+
+
+def resolve_gait(gait: GaitSpec | Gait) -> Gait:
+    """A gait name or leg -> phase mapping, as a validated :class:`Gait`."""
+    if isinstance(gait, Gait):
+        return gait
+    if isinstance(gait, str):
+        tables = _load_tables(GAITS_FILE)
+        if gait not in tables:
+            raise ValueError(f"unknown gait {gait!r}; valid gaits are {sorted(tables)}")
+        return tables[gait]
+    return phase_table(gait)
+
+
+def phase_vector(gait: GaitSpec | Gait) -> np.ndarray:
+    """Each leg's phase after LF as a (4,) array in :data:`LEGS` order."""
+    return np.array(resolve_gait(gait).phases)
