@@ -69,7 +69,8 @@ METHODS: tuple[str, ...] = ("exact", "rk45", "radau")
 START_NAMES: tuple[str, ...] = ("cold", "settled")
 
 
-def _positive_finite(name: str, value: float) -> float:
+def check_positive_finite(name: str, value: float) -> float:
+    """``value`` as a float, or a ValueError naming ``name`` unless it is positive and finite."""
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -93,9 +94,9 @@ class CPGParams:
     zero_lag: ZeroLagMode = "exact"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frequency_hz", _positive_finite("frequency_hz", self.frequency_hz))
-        object.__setattr__(self, "g", _positive_finite("g", self.g))
-        object.__setattr__(self, "r0", _positive_finite("r0", self.r0))
+        object.__setattr__(self, "frequency_hz", check_positive_finite("frequency_hz", self.frequency_hz))
+        object.__setattr__(self, "g", check_positive_finite("g", self.g))
+        object.__setattr__(self, "r0", check_positive_finite("r0", self.r0))
         if self.zero_lag not in ZERO_LAG_MODES:
             raise ValueError(f"zero_lag must be one of {ZERO_LAG_MODES}, got {self.zero_lag!r}")
         lags = tuple(float(lag) for lag in self.chain_lags)
@@ -297,8 +298,8 @@ def simulate(
     Runge-Kutta-Fehlberg (scipy RK45 at ``rtol``/``atol``); ``"radau"`` an implicit reference.
     """
     params = CPGParams.for_gait(gait, frequency_hz=frequency_hz, g=g, r0=r0, zero_lag=zero_lag)
-    duration = _positive_finite("duration", duration)
-    dt = _positive_finite("dt", dt)
+    duration = check_positive_finite("duration", duration)
+    dt = check_positive_finite("dt", dt)
     y0 = start_state(params, start)
     n_full = math.floor(duration / dt + 1e-9)
     t = dt * np.arange(n_full + 1)
@@ -493,7 +494,7 @@ def measure_lags(
     f = (
         estimate_frequency_hz(t, legs[:, 0])
         if frequency_hz is None
-        else _positive_finite("frequency_hz", frequency_hz)
+        else check_positive_finite("frequency_hz", frequency_hz)
     )
     wt = 2.0 * math.pi * f * t
     basis = np.column_stack([np.ones_like(t), np.cos(wt), np.sin(wt)])

@@ -1,0 +1,525 @@
+"""CPGQuad-v0: the GhostDog-like quadruped in MuJoCo, with a CPG as its open-loop backbone."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any, ClassVar, Literal
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from cpg_env.cpg import ZERO_LAG_MODES, ZeroLagMode, check_positive_finite
+from cpg_env.gaits import LEGS, Gait, GaitSpec, resolve_gait
+from cpg_env.generators import GENERATORS, make_generator
+from cpg_env.mapping import HipMapping, load_mapping
+from cpg_env.robot import DEFAULT_XML, HIP_RANGE_RAD, GhostDog, load_model
+
+ACTION_MODES: tuple[str, ...] = ("residual", "direct")
+RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
+RENDER_MODES: tuple[str, ...] = ("rgb_array", "human")
+DEFAULT_CONTROL_DT_S = 0.02
+DEFAULT_TIME_LIMIT_S = 20.0
+_DIVERGENCE_WARNINGS = [
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+]
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms; each term is in ``info`` as ``reward_<name>``, with its sign."""
+
+    forward: float = 2.0
+    """Per m/s of forward (world +x) speed, or the peak of the speed-tracking kernel."""
+    healthy: float = 0.5
+    """Per control step while not fallen."""
+    energy: float = 0.002
+    """Per watt of mechanical power sum |tau * qdot| (hips and spine)."""
+    action: float = 0.02
+    """Per unit of the squared action norm."""
+    drift: float = 0.5
+    """Per (m/s)^2 of lateral (world y) velocity."""
+    yaw: float = 0.5
+    """Per rad^2 of heading away from +x."""
+    tracking_sigma_m_s: float = 0.25
+    """Width of the exp(-(v - v*)^2 / sigma^2) tracking kernel, when ``target_speed`` is set."""
+
+
+@dataclass(frozen=True)
+class HealthLimits:
+    """When the robot counts as fallen."""
+
+    min_upright: float = 0.5
+    """Smallest z of the torso's up axis (1 = upright, 0 = on its side)."""
+    min_body_height_m: float = 0.10
+    """Lowest torso height."""
+
+
+@dataclass(frozen=True)
+class ScheduleEntry:
+    """At ``time_s``, switch to ``gait`` and/or ``frequency_hz`` (None keeps the current one)."""
+
+    time_s: float
+    gait: Gait | None = None
+    frequency_hz: float | None = None
+
+
+def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry, ...]:
+    """Validate ``[{"time_s": 5, "gait": "trot", "frequency_hz": 1.5}, ...]`` (times increasing)."""
+    entries, last = [], -math.inf
+    valid = ("time_s", "gait", "frequency_hz")
+    for item in schedule:
+        if not isinstance(item, Mapping) or "time_s" not in item:
+            raise ValueError(
+                f"schedule entry {item!r} must be a mapping with time_s and gait and/or frequency_hz"
+            )
+        unknown = sorted(set(item) - set(valid))
+        if unknown:
+            raise ValueError(f"schedule entry {item!r}: unknown keys {unknown}; valid keys are {list(valid)}")
+        time_s = float(item["time_s"])
+        if not (math.isfinite(time_s) and time_s > last and time_s >= 0.0):
+            raise ValueError(
+                f"schedule times must be finite, >= 0 and increasing, got {time_s!r} after {last!r}"
+            )
+        last = time_s
+        gait = resolve_gait(item["gait"]) if item.get("gait") is not None else None
+        frequency = item.get("frequency_hz")
+        frequency = check_positive_finite("frequency_hz", frequency) if frequency is not None else None
+        entries.append(ScheduleEntry(time_s, gait, frequency))
+    return tuple(entries)
+
+
+class CPGQuadEnv(gym.Env):
+    """A GhostDog-like quadruped whose hips follow a Central Pattern Generator.
+
+    Four position-servoed hips (LF, LH, RH, RF) are driven at every physics substep by
+    ``hip_i = offset_i + scale_i * y_i``, where ``y_i`` is leg i's output of the seed's CPG
+    (or of the procedural sine gait). Knees are passive springs. The agent adds a small residual
+    to the offsets and scales, held over each control step; a zero action is the open-loop gait
+    exactly.
+
+    ## Action Space
+    ``action_mode="residual"`` (default): ``Box(-1, 1, (8,), float32)``, legs in the order
+    LF, LH, RH, RF.
+
+    | index | meaning                                    | effect on leg i               |
+    |-------|--------------------------------------------|-------------------------------|
+    | 0-3   | offset shift of LF, LH, RH, RF              | offset_i + a_i * max_offset_rad |
+    | 4-7   | scale factor of LF, LH, RH, RF              | scale_i * (1 + a_i * max_scale_frac) |
+
+    ``action_mode="direct"``: ``Box(-1, 1, (4,), float32)``, the four hip targets as a fraction of
+    their range (a * pi/2), for PPO from scratch; the generator is not used.
+    Out-of-range actions are clipped; NaN or infinite actions raise ``ValueError``.
+
+    ## Observation Space
+    ``Box(-inf, inf, (52,), float32)`` in residual mode, ``(48,)`` in direct mode:
+
+    | index  | observation                                           | unit        |
+    |--------|-------------------------------------------------------|-------------|
+    | 0-2    | gravity direction in the torso frame                  | unit vector |
+    | 3-5    | torso linear velocity in the torso frame               | m/s         |
+    | 6-8    | torso angular velocity in the torso frame              | rad/s       |
+    | 9      | torso height                                          | m           |
+    | 10-13  | hip angles LF, LH, RH, RF                             | rad         |
+    | 14-17  | knee angles                                           | rad         |
+    | 18-21  | hip velocities                                        | rad/s       |
+    | 22-25  | knee velocities                                       | rad/s       |
+    | 26-29  | foot contacts (1 = touching)                          |             |
+    | 30-31  | cos, sin of the oscillator phase                      |             |
+    | 32-35  | leg outputs y_i / r0                                  |             |
+    | 36-43  | cos, sin of each leg's gait phase (LF, LH, RH, RF)    |             |
+    | 44-    | previous action (8 residual, 4 direct)                |             |
+
+    ## Rewards
+    Per control step, with weights from :class:`RewardWeights` (``info`` holds each term with its
+    sign, and they add up to the reward exactly):
+
+    - ``reward_forward``: ``forward * v_x`` (v_x = world x displacement / control_dt), or with
+      ``target_speed`` set, ``forward * exp(-(v_x - target)^2 / sigma^2)``;
+    - ``reward_healthy``: ``healthy`` while not fallen;
+    - ``reward_energy``: ``-energy * P``, P the mean mechanical power sum |tau * qdot| (W);
+    - ``reward_action``: ``-action * |a|^2``;
+    - ``reward_drift``: ``-drift * v_y^2``;
+    - ``reward_yaw``: ``-yaw * heading^2``.
+
+    ## Starting State
+    The robot stands (knees at rest, hips at 0) with uniform noise of ``reset_noise_scale`` on
+    the joint angles and velocities, drawn from ``np_random``. The CPG starts settled with
+    LF = r0 sin(2 pi f t), so it gives the sine generator's hip targets from t = 0.
+
+    ## Episode End
+    Terminated when fallen (torso up-axis z < ``min_upright``, torso lower than
+    ``min_body_height_m`` or touching the floor) if ``terminate_when_unhealthy``, and always on a
+    non-finite physics state (the last finite observation is returned).
+    ``info["termination_reason"]`` names which: ``"upright"``, ``"body_height"``,
+    ``"body_contact"`` or ``"non_finite"``. Truncated after ``time_limit_s`` simulated seconds.
+
+    ## Arguments
+    ``gait`` (name or leg -> phase table), ``frequency_hz`` (None: the gait's tuned frequency in
+    configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``, ``mapping`` (a
+    :class:`HipMapping`, or None for configs/mapping.yaml), ``generator`` ("cpg" | "sine"),
+    ``action_mode`` ("residual" | "direct"), ``max_offset_rad``, ``max_scale_frac``,
+    ``control_dt``, ``reward_weights``, ``target_speed``, ``terminate_when_unhealthy``,
+    ``health_limits``, ``reset_noise_scale``, ``spine_target_rad``, ``time_limit_s``,
+    ``xml_file``, ``render_mode``, ``width``, ``height``, ``camera_name``.
+
+    ``reset(options=...)`` accepts ``gait``, ``frequency_hz`` and ``schedule`` (a list of
+    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode).
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 50}
+
+    def __init__(
+        self,
+        gait: GaitSpec = "trot",
+        frequency_hz: float | None = None,
+        g: float = 5.0,
+        r0: float = 1.0,
+        zero_lag: ZeroLagMode = "exact",
+        mapping: HipMapping | None = None,
+        generator: Literal["cpg", "sine"] = "cpg",
+        action_mode: Literal["residual", "direct"] = "residual",
+        max_offset_rad: float = 0.15,
+        max_scale_frac: float = 0.25,
+        control_dt: float = DEFAULT_CONTROL_DT_S,
+        reward_weights: RewardWeights | None = None,
+        target_speed: float | None = None,
+        terminate_when_unhealthy: bool = True,
+        health_limits: HealthLimits | None = None,
+        reset_noise_scale: float = 0.01,
+        spine_target_rad: float = 0.0,
+        time_limit_s: float = DEFAULT_TIME_LIMIT_S,
+        xml_file: str = DEFAULT_XML,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        camera_name: str = "track",
+    ) -> None:
+        _check_choice("generator", generator, GENERATORS)
+        _check_choice("action_mode", action_mode, ACTION_MODES)
+        _check_choice("zero_lag", zero_lag, ZERO_LAG_MODES)
+        if render_mode is not None:
+            _check_choice("render_mode", render_mode, RENDER_MODES)
+        self._default_gait = resolve_gait(gait)
+        self._gait_name = gait if isinstance(gait, str) else None
+        self._default_frequency_hz = (
+            None if frequency_hz is None else check_positive_finite("frequency_hz", frequency_hz)
+        )
+        self.g = check_positive_finite("g", g)
+        self.r0 = check_positive_finite("r0", r0)
+        self.max_offset_rad = _non_negative("max_offset_rad", max_offset_rad)
+        self.max_scale_frac = _non_negative("max_scale_frac", max_scale_frac)
+        self.control_dt = check_positive_finite("control_dt", control_dt)
+        self.time_limit_s = check_positive_finite("time_limit_s", time_limit_s)
+        self.reset_noise_scale = _non_negative("reset_noise_scale", reset_noise_scale)
+        self.target_speed = None if target_speed is None else float(target_speed)
+        self.weights = reward_weights or RewardWeights()
+        self.limits = health_limits or HealthLimits()
+        self.terminate_when_unhealthy = bool(terminate_when_unhealthy)
+        self.action_mode = action_mode
+        self.generator_kind = generator
+        self._fixed_mapping = mapping
+        if mapping is not None and not isinstance(mapping, HipMapping):
+            raise ValueError(f"mapping must be a HipMapping or None, got {mapping!r}")
+
+        self.model = load_model(xml_file)
+        self.data = mujoco.MjData(self.model)
+        self.robot = GhostDog(self.model, self.data)
+        self.robot.set_spine_target(float(spine_target_rad))
+        self.n_substeps = round(self.control_dt / self.model.opt.timestep)
+        if self.n_substeps < 1 or not math.isclose(
+            self.n_substeps * self.model.opt.timestep, self.control_dt, rel_tol=1e-6
+        ):
+            raise ValueError(
+                f"control_dt={control_dt!r} must be a whole multiple of the physics timestep {self.model.opt.timestep}"
+            )
+
+        self.generator = make_generator(generator, self._default_gait, 1.0, self.g, self.r0, zero_lag)
+        n_actions = 8 if action_mode == "residual" else 4
+        self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
+        n_obs = 44 + n_actions
+        self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
+
+        self.render_mode = render_mode
+        self.width, self.height, self.camera_name = int(width), int(height), camera_name
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
+        self._prev_action = np.zeros(n_actions)
+        self._schedule: tuple[ScheduleEntry, ...] = ()
+        self._obs = np.zeros(n_obs, np.float32)
+        self._obs_buffer = np.zeros(n_obs, np.float32)
+        self._encoded_gait: Gait | None = None
+
+    # --- episode --------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Stand the robot, settle the generator on this episode's gait, return (obs, info)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset options {unknown}; valid options are {list(RESET_OPTIONS)}")
+        gait = resolve_gait(options["gait"]) if options.get("gait") is not None else self._default_gait
+        gait_name = options["gait"] if isinstance(options.get("gait"), str) else (
+            None if options.get("gait") is not None else self._gait_name
+        )  # fmt: skip
+        tuned = load_mapping(gait_name)
+        self.mapping = self._fixed_mapping or tuned.mapping
+        frequency = options.get("frequency_hz", self._default_frequency_hz)
+        if frequency is None:
+            frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
+        frequency = check_positive_finite("frequency_hz", frequency)
+        self._schedule = parse_schedule(options.get("schedule") or ())
+        self._next_switch = 0
+
+        self.generator.reset(gait, frequency)
+        self._offsets, self._scales = self.mapping.offsets(), self.mapping.scales()
+        self._mapping_info = asdict(self.mapping)
+        self.robot.reset_to_stand()
+        self._add_reset_noise()
+        self._warnings_at_reset = self._divergence_warnings()
+        self.t = 0.0
+        self._prev_action = np.zeros(self.action_space.shape[0])
+        self._last_hip_targets = self._hip_targets_now()
+        self._obs = self._get_obs()
+        return self._obs.copy(), self._info()
+
+    def step(self, action):
+        """Hold the residual for one control step while the generator drives every substep."""
+        action = self._check_action(action)
+        self._apply_schedule()
+        x_before, y_before = self.robot.body_position()[:2]
+        energy_j, hip_targets = self._simulate_control_step(action)
+        self.t += self.control_dt
+        x_after, y_after = self.robot.body_position()[:2]
+
+        if not self.robot.state_is_finite() or self._physics_diverged():
+            # Never hand out NaNs: end the episode on the last finite observation.
+            info = self._info() | {"termination_reason": "non_finite"}
+            info |= dict.fromkeys(self._reward_names(), 0.0)
+            self.robot.reset_to_stand()
+            self._warnings_at_reset = self._divergence_warnings()
+            return self._obs.copy(), 0.0, True, False, info
+
+        velocity = np.array([x_after - x_before, y_after - y_before]) / self.control_dt
+        power_w = energy_j / self.control_dt
+        reason = self._fall_reason()
+        terms = self._reward_terms(velocity, power_w, action, healthy=reason is None)
+        reward = sum(terms.values())
+        self._prev_action = action
+        self._last_hip_targets = hip_targets
+        self._obs = self._get_obs()
+        terminated = reason is not None and self.terminate_when_unhealthy
+        truncated = self.t >= self.time_limit_s - 1e-9 and not terminated
+        info = self._info() | terms | {
+            "x_velocity": float(velocity[0]),
+            "y_velocity": float(velocity[1]),
+            "mechanical_power_w": float(power_w),
+            "termination_reason": reason if terminated else None,
+            "fallen": reason is not None,
+        }  # fmt: skip
+        if self.render_mode == "human":
+            self.render()
+        return self._obs.copy(), float(reward), terminated, truncated, info
+
+    # --- the parts ------------------------------------------------------------------------
+
+    def _check_action(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
+        # one sum is cheaper than an elementwise test, and any NaN or inf makes it non-finite
+        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        return np.minimum(np.maximum(a, -1.0), 1.0)
+
+    def _residual_mapping(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Offsets and scales with the residual applied (a zero action leaves them untouched)."""
+        offsets = self._offsets + action[:4] * self.max_offset_rad
+        scales = self._scales * (1.0 + action[4:] * self.max_scale_frac)
+        return offsets, scales
+
+    def _simulate_control_step(self, action: np.ndarray) -> tuple[float, np.ndarray]:
+        """Run the physics substeps; return the mechanical energy (J) and the last hip targets."""
+        if self.action_mode == "direct":
+            targets = np.broadcast_to(action * HIP_RANGE_RAD[1], (self.n_substeps, 4))
+        else:
+            offsets, scales = self._residual_mapping(action)
+            targets = offsets + scales * self.generator.advance(self.control_dt, self.n_substeps)
+        return self.robot.step_hip_targets(targets), targets[-1].copy()
+
+    def _hip_targets_now(self) -> np.ndarray:
+        if self.action_mode == "direct":
+            return np.zeros(4)
+        return self._offsets + self._scales * self.generator.leg_outputs
+
+    def _apply_schedule(self) -> None:
+        while (
+            self._next_switch < len(self._schedule)
+            and self.t >= self._schedule[self._next_switch].time_s - 1e-9
+        ):
+            entry = self._schedule[self._next_switch]
+            self.generator.switch(entry.gait, entry.frequency_hz)
+            self._next_switch += 1
+
+    def _physics_diverged(self) -> bool:
+        """MuJoCo silently resets a diverged state (bad qpos/qvel/qacc); its warning counters tell."""
+        return self._divergence_warnings() > self._warnings_at_reset
+
+    def _divergence_warnings(self) -> int:
+        return int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum())
+
+    def _fall_reason(self) -> str | None:
+        if self.robot.torso_upright() < self.limits.min_upright:
+            return "upright"
+        if self.robot.body_height() < self.limits.min_body_height_m:
+            return "body_height"
+        if self.robot.body_touches_floor():
+            return "body_contact"
+        return None
+
+    def _reward_names(self) -> tuple[str, ...]:
+        return tuple(f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw"))
+
+    def _reward_terms(
+        self, velocity: np.ndarray, power_w: float, action: np.ndarray, healthy: bool
+    ) -> dict[str, float]:
+        w = self.weights
+        if self.target_speed is None:
+            forward = w.forward * velocity[0]
+        else:
+            forward = w.forward * math.exp(-(((velocity[0] - self.target_speed) / w.tracking_sigma_m_s) ** 2))
+        heading = self.robot.heading()
+        return {
+            "reward_forward": float(forward),
+            "reward_healthy": w.healthy if healthy else 0.0,
+            "reward_energy": -w.energy * float(power_w),
+            "reward_action": -w.action * float(action @ action),
+            "reward_drift": -w.drift * float(velocity[1] ** 2),
+            "reward_yaw": -w.yaw * float(heading**2),
+        }
+
+    def _add_reset_noise(self) -> None:
+        if self.reset_noise_scale == 0.0:
+            mujoco.mj_forward(self.model, self.data)
+            return
+        s = self.reset_noise_scale
+        # the free joint's 7 position / 6 velocity coordinates stay as the stand pose put them
+        self.data.qpos[7:] += self.np_random.uniform(-s, s, self.model.nq - 7)
+        self.data.qvel[6:] += self.np_random.uniform(-s, s, self.model.nv - 6)
+        mujoco.mj_forward(self.model, self.data)
+
+    def _get_obs(self) -> np.ndarray:
+        robot, obs = self.robot, self._obs_buffer
+        phase = self.generator.oscillator_phase
+        obs[0:3] = robot.gravity_in_body()
+        obs[3:6] = robot.body_linear_velocity()
+        obs[6:9] = robot.body_angular_velocity()
+        obs[9] = robot.body_height()
+        obs[10:18] = robot.joint_angles()
+        obs[18:26] = robot.joint_velocities()
+        obs[26:30] = robot.foot_contacts()
+        obs[30] = math.cos(phase)
+        obs[31] = math.sin(phase)
+        obs[32:36] = self.generator.leg_outputs / self.r0
+        obs[36:44] = self._gait_encoding()
+        obs[44:] = self._prev_action
+        return obs.copy()
+
+    def _gait_encoding(self) -> np.ndarray:
+        """cos, sin of each leg's phase, interleaved (cached per gait: it changes only at switches)."""
+        gait = self.generator.gait
+        if self._encoded_gait is not gait:
+            phases = 2.0 * np.pi * np.asarray(gait.phases)
+            self._gait_code = np.column_stack([np.cos(phases), np.sin(phases)]).ravel()
+            self._encoded_gait = gait
+        return self._gait_code
+
+    def _info(self) -> dict[str, Any]:
+        gait = self.generator.gait
+        x, y, _ = self.robot.body_position()
+        return {
+            "t_s": self.t,
+            "gait": gait.name,
+            "gait_table": gait.as_dict(),
+            "frequency_hz": self.generator.frequency_hz,
+            "oscillator_phase": self.generator.oscillator_phase,
+            "x_position": float(x),
+            "y_position": float(y),
+            "foot_contacts": self.robot.foot_contacts(),
+            "hip_targets": self._last_hip_targets.copy(),
+            "mapping": dict(self._mapping_info),
+        }
+
+    # --- rendering ------------------------------------------------------------------------
+
+    def render(self):
+        """``rgb_array``: an (height, width, 3) uint8 frame from the tracking camera."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        if self.render_mode == "human":
+            return self._render_human()
+        if self._renderer is None:
+            try:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            except Exception as error:  # MuJoCo raises its own FatalError types here
+                raise RuntimeError(
+                    f"MuJoCo could not create a GL context for rendering ({error}). MuJoCo picks its GL "
+                    "backend when it is first imported: on a headless machine set MUJOCO_GL=egl before "
+                    "importing mujoco (importing cpg_env first does this)"
+                ) from error
+        self._renderer.update_scene(self.data, camera=self.camera_name)
+        return self._renderer.render()
+
+    def _render_human(self) -> None:
+        if self._viewer is None:
+            if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+                raise RuntimeError(
+                    "render_mode='human' needs a display (DISPLAY is not set); use render_mode='rgb_array' "
+                    "on headless machines"
+                )
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+        self._viewer.sync()
+
+    def close(self) -> None:
+        """Release the renderer and viewer."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self):
+        # MuJoCo's renderer and viewer hold GL contexts that cannot be pickled; rebuild lazily.
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        state["_viewer"] = None
+        return state
+
+
+def _check_choice(name: str, value: object, valid: tuple[str, ...]) -> None:
+    if value not in valid:
+        raise ValueError(f"{name} must be one of {valid}, got {value!r}")
+
+
+def _non_negative(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    return value
+
+
+__all__ = ["LEGS", "CPGQuadEnv", "HealthLimits", "RewardWeights", "ScheduleEntry", "parse_schedule"]

@@ -1,0 +1,164 @@
+"""Rhythm generators that drive the hips: the seed's CPG and the procedural sine baseline.
+
+Both produce the same thing, each leg's unscaled output y_i (amplitude r0) at every physics
+substep of a control step, so the env composes either one with the same hip mapping. Started
+settled, the CPG's LF output is r0 sin(2 pi f t), exactly the sine generator's, so in steady
+state the two give the same hip targets and any difference comes from start-up and switches.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from cpg_env.cpg import CPG, SINE_ALIGNED_PHASE_RAD, ZeroLagMode
+from cpg_env.gaits import Gait, GaitSpec, resolve_gait
+
+GENERATORS: tuple[str, ...] = ("cpg", "sine")
+
+
+class RhythmGenerator(Protocol):
+    """What the env needs from a rhythm generator."""
+
+    gait: Gait
+    frequency_hz: float
+    r0: float
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Start a new episode at t = 0 with this gait and frequency."""
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """Leg outputs (n_substeps, 4), LF LH RH RF, at the end of each substep."""
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """Change gait and/or frequency mid-episode."""
+
+    @property
+    def oscillator_phase(self) -> float:
+        """The LF rhythm's phase, radians, in the CPG's convention (angle of (y0, y1))."""
+
+    @property
+    def neurons(self) -> np.ndarray:
+        """The generator's internal state, for logging."""
+
+    @property
+    def leg_outputs(self) -> np.ndarray:
+        """The four leg outputs now (LF, LH, RH, RF)."""
+
+
+class CPGGenerator:
+    """The seed's CPG network (:class:`cpg_env.cpg.CPG`), started settled."""
+
+    name = "cpg"
+
+    def __init__(
+        self, gait: GaitSpec | Gait, frequency_hz: float, g: float, r0: float, zero_lag: ZeroLagMode = "exact"
+    ) -> None:
+        self.network = CPG(gait, frequency_hz=frequency_hz, g=g, r0=r0, zero_lag=zero_lag)
+
+    gait = property(lambda self: self.network.gait)
+    frequency_hz = property(lambda self: self.network.params.frequency_hz)
+    r0 = property(lambda self: self.network.params.r0)
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Settle every neuron on the new gait's limit cycle, LF = r0 sin(2 pi f t)."""
+        self.network.set_gait(gait)
+        self.network.set_params(frequency_hz=frequency_hz)
+        self.network.reset("settled", phase_rad=SINE_ALIGNED_PHASE_RAD)
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """Leg outputs at each substep (the CPG's exact discretisation)."""
+        return self.network.advance(duration_s, n_substeps)
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """New lags or frequency; the neurons carry on and move there on their own dynamics."""
+        if gait is not None:
+            self.network.set_gait(gait)
+        if frequency_hz is not None:
+            self.network.set_params(frequency_hz=frequency_hz)
+
+    @property
+    def oscillator_phase(self) -> float:
+        """Angle of (y0, y1)."""
+        return self.network.oscillator_phase
+
+    @property
+    def neurons(self) -> np.ndarray:
+        """y0..y13."""
+        return self.network.state
+
+    @property
+    def leg_outputs(self) -> np.ndarray:
+        """y0, y5, y9, y13."""
+        return self.network.leg_outputs
+
+
+class SineGenerator:
+    """The procedural gait: y_i = r0 sin(psi(t) - 2 pi phase_i), psi' = 2 pi f.
+
+    The clock psi accumulates, so a frequency change is continuous; a gait change jumps to the
+    new table at once, as a sine table does.
+    """
+
+    name = "sine"
+
+    def __init__(self, gait: GaitSpec | Gait, frequency_hz: float, r0: float) -> None:
+        self.gait = resolve_gait(gait)
+        self.frequency_hz = frequency_hz
+        self.r0 = r0
+        self._psi = 0.0
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Restart the clock at psi = 0."""
+        self.gait = resolve_gait(gait)
+        self.frequency_hz = frequency_hz
+        self._psi = 0.0
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """Leg outputs at each substep, straight from the formula."""
+        step = 2.0 * math.pi * self.frequency_hz * duration_s / n_substeps
+        psi = self._psi + step * np.arange(1, n_substeps + 1)
+        self._psi = float(psi[-1]) % (2.0 * math.pi)
+        lags = 2.0 * math.pi * np.asarray(self.gait.phases)
+        return self.r0 * np.sin(psi[:, None] - lags[None, :])
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """New table or frequency, from the next substep on."""
+        if gait is not None:
+            self.gait = resolve_gait(gait)
+        if frequency_hz is not None:
+            self.frequency_hz = frequency_hz
+
+    @property
+    def oscillator_phase(self) -> float:
+        """psi - pi/2 wrapped to (-pi, pi], the angle the settled CPG's (y0, y1) would have."""
+        return math.remainder(self._psi + SINE_ALIGNED_PHASE_RAD, 2.0 * math.pi)
+
+    @property
+    def leg_outputs(self) -> np.ndarray:
+        """The four leg outputs now."""
+        lags = 2.0 * math.pi * np.asarray(self.gait.phases)
+        return self.r0 * np.sin(self._psi - lags)
+
+    @property
+    def neurons(self) -> np.ndarray:
+        """The four leg outputs (a sine table has no other state)."""
+        return self.leg_outputs
+
+
+def make_generator(
+    kind: str,
+    gait: GaitSpec | Gait,
+    frequency_hz: float,
+    g: float,
+    r0: float,
+    zero_lag: ZeroLagMode = "exact",
+) -> CPGGenerator | SineGenerator:
+    """Build the generator named ``kind`` ("cpg" or "sine")."""
+    if kind == "cpg":
+        return CPGGenerator(gait, frequency_hz, g, r0, zero_lag)
+    if kind == "sine":
+        return SineGenerator(gait, frequency_hz, r0)
+    raise ValueError(f"generator must be one of {GENERATORS}, got {kind!r}")

@@ -1,0 +1,310 @@
+"""The GhostDog model: names and figures in one place, and named physics accessors over MuJoCo.
+
+The MJCF lives in ``cpg_env/assets/ghostdog.xml``. Every leg array here is in :data:`LEGS` order.
+
+Why the model looks the way it does (knee directions, splayed femurs, hip servo gains): a sweep
+over the free design choices, scored on the GhostDog bound (1.7 Hz) and a 1 Hz trot, each run for
+20 s from the stand pose. Dog-like knees (front pointing back, hind pointing forward) were the only
+combination that both walked forward; feet under the hips rolled over in the trot, so the femurs
+splay outward; hips mounted near the bottom of the body keep the belly off the floor in the bound.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from cpg_env.gaits import LEGS
+
+FRONT_LEGS: tuple[int, ...] = (0, 3)
+"""Indices of LF and RF in :data:`LEGS`."""
+HIND_LEGS: tuple[int, ...] = (1, 2)
+"""Indices of LH and RH in :data:`LEGS`."""
+
+ASSETS_DIR: Path = Path(__file__).resolve().parent / "assets"
+DEFAULT_XML = "ghostdog.xml"
+
+# Names in the MJCF.
+TORSO_BODY = "torso"
+PELVIS_BODY = "pelvis"
+FLOOR_GEOM = "floor"
+SPINE = "spine"
+STAND_KEYFRAME = "stand"
+
+HIP_RANGE_RAD: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+SPINE_RANGE_RAD: tuple[float, float] = (-0.6, 0.6)
+
+# Leg geometry, as written in the MJCF.
+FEMUR_LENGTH_M = 0.14
+FEMUR_SPLAY_M = 0.07
+"""How far outward the femur reaches over its length (a 30 degree splay)."""
+TIBIA_LENGTH_M = 0.14
+FOOT_RADIUS_M = 0.04
+KNEE_REST_RAD = 0.7
+KNEE_STIFFNESS_NM_PER_RAD = 25.0
+
+LEG_LENGTH_M: float = (
+    math.sqrt(FEMUR_LENGTH_M**2 - FEMUR_SPLAY_M**2) + TIBIA_LENGTH_M * math.cos(KNEE_REST_RAD) + FOOT_RADIUS_M
+)
+"""Hip to foot bottom, vertically, standing with hips at 0 and knees at rest (for Froude numbers)."""
+
+GHOSTDOG_FREQUENCY_HZ = 1.7
+"""Frequency of GhostDog's own procedural bound (:func:`ghostdog_hip_targets`)."""
+
+FOOT_TOUCH_THRESHOLD_N = 1e-3
+"""A touch sensor above this counts as a contact (a resting foot carries tens of newtons)."""
+
+
+def resolve_xml(xml_file: str | Path) -> Path:
+    """A bare file name resolves inside :data:`ASSETS_DIR`; any other path is taken as given."""
+    path = Path(xml_file)
+    if not path.is_absolute() and path.parent == Path("."):
+        path = ASSETS_DIR / path
+    if not path.is_file():
+        available = sorted(p.name for p in ASSETS_DIR.glob("*.xml")) if ASSETS_DIR.is_dir() else []
+        raise FileNotFoundError(
+            f"MJCF file {path} not found; bare names are looked up in {ASSETS_DIR}, "
+            f"which holds {available or 'no .xml files'}"
+        )
+    return path
+
+
+def load_model(xml_file: str | Path = DEFAULT_XML) -> mujoco.MjModel:
+    """Compile the MJCF (a bare name is looked up in :data:`ASSETS_DIR`)."""
+    return mujoco.MjModel.from_xml_path(str(resolve_xml(xml_file)))
+
+
+def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
+    index = mujoco.mj_name2id(model, obj, name)
+    if index < 0:
+        kind = str(obj).split(".")[-1].removeprefix("mjOBJ_").lower()
+        raise ValueError(f"the model has no {kind} named {name!r}; is it a GhostDog MJCF?")
+    return index
+
+
+class GhostDog:
+    """Named physics queries and commands over one (model, data) pair."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
+        self.model, self.data = model, data
+        joint, act, geom = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_GEOM
+        # Every id and address once, so no per-step call looks a name up.
+        self._torso = _id(model, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY)
+        root = int(model.body_jntadr[self._torso])
+        if root < 0 or model.jnt_type[root] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"body {TORSO_BODY!r} must carry a free joint")
+        self._root_qpos = int(model.jnt_qposadr[root])
+        self._root_dof = int(model.jnt_dofadr[root])
+
+        hips = [_id(model, joint, f"{leg}_hip") for leg in LEGS]
+        knees = [_id(model, joint, f"{leg}_knee") for leg in LEGS]
+        self._hip_qpos = model.jnt_qposadr[hips].copy()
+        self._hip_dof = model.jnt_dofadr[hips].copy()
+        self._knee_qpos = model.jnt_qposadr[knees].copy()
+        self._knee_dof = model.jnt_dofadr[knees].copy()
+        self._joint_qpos = np.concatenate([self._hip_qpos, self._knee_qpos])
+        self._joint_dof = np.concatenate([self._hip_dof, self._knee_dof])
+
+        self._hip_act = np.array([_id(model, act, f"{leg}_hip") for leg in LEGS])
+        self._spine_act = _id(model, act, SPINE)
+        self._power_acts = np.append(self._hip_act, self._spine_act)
+
+        sensor = mujoco.mjtObj.mjOBJ_SENSOR
+        self._power_buffers: dict[int, np.ndarray] = {}
+        self._hips_are_first = bool(np.array_equal(self._hip_act, np.arange(4)))
+
+        touch = [_id(model, sensor, f"{leg}_foot_touch") for leg in LEGS]
+        self._touch_adr = model.sensor_adr[touch].copy()
+        self._foot_geoms = np.array([_id(model, geom, f"{leg}_foot") for leg in LEGS])
+
+        self._floor = _id(model, geom, FLOOR_GEOM)
+        # Geoms whose contact with the floor means the body is down: every robot geom but the feet.
+        robot_bodies = np.zeros(model.nbody, dtype=bool)
+        robot_bodies[self._torso] = True
+        for body in range(model.nbody):
+            robot_bodies[body] = robot_bodies[body] or (body > 0 and robot_bodies[model.body_parentid[body]])
+        self._is_body_geom = robot_bodies[model.geom_bodyid].copy()
+        self._is_body_geom[self._foot_geoms] = False
+
+        self._stand_key = _id(model, mujoco.mjtObj.mjOBJ_KEY, STAND_KEYFRAME)
+        self._spine_target_rad = 0.0
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Mass of everything below the world body."""
+        return float(self.model.body_subtreemass[self._torso])
+
+    @property
+    def hip_actuator_ids(self) -> np.ndarray:
+        """Actuator indices of the four hip servos, LEGS order (for raw ``data.ctrl`` loops)."""
+        return self._hip_act.copy()
+
+    @property
+    def timestep_s(self) -> float:
+        """The physics timestep."""
+        return float(self.model.opt.timestep)
+
+    # Commands.
+
+    def reset_to_stand(self) -> None:
+        """Reset the simulation to the stand keyframe: hips at 0, knees at rest, feet on the floor."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self._stand_key)
+        self.data.ctrl[self._hip_act] = 0.0
+        # mj_resetData clears ctrl; the spine keeps whatever target its owner set.
+        self.data.ctrl[self._spine_act] = self._spine_target_rad
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_hip_targets(self, targets_rad: np.ndarray) -> None:
+        """Write the four hip servo targets (LEGS order), clipped to :data:`HIP_RANGE_RAD`."""
+        self.data.ctrl[self._hip_act] = np.clip(targets_rad, *HIP_RANGE_RAD)
+
+    def step_hip_targets(self, targets_rad: np.ndarray) -> float:
+        """One physics step per row of ``targets_rad`` (n, 4); return the mechanical energy, J.
+
+        The same as ``set_hip_targets(row); mj_step`` per row, with the energy summed over hips and
+        spine as |tau * qdot| * timestep. This is the hot loop of the env, so it clips once, writes
+        through cached views and multiplies into a preallocated buffer.
+        """
+        model, data = self.model, self.data
+        targets = np.clip(targets_rad, *HIP_RANGE_RAD)
+        products = self._power_buffers.get(len(targets))
+        if products is None:
+            products = self._power_buffers[len(targets)] = np.empty((len(targets), model.nu))
+        ctrl, force, velocity = data.ctrl, data.actuator_force, data.actuator_velocity
+        hips = slice(0, 4) if self._hips_are_first else self._hip_act
+        step = mujoco.mj_step
+        for row, product in zip(targets, products, strict=True):
+            ctrl[hips] = row
+            step(model, data)
+            np.multiply(force, velocity, out=product)
+        return float(np.abs(products[:, self._power_acts]).sum()) * model.opt.timestep
+
+    def set_spine_target(self, angle_rad: float) -> None:
+        """Set the spine servo's yaw target, clipped to :data:`SPINE_RANGE_RAD`."""
+        self._spine_target_rad = float(np.clip(angle_rad, *SPINE_RANGE_RAD))
+        self.data.ctrl[self._spine_act] = self._spine_target_rad
+
+    # Torso state.
+
+    def _torso_rotation(self) -> np.ndarray:
+        return self.data.xmat[self._torso].reshape(3, 3)
+
+    def torso_upright(self) -> float:
+        """World z of the torso's up axis (1 upright, 0 on its side, -1 upside down)."""
+        return float(self.data.xmat[self._torso, 8])
+
+    def gravity_in_body(self) -> np.ndarray:
+        """Unit gravity direction in the torso frame, (3,)."""
+        # R^T (0, 0, -1) is minus the third row of R.
+        return -self.data.xmat[self._torso, 6:9].copy()
+
+    def body_position(self) -> np.ndarray:
+        """Torso origin in the world, (3,)."""
+        return self.data.xpos[self._torso].copy()
+
+    def body_height(self) -> float:
+        """World z of the torso origin."""
+        return float(self.data.xpos[self._torso, 2])
+
+    def world_linear_velocity(self) -> np.ndarray:
+        """Torso origin's linear velocity in the world frame, (3,)."""
+        # A free joint's linear velocity is already in world coordinates.
+        return self.data.qvel[self._root_dof : self._root_dof + 3].copy()
+
+    def body_linear_velocity(self) -> np.ndarray:
+        """Torso origin's linear velocity in the torso frame, (3,)."""
+        return self._torso_rotation().T @ self.data.qvel[self._root_dof : self._root_dof + 3]
+
+    def body_angular_velocity(self) -> np.ndarray:
+        """Torso angular velocity in the torso frame, (3,)."""
+        # A free joint's angular velocity is already in the body's local frame.
+        return self.data.qvel[self._root_dof + 3 : self._root_dof + 6].copy()
+
+    def roll_pitch_yaw(self) -> np.ndarray:
+        """Torso roll, pitch and yaw (z-y-x Tait-Bryan angles), radians, (3,)."""
+        r = self._torso_rotation()
+        return np.array(
+            [
+                math.atan2(r[2, 1], r[2, 2]),
+                math.asin(max(-1.0, min(1.0, -r[2, 0]))),
+                math.atan2(r[1, 0], r[0, 0]),
+            ]
+        )
+
+    def heading(self) -> float:
+        """Torso yaw away from +x, radians (the yaw of :meth:`roll_pitch_yaw`, cheaper)."""
+        r = self.data.xmat[self._torso]
+        return math.atan2(r[3], r[0])
+
+    # Joints and actuators.
+
+    def joint_angles(self) -> np.ndarray:
+        """Hip angles then knee angles, (8,) (one gather for the observation)."""
+        return self.data.qpos[self._joint_qpos]
+
+    def joint_velocities(self) -> np.ndarray:
+        """Hip velocities then knee velocities, (8,)."""
+        return self.data.qvel[self._joint_dof]
+
+    def hip_angles(self) -> np.ndarray:
+        """Hip angles (positive swings the foot forward), (4,)."""
+        return self.data.qpos[self._hip_qpos].copy()
+
+    def hip_velocities(self) -> np.ndarray:
+        """Hip angular velocities, (4,)."""
+        return self.data.qvel[self._hip_dof].copy()
+
+    def knee_angles(self) -> np.ndarray:
+        """Knee bend angles (rest at ``KNEE_REST_RAD``, larger is more bent), (4,)."""
+        return self.data.qpos[self._knee_qpos].copy()
+
+    def knee_velocities(self) -> np.ndarray:
+        """Knee angular velocities, (4,)."""
+        return self.data.qvel[self._knee_dof].copy()
+
+    def hip_torques(self) -> np.ndarray:
+        """Hip actuator torques now, N m, (4,)."""
+        return self.data.actuator_force[self._hip_act].copy()
+
+    def mechanical_power(self) -> float:
+        """Sum of |torque x joint speed| over the four hips and the spine, watts."""
+        acts = self._power_acts
+        return float(np.abs(self.data.actuator_force[acts] * self.data.actuator_velocity[acts]).sum())
+
+    # Contacts and feet.
+
+    def foot_contacts(self) -> np.ndarray:
+        """Whether each foot's touch sensor reads a contact, (4,) bool."""
+        return self.data.sensordata[self._touch_adr] > FOOT_TOUCH_THRESHOLD_N
+
+    def body_touches_floor(self) -> bool:
+        """Whether any robot geom other than a foot is in contact with the floor."""
+        ncon = self.data.ncon
+        if ncon == 0:
+            return False
+        pairs = self.data.contact.geom[:ncon]
+        first_floor = (pairs[:, 0] == self._floor) & self._is_body_geom[pairs[:, 1]]
+        second_floor = (pairs[:, 1] == self._floor) & self._is_body_geom[pairs[:, 0]]
+        return bool(np.any(first_floor | second_floor))
+
+    def foot_positions(self) -> np.ndarray:
+        """World positions of the foot centres, (4, 3)."""
+        return self.data.geom_xpos[self._foot_geoms].copy()
+
+    def state_is_finite(self) -> bool:
+        """Whether qpos, qvel and qacc are all finite."""
+        d = self.data
+        # a sum is non-finite if any term is (or if it overflows, which is a divergence too)
+        return math.isfinite(d.qpos.sum() + d.qvel.sum() + d.qacc.sum())
+
+
+def ghostdog_hip_targets(time_s: float) -> np.ndarray:
+    """GhostDog's own procedural bound (Webots demo): hip targets in LEGS order at ``time_s``."""
+    phase = 2.0 * math.pi * GHOSTDOG_FREQUENCY_HZ * time_s
+    front = 0.5 * math.sin(phase) + 0.1
+    hind = 0.8 * math.sin(phase + 2.0) - 0.2
+    # Left and right legs in phase: a bound.
+    return np.array([front, hind, hind, front])

@@ -1,0 +1,289 @@
+"""CPGQuad-v0: the Gymnasium contract, the residual's bit-for-bit zero, rewards, and real walking."""
+
+import pickle
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+import cpg_env
+from cpg_env.env import CPGQuadEnv, HealthLimits
+from cpg_env.gaits import phase_vector
+from cpg_env.generators import CPGGenerator, SineGenerator
+from cpg_env.mapping import HipMapping
+
+
+def rollout(env, actions=None, n_steps=100, seed=0, options=None):
+    """Observations, rewards and infos of a rollout (zero actions unless given)."""
+    obs, info = env.reset(seed=seed, options=options)
+    observations, rewards, infos = [obs], [], [info]
+    for step in range(n_steps):
+        action = np.zeros(env.action_space.shape) if actions is None else actions[step]
+        obs, reward, terminated, truncated, info = env.step(action)
+        observations.append(obs)
+        rewards.append(reward)
+        infos.append(info)
+        if terminated or truncated:
+            break
+    return np.array(observations), np.array(rewards), infos
+
+
+def test_registered_under_both_ids():
+    for env_id in (cpg_env.ENV_ID, "cpg_env:CPGQuad-v0"):
+        env = gym.make(env_id)
+        assert isinstance(env.unwrapped, CPGQuadEnv)
+        env.close()
+
+
+def test_gymnasium_and_sb3_env_checkers_pass():
+    from gymnasium.utils.env_checker import check_env as gym_check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    gym_check_env(CPGQuadEnv(time_limit_s=1.0), skip_render_check=True)
+    sb3_check_env(CPGQuadEnv(time_limit_s=1.0), warn=True)
+    gym_check_env(CPGQuadEnv(action_mode="direct", time_limit_s=1.0), skip_render_check=True)
+
+
+def test_spaces_and_observation_layout():
+    env = CPGQuadEnv(gait="bound")
+    obs, info = env.reset(seed=3)
+    assert env.action_space.shape == (8,) and env.observation_space.shape == (52,)
+    assert obs.dtype == np.float32 and obs.shape == (52,)
+    np.testing.assert_allclose(obs[0:3], [0, 0, -1], atol=0.05)  # gravity points down in the torso frame
+    phases = 2 * np.pi * phase_vector("bound")
+    np.testing.assert_allclose(
+        obs[36:44], np.column_stack([np.cos(phases), np.sin(phases)]).ravel(), atol=1e-6
+    )
+    np.testing.assert_array_equal(obs[44:], 0.0)
+    assert info["gait"] == "bound" and info["gait_table"] == {"LF": 0.0, "LH": 0.5, "RH": 0.5, "RF": 0.0}
+    direct = CPGQuadEnv(action_mode="direct")
+    assert direct.action_space.shape == (4,) and direct.reset(seed=0)[0].shape == (48,)
+
+
+def test_zero_action_is_the_open_loop_gait_bit_for_bit():
+    """A zero residual rollout equals driving the hips from the generator with no agent at all."""
+    env = CPGQuadEnv(gait="transverse_gallop", frequency_hz=1.4)
+    _, _, infos = rollout(env, n_steps=60, seed=5)
+    x_env = [info["x_position"] for info in infos]
+
+    # the same physics, driven straight from a fresh CPG through the mapping, no residual code
+    ref = CPGQuadEnv(gait="transverse_gallop", frequency_hz=1.4)
+    ref.reset(seed=5)
+    generator = CPGGenerator("transverse_gallop", 1.4, ref.g, ref.r0)
+    generator.reset("transverse_gallop", 1.4)
+    mapping = ref.mapping
+    x_ref = [float(ref.robot.body_position()[0])]
+    for _ in range(60):
+        legs = generator.advance(ref.control_dt, ref.n_substeps)
+        for targets in mapping.offsets() + mapping.scales() * legs:
+            ref.robot.set_hip_targets(targets)
+            mujoco.mj_step(ref.model, ref.data)
+        x_ref.append(float(ref.robot.body_position()[0]))
+    assert x_env == x_ref
+
+
+def test_settled_cpg_gives_the_sine_generators_hip_targets():
+    mapping = HipMapping()
+    for gait in ("trot", "rotary_gallop", "walk_lateral", "pronk"):
+        cpg, sine = CPGGenerator(gait, 1.3, 5.0, 0.9), SineGenerator(gait, 1.3, 0.9)
+        cpg.reset(gait, 1.3), sine.reset(gait, 1.3)
+        for _ in range(200):
+            a = mapping.offsets() + mapping.scales() * cpg.advance(0.02, 10)
+            b = mapping.offsets() + mapping.scales() * sine.advance(0.02, 10)
+            assert np.abs(a - b).max() < 1e-9
+
+
+def test_residual_shifts_offsets_and_scales_as_documented():
+    env = CPGQuadEnv(max_offset_rad=0.1, max_scale_frac=0.2)
+    env.reset(seed=0)
+    action = np.array([1.0, -1.0, 0.5, 0.0, 1.0, -1.0, 0.0, 0.5])
+    offsets, scales = env._residual_mapping(action)
+    np.testing.assert_allclose(offsets - env.mapping.offsets(), [0.1, -0.1, 0.05, 0.0])
+    np.testing.assert_allclose(scales / env.mapping.scales(), [1.2, 0.8, 1.0, 1.1])
+
+
+def test_reward_terms_sum_to_reward():
+    env = CPGQuadEnv(gait="trot")
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (50, 8))
+    _, rewards, infos = rollout(env, actions, n_steps=50, seed=1)
+    for reward, info in zip(rewards, infos[1:], strict=True):
+        terms = [value for key, value in info.items() if key.startswith("reward_")]
+        assert len(terms) == 6
+        assert reward == sum(terms)
+        assert info["reward_energy"] <= 0 and info["reward_action"] < 0 and info["reward_healthy"] > 0
+
+
+def test_target_speed_switches_forward_term_to_tracking():
+    env = CPGQuadEnv(target_speed=0.3)
+    _, _, infos = rollout(env, n_steps=20)
+    for info in infos[1:]:
+        expected = 2.0 * np.exp(-(((info["x_velocity"] - 0.3) / 0.25) ** 2))
+        assert info["reward_forward"] == pytest.approx(expected)
+
+
+def test_same_seed_same_trajectory_and_noise_differs_across_seeds():
+    env = CPGQuadEnv(gait="pace", reset_noise_scale=0.05)
+    actions = np.random.default_rng(1).uniform(-1, 1, (40, 8))
+    a, ra, _ = rollout(env, actions, 40, seed=7)
+    b, rb, _ = rollout(CPGQuadEnv(gait="pace", reset_noise_scale=0.05), actions, 40, seed=7)
+    c, _, _ = rollout(env, actions, 40, seed=8)
+    assert np.array_equal(a, b) and np.array_equal(ra, rb)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_observations_do_not_share_memory():
+    env = CPGQuadEnv()
+    obs0, _ = env.reset(seed=0)
+    obs1, *_ = env.step(np.zeros(8))
+    assert not np.shares_memory(obs0, obs1)
+    obs1_copy = obs1.copy()
+    env.step(np.zeros(8))
+    assert np.array_equal(obs1, obs1_copy)
+
+
+def test_reset_options_choose_gait_and_frequency_for_the_episode():
+    env = CPGQuadEnv(gait="trot")
+    _, info = env.reset(seed=0, options={"gait": "pace", "frequency_hz": 1.5})
+    assert info["gait"] == "pace" and info["frequency_hz"] == 1.5
+    table = {"LF": 0.0, "LH": 0.3, "RH": 0.6, "RF": 0.9}
+    _, info = env.reset(seed=0, options={"gait": table})
+    assert info["gait_table"] == pytest.approx(table)
+    _, info = env.reset(seed=0)
+    assert info["gait"] == "trot"
+
+
+def test_schedule_switches_gait_mid_episode_and_cpg_targets_stay_continuous():
+    schedule = [{"time_s": 1.0, "gait": "pace"}, {"time_s": 2.0, "frequency_hz": 1.5}]
+    env = CPGQuadEnv(gait="trot")
+    _, _, infos = rollout(env, n_steps=150, options={"schedule": schedule})
+    assert infos[40]["gait"] == "trot" and infos[60]["gait"] == "pace" and infos[120]["frequency_hz"] == 1.5
+    targets = np.array([info["hip_targets"] for info in infos[1:]])
+    jumps = np.abs(np.diff(targets, axis=0)).max(axis=1)
+    assert jumps[45:55].max() < 2.0 * jumps[10:40].max()
+
+
+def test_bad_inputs_raise_naming_the_value():
+    env = CPGQuadEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be finite"):
+        env.step(np.array([np.nan] + [0.0] * 7))
+    with pytest.raises(ValueError, match="action must be finite"):
+        env.step(np.array([np.inf] + [0.0] * 7))
+    with pytest.raises(ValueError, match=r"action must have shape \(8,\)"):
+        env.step(np.zeros(4))
+    with pytest.raises(ValueError, match=r"unknown reset options \['gaits'\]; valid options are"):
+        env.reset(options={"gaits": "trot"})
+    with pytest.raises(ValueError, match=r"unknown gait 'trott'; valid gaits are \[.*'trot'"):
+        env.reset(options={"gait": "trott"})
+    with pytest.raises(ValueError, match=r"generator must be one of \('cpg', 'sine'\), got 'cosine'"):
+        CPGQuadEnv(generator="cosine")
+    with pytest.raises(ValueError, match=r"action_mode must be one of \('residual', 'direct'\), got 'delta'"):
+        CPGQuadEnv(action_mode="delta")
+    with pytest.raises(ValueError, match="frequency_hz must be a positive finite number, got -1"):
+        CPGQuadEnv(frequency_hz=-1)
+    with pytest.raises(ValueError, match=r"control_dt=0.0155 must be a whole multiple"):
+        CPGQuadEnv(control_dt=0.0155)
+    with pytest.raises(ValueError, match=r"render_mode must be one of \('rgb_array', 'human'\)"):
+        CPGQuadEnv(render_mode="ascii")
+
+
+def test_out_of_range_actions_are_clipped():
+    a, _, _ = rollout(CPGQuadEnv(), np.full((20, 8), 5.0), 20)
+    b, _, _ = rollout(CPGQuadEnv(), np.full((20, 8), 1.0), 20)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_env_pickles_and_continues_identically():
+    env = CPGQuadEnv(gait="bound")
+    env.reset(seed=2)
+    for _ in range(10):
+        env.step(np.zeros(8))
+    clone = pickle.loads(pickle.dumps(env))
+    a = env.step(np.full(8, 0.3))[0]
+    b = clone.step(np.full(8, 0.3))[0]
+    np.testing.assert_array_equal(a, b)
+
+
+def test_runs_under_gymnasium_async_vector_env_and_sb3_subproc():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    envs = gym.make_vec("CPGQuad-v0", num_envs=2, vectorization_mode="async", time_limit_s=0.5)
+    obs, _ = envs.reset(seed=0)
+    for _ in range(5):
+        obs, *_ = envs.step(np.zeros((2, 8)))
+    assert obs.shape == (2, 52) and np.all(np.isfinite(obs))
+    envs.close()
+    # Subprocesses start fresh: the "module:id" form imports cpg_env there so the id is registered.
+    vec = make_vec_env(
+        "cpg_env:CPGQuad-v0", n_envs=2, vec_env_cls=SubprocVecEnv, env_kwargs={"time_limit_s": 0.5}
+    )
+    vec.reset()
+    obs, rewards, dones, infos = vec.step(np.zeros((2, 8)))
+    assert obs.shape == (2, 52) and "reward_forward" in infos[0]
+    vec.close()
+
+
+def test_rgb_array_render_headless():
+    env = CPGQuadEnv(render_mode="rgb_array", width=96, height=64)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (64, 96, 3) and frame.dtype == np.uint8 and frame.std() > 1.0
+    env.close()
+
+
+def test_human_render_without_display_raises_clearly(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = CPGQuadEnv(render_mode="human")
+    with pytest.raises(RuntimeError, match="needs a display"):
+        env.reset(seed=0)
+        env.render()
+
+
+def test_fall_terminates_with_a_reason():
+    env = CPGQuadEnv(health_limits=HealthLimits(min_upright=0.5, min_body_height_m=10.0))
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(np.zeros(8))
+    assert terminated and info["termination_reason"] == "body_height" and info["reward_healthy"] == 0.0
+
+
+def test_non_finite_physics_ends_the_episode_without_nan_observations():
+    env = CPGQuadEnv()
+    env.reset(seed=0)
+    env.data.qvel[:] = np.nan
+    obs, reward, terminated, _, info = env.step(np.zeros(8))
+    assert terminated and info["termination_reason"] == "non_finite"
+    assert np.all(np.isfinite(obs)) and reward == 0.0
+
+
+# --- acceptance on the real physics ----------------------------------------------------------
+
+
+def run_open_loop(env, seconds=20.0):
+    obs, info = env.reset(seed=0)
+    x0 = info["x_position"]
+    for _ in range(round(seconds / env.control_dt)):
+        obs, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        if terminated:
+            return False, info["x_position"] - x0
+        if truncated:
+            break
+    return True, info["x_position"] - x0
+
+
+def test_zero_amplitude_stands_for_20_seconds():
+    mapping = HipMapping(front_offset_rad=0.0, front_scale_rad=0.0, hind_offset_rad=0.0, hind_scale_rad=0.0)
+    survived, dx = run_open_loop(CPGQuadEnv(mapping=mapping))
+    assert survived and abs(dx) < 0.05
+
+
+@pytest.mark.parametrize("generator", ["cpg", "sine"])
+def test_trot_with_default_mapping_walks_forward_for_20_seconds(generator):
+    mapping = HipMapping()  # the GhostDog controller's front 0.5/+0.1, hind 0.8/-0.2
+    survived, dx = run_open_loop(
+        CPGQuadEnv(gait="trot", frequency_hz=1.0, mapping=mapping, generator=generator)
+    )
+    assert survived and dx > 1.0
