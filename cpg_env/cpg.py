@@ -505,3 +505,36 @@ def measure_lags(
     lags = ((psi[0] - psi) / (2.0 * math.pi)) % 1.0
     lags[np.isclose(lags, 1.0, rtol=0.0, atol=1e-12)] = 0.0
     return lags, amplitude
+
+
+def switch_settling_cycles(
+    first: GaitSpec | Gait,
+    second: GaitSpec | Gait,
+    *,
+    frequency_hz: float = 1.0,
+    tolerance: float = 1e-3,
+    horizon_cycles: float = 40.0,
+    substeps_per_cycle: int = 200,
+    switch_phases: int = 8,
+) -> float:
+    """Cycles after a mid-run switch from ``first`` to ``second`` until every leg output stays
+    within ``tolerance * r0`` of the new gait's settled output, worst over ``switch_phases``
+    oscillator phases at the switch. (A gait switch leaves the oscillator alone, so "settled" is
+    r0 cos(theta(t) - lag_i) on its own phase theta.)"""
+    worst = 0.0
+    n = round(horizon_cycles * substeps_per_cycle)
+    for phase in np.linspace(-math.pi, math.pi, switch_phases, endpoint=False):
+        net = CPG(first, frequency_hz=frequency_hz)
+        net.reset("settled", phase_rad=float(phase))
+        net.set_gait(second)
+        states = net.advance_states(horizon_cycles / frequency_hz, n)
+        theta = np.arctan2(states[:, 1], states[:, 0])
+        lags = 2.0 * math.pi * np.asarray(net.gait.phases)
+        ideal = net.params.r0 * np.cos(theta[:, None] - lags[None, :])
+        error = np.abs(states[:, list(LEG_NEURONS)] - ideal).max(axis=1)
+        outside = np.flatnonzero(error > tolerance * net.params.r0)
+        if len(outside) and outside[-1] == n - 1:
+            return math.inf
+        if len(outside):
+            worst = max(worst, (outside[-1] + 1) / substeps_per_cycle)
+    return worst

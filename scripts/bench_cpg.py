@@ -101,6 +101,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 f"{gait:18s} {row['exact_us_per_step']:13.1f} {row['rk45_us_per_step']:13.1f} {row['speedup']:8.0f}x "
                 f"{row['exact_err']:10.1e} {row['rk45_err']:10.1e} {row['bulk_vs_stepper']:12.1f}x"
             )
+    print("\ngait switches: cycles until every leg is within 1e-3 r0 of its new settled output")
+    print("(worst over all nine starting gaits and 8 switch phases; exact zero lag, 1 Hz)")
+    for second in args.gaits:
+        cycles = [
+            cpg.switch_settling_cycles(first, second, substeps_per_cycle=100)
+            for first in args.gaits
+            if first != second
+        ]
+        print(f"  to {second:18s} worst {max(cycles):5.2f}   median {float(np.median(cycles)):5.2f}")
     worst = min(rows, key=lambda r: r["speedup"])
     print(
         f"\nslowest speedup: {worst['speedup']:.0f}x ({worst['gait']}, zero_lag={worst['zero_lag']}); "

@@ -296,3 +296,17 @@ def test_stepper_rejects_bad_steps_and_parameters():
 def test_legs_are_in_chain_order():
     assert LEGS == ("LF", "LH", "RH", "RF")
     assert cpg.LEG_NEURONS == (0, 5, 9, 13)
+
+
+@pytest.mark.parametrize(
+    ("first", "second", "max_cycles"),
+    [
+        ("walk_lateral", "trot", 5.5),
+        ("trot", "walk_diagonal", 9.0),
+        ("trot", "pronk", 1.0),
+        ("bound", "pace", 3.0),
+    ],
+)
+def test_switch_settles_within_the_documented_number_of_cycles(first, second, max_cycles):
+    cycles = cpg.switch_settling_cycles(first, second, substeps_per_cycle=100)
+    assert 0.0 < cycles <= max_cycles
