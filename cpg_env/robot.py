@@ -33,6 +33,8 @@ PELVIS_BODY = "pelvis"
 FLOOR_GEOM = "floor"
 SPINE = "spine"
 STAND_KEYFRAME = "stand"
+BODY_TOUCH_SENSORS = ("torso", "head", "pelvis")
+"""Touch sensors (``<name>_touch``) enclosing the geoms whose floor contact means a fall."""
 
 HIP_RANGE_RAD: tuple[float, float] = (-math.pi / 2, math.pi / 2)
 SPINE_RANGE_RAD: tuple[float, float] = (-0.6, 0.6)
@@ -117,6 +119,8 @@ class GhostDog:
         self._hips_are_first = bool(np.array_equal(self._hip_act, np.arange(4)))
 
         touch = [_id(model, sensor, f"{leg}_foot_touch") for leg in LEGS]
+        body_touch = [_id(model, sensor, f"{name}_touch") for name in BODY_TOUCH_SENSORS]
+        self._body_touch_adr = model.sensor_adr[body_touch].copy()
         self._touch_adr = model.sensor_adr[touch].copy()
         self._foot_geoms = np.array([_id(model, geom, f"{leg}_foot") for leg in LEGS])
 
@@ -281,7 +285,15 @@ class GhostDog:
         return self.data.sensordata[self._touch_adr] > FOOT_TOUCH_THRESHOLD_N
 
     def body_touches_floor(self) -> bool:
-        """Whether any robot geom other than a foot is in contact with the floor."""
+        """Whether any robot geom other than a foot is in contact with the floor.
+
+        Read from touch sensors around the torso, head and pelvis (robot geoms collide only
+        with the floor, and the leg links not at all).
+        """
+        return bool((self.data.sensordata[self._body_touch_adr] > 0.0).any())
+
+    def body_touches_floor_by_contacts(self) -> bool:
+        """The same question answered from the contact list (slower; a cross-check for tests)."""
         ncon = self.data.ncon
         if ncon == 0:
             return False

@@ -287,3 +287,14 @@ def test_trot_with_default_mapping_walks_forward_for_20_seconds(generator):
         CPGQuadEnv(gait="trot", frequency_hz=1.0, mapping=mapping, generator=generator)
     )
     assert survived and dx > 1.0
+
+
+def test_body_floor_touch_sensors_agree_with_the_contact_list():
+    env = CPGQuadEnv(gait="canter", mapping=HipMapping(), terminate_when_unhealthy=False, time_limit_s=6.0)
+    env.reset(seed=0)
+    sensor, contacts = [], []
+    for _ in range(300):
+        env.step(np.zeros(8))
+        sensor.append(env.robot.body_touches_floor())
+        contacts.append(env.robot.body_touches_floor_by_contacts())
+    assert sensor == contacts and any(contacts)  # the canter falls onto its body, so both cases occur

@@ -75,6 +75,10 @@
       <!-- Head and neck as one rigid capsule, ahead of and above the front body. -->
       <geom name="head" type="capsule" fromto="0.14 0 0.04 0.26 0 0.12" size="0.05" mass="1.4" material="body"/>
       <site name="torso" size="0.01" rgba="0 0 0 0"/>
+      <!-- Touch sites a little larger than the body geoms: a body-floor contact is then read off
+           a sensor MuJoCo fills during mj_step, instead of a Python scan of the contact list. -->
+      <site name="torso_touch" type="box" size="0.155 0.105 0.055" rgba="0 0 0 0"/>
+      <site name="head_touch" type="capsule" fromto="0.14 0 0.04 0.26 0 0.12" size="0.055" rgba="0 0 0 0"/>
       <body name="LF_femur" pos="0.08 0.12 -0.04">
         <joint name="LF_hip" class="hip"/>
         <geom name="LF_femur" class="leg_link" fromto="0 0 0 0 0.07 -0.12124"/>
@@ -99,6 +103,7 @@
       <body name="pelvis" pos="-0.18 0 0">
         <joint name="spine" type="hinge" axis="0 0 1" range="-0.6 0.6" damping="1.0" armature="0.01"/>
         <geom name="pelvis" type="box" pos="-0.13 0 0" size="0.1 0.1 0.05" mass="4" material="body"/>
+        <site name="pelvis_touch" type="box" pos="-0.13 0 0" size="0.105 0.105 0.055" rgba="0 0 0 0"/>
         <body name="LH_femur" pos="-0.16 0.12 -0.04">
           <joint name="LH_hip" class="hip"/>
           <geom name="LH_femur" class="leg_link" fromto="0 0 0 0 0.07 -0.12124"/>
@@ -136,6 +141,9 @@
     <touch name="LH_foot_touch" site="LH_foot"/>
     <touch name="RH_foot_touch" site="RH_foot"/>
     <touch name="RF_foot_touch" site="RF_foot"/>
+    <touch name="torso_touch" site="torso_touch"/>
+    <touch name="head_touch" site="head_touch"/>
+    <touch name="pelvis_touch" site="pelvis_touch"/>
   </sensor>
 
   <keyframe>
