@@ -1,0 +1,68 @@
+"""The two open-loop baselines, shaped like SB3 policies so one evaluation loop runs every agent.
+
+A zero residual leaves the env's open-loop gait untouched, so each baseline is just "zeros" plus
+the generator it needs:
+
+- :class:`SineBaseline`: the seed's procedural gait, ``theta_i = A sin(2 pi f t + phi_i)``
+  (``generator="sine"``);
+- :class:`CPGBaseline`: the seed's hand-tuned CPG network (``generator="cpg"``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+RESIDUAL_ACTION_DIM = 8
+"""Length of CPGQuad-v0's residual action (4 offset shifts, 4 scale factors)."""
+
+
+class ZeroResidualBaseline:
+    """An agent that always sends a zero residual, so the env's generator alone drives the hips."""
+
+    name: str = "zero_residual"
+    generator: str = "cpg"
+
+    def __init__(self, action_dim: int = RESIDUAL_ACTION_DIM) -> None:
+        if action_dim < 1:
+            raise ValueError(f"action_dim must be >= 1, got {action_dim}")
+        self.action_dim = int(action_dim)
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        """The env settings this agent is only meaningful with (a fresh dict each call)."""
+        return {"generator": self.generator, "action_mode": "residual"}
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Zeros of shape (action_dim,) for one observation, (n, action_dim) for a batch of n."""
+        obs = np.asarray(observation)
+        # SB3's convention: a 1-D observation is one env, a 2-D one is a batch (VecEnv).
+        shape = (self.action_dim,) if obs.ndim <= 1 else (obs.shape[0], self.action_dim)
+        return np.zeros(shape, dtype=np.float32), state
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(generator={self.generator!r})"
+
+
+class SineBaseline(ZeroResidualBaseline):
+    """The procedural sine gait: the env's ``generator="sine"`` with a zero residual."""
+
+    name = "sine"
+    generator = "sine"
+
+
+class CPGBaseline(ZeroResidualBaseline):
+    """The hand-tuned CPG: the env's ``generator="cpg"`` with a zero residual."""
+
+    name = "cpg"
+    generator = "cpg"
+
+
+__all__ = ["RESIDUAL_ACTION_DIM", "CPGBaseline", "SineBaseline", "ZeroResidualBaseline"]

@@ -1,0 +1,195 @@
+"""Benchmark every gait with the procedural sine gait, the hand-tuned CPG and any PPO policies.
+
+    PYTHONPATH=. python scripts/benchmark_gaits.py                 # quick: 2 seeds, 8 s episodes
+    PYTHONPATH=. python scripts/benchmark_gaits.py --full          # 5 seeds, 20 s episodes
+    PYTHONPATH=. python scripts/benchmark_gaits.py --transitions --video --rerun results/benchmark.rrd
+    PYTHONPATH=. python scripts/benchmark_gaits.py --ppo runs/<run> runs/<other run>
+
+Writes into ``--out`` (default ``results/``): ``benchmark.csv`` (one row per episode),
+``benchmark.md`` (mean ± std per gait and agent), ``gait_<gait>.png`` (footfall diagrams),
+``speed.png``, ``cost_of_transport.png``; with ``--transitions`` also ``transitions.csv``,
+``transitions.png`` and a section of ``benchmark.md``; with ``--video`` ``video_<gait>.mp4`` (the
+hand-tuned CPG, first seed); with ``--rerun FILE.rrd`` a Rerun recording of every first-seed
+episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from tqdm import tqdm
+
+from agents.baselines import CPGBaseline, SineBaseline
+from cpg_env.evaluation import (
+    DEFAULT_CONTACT_DEBOUNCE_S,
+    Agent,
+    NamedAgent,
+    TransitionPlan,
+    markdown_table,
+    record_video,
+    run_benchmark,
+    transition_comparison,
+    transitions_markdown,
+    write_csv,
+)
+from cpg_env.gaits import gait_names
+from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+
+QUICK_SEEDS, QUICK_EPISODE_S = 2, 8.0
+FULL_SEEDS, FULL_EPISODE_S = 5, 20.0
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """The command line."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--quick", action="store_true", help="2 seeds, 8 s episodes (the default)")
+    mode.add_argument("--full", action="store_true", help="5 seeds, 20 s episodes")
+    p.add_argument(
+        "--gaits", nargs="+", choices=gait_names(), default=list(gait_names()), help="gaits to run"
+    )
+    p.add_argument("--seeds", type=int, help="seeds per gait and agent (overrides the mode)")
+    p.add_argument("--episode-s", type=float, help="episode length in simulated seconds (overrides the mode)")
+    p.add_argument(
+        "--warmup-s", type=float, help="start-up left out of gait statistics (default: min(2, length/4))"
+    )
+    p.add_argument(
+        "--contact-debounce-s",
+        type=float,
+        default=DEFAULT_CONTACT_DEBOUNCE_S,
+        help="contact/no-contact runs this short count as chatter (0: raw touch sensors)",
+    )
+    p.add_argument(
+        "--ppo", nargs="+", type=Path, default=[], metavar="RUN_DIR", help="trained residual-PPO runs"
+    )
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--video", action="store_true", help="an mp4 per gait (hand-tuned CPG, first seed)")
+    p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="log first-seed episodes to a Rerun file")
+    p.add_argument("--transitions", action="store_true", help="compare generators through a gait schedule")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    args = p.parse_args(argv)
+    if args.seeds is None:
+        args.seeds = FULL_SEEDS if args.full else QUICK_SEEDS
+    if args.episode_s is None:
+        args.episode_s = FULL_EPISODE_S if args.full else QUICK_EPISODE_S
+    if args.seeds < 1 or args.episode_s <= 0:
+        p.error("--seeds must be >= 1 and --episode-s > 0")
+    args.warmup_s = args.warmup_s if args.warmup_s is not None else min(2.0, args.episode_s / 4)
+    return args
+
+
+def load_ppo(run_dir: Path) -> NamedAgent:
+    """A trained residual-PPO run as an agent named ``ppo:<run folder>``."""
+    try:
+        from agents.residual_ppo import ResidualPolicyAgent
+    except ImportError as err:
+        raise SystemExit(
+            f"--ppo needs agents/residual_ppo.py (ResidualPolicyAgent), which failed to import: {err}"
+        ) from err
+    try:
+        policy = ResidualPolicyAgent.load(run_dir)
+    except (FileNotFoundError, ValueError) as err:
+        raise SystemExit(f"--ppo {run_dir}: {err}") from err
+    env_kwargs = policy.config.env.env_kwargs() if policy.config is not None else {}
+    return NamedAgent(policy, name=f"ppo:{run_dir.resolve().name}", env_kwargs=env_kwargs)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark and write its outputs; returns the exit code."""
+    args = parse_args(argv)
+    started = time.perf_counter()
+    agents: list[Agent] = [SineBaseline(), CPGBaseline(), *(load_ppo(run) for run in args.ppo)]
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+
+    recorder = None
+    if args.rerun is not None:
+        from cpg_env.rerun_log import RerunRecorder
+
+        recorder = RerunRecorder(args.rerun)
+
+    n_episodes = len(args.gaits) * len(agents) * args.seeds
+    with tqdm(total=n_episodes, desc="benchmark", unit="ep") as bar:
+
+        def tick(row: dict) -> None:
+            bar.set_postfix_str(f"{row['agent']} {row['gait']} seed {row['seed']}")
+            bar.update()
+
+        result = run_benchmark(
+            agents,
+            args.gaits,
+            range(args.seeds),
+            args.episode_s,
+            warmup_s=args.warmup_s,
+            contact_debounce_s=args.contact_debounce_s,
+            recorder=recorder,
+            on_episode=tick,
+        )
+    write_csv(result.rows, out / "benchmark.csv")
+
+    mode = "full" if args.full else "quick"
+    report = [
+        "# Gait benchmark",
+        "",
+        f"{mode}: {args.seeds} seed(s) × {args.episode_s:g} s per gait and agent; gait statistics after "
+        f"{args.warmup_s:g} s warm-up, contacts debounced at {args.contact_debounce_s:g} s. Each gait runs at its "
+        "tuned frequency (configs/mapping.yaml, else 1 Hz). Cells are mean ± std over seeds; CoT is inf when the "
+        "robot went nowhere or backwards; 'fell' counts episodes ended by a fall.",
+        "",
+        markdown_table(result.rows),
+    ]
+
+    if args.transitions:
+        plan = TransitionPlan()
+        baselines = [a for a in agents if isinstance(a, SineBaseline | CPGBaseline)]
+        transitions = transition_comparison(baselines, plan, recorder=recorder)
+        write_csv(transitions.rows, out / "transitions.csv")
+        schedule = " → ".join(
+            [f"{plan.start_gait} {plan.start_frequency_hz:g} Hz"]
+            + [f"{s.gait} {s.frequency_hz:g} Hz at {s.time_s:g} s" for s in plan.switches]
+        )
+        report += [
+            "",
+            "## Gait transitions",
+            "",
+            f"Schedule: {schedule}, {plan.duration_s:g} s. 'max hip step' is the largest change of any hip "
+            "target between consecutive control steps (rad per 20 ms), in the 0.2 s after a switch and elsewhere.",
+            "",
+            transitions_markdown(transitions.rows),
+        ]
+        if not args.no_plots:
+            save_figure(transition_figure(transitions), out / "transitions.png")
+    if recorder is not None:
+        recorder.close()
+
+    if not args.no_plots:
+        for gait in result.gaits:
+            episodes = {name: result.episodes[(name, gait)] for name in result.agents}
+            save_figure(
+                gait_diagram(
+                    episodes, gait, start_s=args.warmup_s, contact_debounce_s=args.contact_debounce_s
+                ),
+                out / f"gait_{gait}.png",
+            )
+        save_figure(speed_bars(result.rows), out / "speed.png")
+        save_figure(cost_of_transport_bars(result.rows), out / "cost_of_transport.png")
+
+    if args.video:
+        cpg = next(a for a in agents if isinstance(a, CPGBaseline))
+        for gait in tqdm(args.gaits, desc="videos", unit="gait"):
+            record_video(cpg, {"gait": gait, "time_limit_s": args.episode_s}, out / f"video_{gait}.mp4")
+
+    elapsed_s = time.perf_counter() - started
+    report += ["", f"Wall time: {elapsed_s:.1f} s."]
+    (out / "benchmark.md").write_text("\n".join(report) + "\n")
+    print("\n".join(report[4:]))
+    print(f"\nwrote {out}/ in {elapsed_s:.1f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

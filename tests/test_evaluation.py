@@ -1,0 +1,230 @@
+"""Evaluation glue on real short rollouts: baselines, rollout traces, evaluate, tables, transitions, plots."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from agents.baselines import CPGBaseline, SineBaseline
+from cpg_env.evaluation import (
+    NamedAgent,
+    Switch,
+    TransitionPlan,
+    debounce_contacts,
+    evaluate,
+    make_env,
+    markdown_table,
+    merged_env_kwargs,
+    record_video,
+    rollout,
+    run_benchmark,
+    transition_comparison,
+    transitions_markdown,
+    write_csv,
+)
+from cpg_env.metrics import LEGS
+from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+
+METRIC_KEYS = (
+    "duration_s", "fell", "distance_m", "mean_speed_m_s", "cost_of_transport", "energy_j",
+    *(f"duty_{leg}" for leg in LEGS), "stride_frequency_hz", *(f"phase_{leg}" for leg in LEGS),
+    "phase_error_cycles", "roll_rms_rad", "pitch_rms_rad", "froude_number", "lateral_drift_m",
+)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trot_rows():
+    """Two 3 s trot episodes of the hand-tuned CPG."""
+    return evaluate(
+        CPGBaseline(), {"gait": "trot", "time_limit_s": 3.0}, 2, [0, 1], warmup_s=1.0, keep_episodes=True
+    )
+
+
+# --- baselines ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("baseline", [SineBaseline(), CPGBaseline()])
+def test_baselines_return_zero_residuals_single_and_batched(baseline):
+    single, state = baseline.predict(np.ones(52, np.float32))
+    assert single.shape == (8,) and single.dtype == np.float32 and not single.any()
+    assert state is None
+    batch, _ = baseline.predict(np.ones((3, 52), np.float32), episode_start=np.ones(3, bool))
+    assert batch.shape == (3, 8) and not batch.any()
+
+
+def test_baselines_pin_their_generator_and_build_matching_envs():
+    assert SineBaseline().env_kwargs["generator"] == "sine"
+    assert CPGBaseline().env_kwargs["generator"] == "cpg"
+    env = make_env(SineBaseline(), {"gait": "pace"})
+    assert env.unwrapped.generator_kind == "sine"
+    action, _ = SineBaseline().predict(env.reset(seed=0)[0])
+    assert env.action_space.contains(action)
+    env.close()
+
+
+def test_env_kwargs_may_not_change_an_agents_generator():
+    with pytest.raises(ValueError, match="needs generator='cpg'"):
+        merged_env_kwargs(CPGBaseline(), {"generator": "sine"})
+    # Other settings are the caller's to choose.
+    assert merged_env_kwargs(CPGBaseline(), {"gait": "bound"})["gait"] == "bound"
+
+
+def test_named_agent_forwards_predict_and_env_kwargs():
+    agent = NamedAgent(CPGBaseline(), name="wrapped", env_kwargs={"generator": "cpg", "gait": "trot"})
+    assert agent.predict(np.zeros(52))[0].shape == (8,)
+    assert merged_env_kwargs(agent, {"gait": "pace"}) == {"generator": "cpg", "gait": "pace"}
+
+
+# --- rollouts and evaluate ---------------------------------------------------------------------
+
+
+def test_rollout_trace_follows_the_env_step_by_step():
+    agent = CPGBaseline()
+    env = make_env(agent, {"gait": "trot", "time_limit_s": 2.0})
+    trace, extras = rollout(env, agent, seed=3)
+    # Check against a plain loop over the same seed.
+    _, info = env.reset(seed=3)
+    xs, rewards = [info["x_position"]], []
+    done = False
+    while not done:
+        _, reward, terminated, truncated, info = env.step(np.zeros(8))
+        xs.append(info["x_position"])
+        rewards.append(reward)
+        done = terminated or truncated
+    env.close()
+    n_steps = round(2.0 / 0.02)
+    assert trace.t_s.shape == (n_steps + 1,)
+    np.testing.assert_allclose(trace.t_s, np.arange(n_steps + 1) * 0.02, atol=1e-9)
+    np.testing.assert_array_equal(trace.x_m, xs)
+    assert extras.episode_reward == pytest.approx(sum(rewards))
+    assert extras.hip_targets_rad.shape == (n_steps + 1, 4)
+    assert extras.gait == "trot" and extras.gait_table == {"LF": 0.0, "LH": 0.5, "RH": 0.0, "RF": 0.5}
+    assert not trace.fell and extras.termination_reason is None
+    assert np.all(trace.power_w >= 0) and trace.power_w[1:].mean() > 1.0  # the hips do work
+
+
+def test_evaluate_returns_one_row_per_episode_with_metrics_and_labels(trot_rows):
+    rows = trot_rows.rows
+    assert len(rows) == 2 and [r["seed"] for r in rows] == [0, 1]
+    for row in rows:
+        assert set(METRIC_KEYS) <= set(row)
+        assert row["gait"] == "trot" and row["generator"] == "cpg" and row["agent"] == "cpg"
+        assert row["duration_s"] == pytest.approx(3.0)
+        assert row["steps"] == 150 and row["fell"] == 0.0
+        assert 0.0 <= row["duty_LF"] <= 1.0
+        assert math.isfinite(row["episode_reward"])
+    # The summary covers the numbers, not the labels.
+    summary = trot_rows.summary
+    assert "seed" not in summary and "gait" not in summary
+    mean, std = summary["distance_m"]
+    assert mean == pytest.approx(np.mean([r["distance_m"] for r in rows]))
+    assert std >= 0.0
+
+
+def test_trot_moves_forward_in_three_seconds(trot_rows):
+    for row in trot_rows.rows:
+        assert row["distance_m"] > 0.1
+        assert 0 < row["cost_of_transport"] < math.inf
+
+
+def test_same_seed_gives_identical_rows(trot_rows):
+    again = evaluate(CPGBaseline(), {"gait": "trot", "time_limit_s": 3.0}, 2, [0, 1], warmup_s=1.0)
+    np.testing.assert_equal(again.rows, trot_rows.rows)
+
+
+def test_evaluate_checks_seed_count():
+    with pytest.raises(ValueError, match="n_episodes"):
+        evaluate(CPGBaseline(), {"time_limit_s": 0.1}, 2, [0])
+
+
+def test_debounce_fills_short_gaps_and_drops_short_touches():
+    leg = np.array([0, 0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 0, 0, 0, 1, 0, 0, 0, 1, 1], bool)
+    out = debounce_contacts(np.column_stack([leg] * 4), 2)[:, 0]
+    expected = np.array([0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1], bool)
+    np.testing.assert_array_equal(out, expected)
+    np.testing.assert_array_equal(debounce_contacts(np.column_stack([leg] * 4), 0)[:, 0], leg)
+
+
+# --- tables and files --------------------------------------------------------------------------
+
+
+def test_markdown_table_has_a_line_per_gait_and_agent_and_shows_infinite_cot():
+    rows = [
+        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.1, "cost_of_transport": 5.0, "fell": 0.0},
+        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.3, "cost_of_transport": math.inf, "fell": 1.0},
+        {"gait": "pace", "agent": "sine", "mean_speed_m_s": -0.1, "cost_of_transport": math.inf, "fell": 0.0},
+    ]
+    table = markdown_table(rows).splitlines()
+    assert len(table) == 2 + 2
+    assert table[2].startswith("| trot | cpg | 0.200 ± 0.100 |")
+    assert "5.00, inf ×1" in table[2] and "| 1/2 |" in table[2]
+    assert "| inf ×1 |" in table[3]
+
+
+def test_write_csv_round_trips(tmp_path, trot_rows):
+    path = write_csv(trot_rows.rows, tmp_path / "sub" / "rows.csv")
+    with path.open() as f:
+        back = list(csv.DictReader(f))
+    assert len(back) == 2
+    assert float(back[1]["distance_m"]) == pytest.approx(trot_rows.rows[1]["distance_m"])
+
+
+# --- benchmark, transitions, plots ---------------------------------------------------------------
+
+
+def test_run_benchmark_covers_every_gait_and_agent():
+    result = run_benchmark([SineBaseline(), CPGBaseline()], ["trot", "pace"], [0], 1.0, warmup_s=0.2)
+    assert [(r["gait"], r["agent"]) for r in result.rows] == [
+        ("trot", "sine"), ("trot", "cpg"), ("pace", "sine"), ("pace", "cpg")
+    ]  # fmt: skip
+    assert set(result.episodes) == {("sine", "trot"), ("cpg", "trot"), ("sine", "pace"), ("cpg", "pace")}
+
+
+TINY_PLAN = TransitionPlan(
+    start_gait="walk_lateral", start_frequency_hz=1.0, switches=(Switch(1.25, "trot", 1.0),), duration_s=2.0
+)
+
+
+@pytest.fixture(scope="module")
+def tiny_transitions():
+    """Both baselines through one walk -> trot switch, where the sine table jumps."""
+    return transition_comparison([SineBaseline(), CPGBaseline()], TINY_PLAN)
+
+
+def test_cpg_switches_gait_with_a_smaller_hip_target_jump_than_sine(tiny_transitions):
+    by_agent = {row["agent"]: row for row in tiny_transitions.rows}
+    sine, cpg = by_agent["sine"], by_agent["cpg"]
+    # At t = 1.25 s the sine's LH and RH targets jump by a full hind amplitude (about 0.8 rad).
+    assert sine["max_hip_step_at_switch_rad"] > 0.5
+    assert sine["max_hip_step_at_switch_rad"] > 3 * sine["max_hip_step_ordinary_rad"]
+    assert cpg["max_hip_step_at_switch_rad"] < sine["max_hip_step_at_switch_rad"] / 2
+    assert cpg["max_hip_step_at_switch_rad"] <= 1.5 * cpg["max_hip_step_ordinary_rad"]
+    assert math.isfinite(cpg["speed_before_m_s"])
+    table = transitions_markdown(tiny_transitions.rows)
+    assert table.count("\n") == 1 + 2 and "walk_lateral 1 Hz" in table
+
+
+def test_plots_write_pngs(tmp_path, trot_rows, tiny_transitions):
+    episode = trot_rows.episodes[0]
+    paths = [
+        save_figure(
+            gait_diagram({"cpg": episode, "again": episode}, "trot", start_s=1.0, span_s=2.0),
+            tmp_path / "g.png",
+        ),
+        save_figure(speed_bars(trot_rows.rows), tmp_path / "speed.png"),
+        save_figure(cost_of_transport_bars(trot_rows.rows), tmp_path / "cot.png"),
+        save_figure(transition_figure(tiny_transitions), tmp_path / "tr.png"),
+    ]
+    for path in paths:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert path.stat().st_size > 5_000
+
+
+def test_record_video_writes_an_mp4(tmp_path):
+    path = record_video(
+        CPGBaseline(), {"gait": "trot", "time_limit_s": 0.4}, tmp_path / "v.mp4", width=96, height=64
+    )
+    assert path.stat().st_size > 1_000
