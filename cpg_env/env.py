@@ -118,7 +118,7 @@ class CPGQuadEnv(gym.Env):
     Out-of-range actions are clipped; NaN or infinite actions raise ``ValueError``.
 
     ## Observation Space
-    ``Box(-inf, inf, (52,), float32)`` in residual mode, ``(48,)`` in direct mode:
+    ``Box(-inf, inf, (54,), float32)`` in residual mode, ``(50,)`` in direct mode:
 
     | index  | observation                                           | unit        |
     |--------|-------------------------------------------------------|-------------|
@@ -126,15 +126,16 @@ class CPGQuadEnv(gym.Env):
     | 3-5    | torso linear velocity in the torso frame               | m/s         |
     | 6-8    | torso angular velocity in the torso frame              | rad/s       |
     | 9      | torso height                                          | m           |
-    | 10-13  | hip angles LF, LH, RH, RF                             | rad         |
-    | 14-17  | knee angles                                           | rad         |
-    | 18-21  | hip velocities                                        | rad/s       |
-    | 22-25  | knee velocities                                       | rad/s       |
-    | 26-29  | foot contacts (1 = touching)                          |             |
-    | 30-31  | cos, sin of the oscillator phase                      |             |
-    | 32-35  | leg outputs y_i / r0                                  |             |
-    | 36-43  | cos, sin of each leg's gait phase (LF, LH, RH, RF)    |             |
-    | 44-    | previous action (8 residual, 4 direct)                |             |
+    | 10-11  | cos, sin of the torso heading (yaw away from +x)      |             |
+    | 12-15  | hip angles LF, LH, RH, RF                             | rad         |
+    | 16-19  | knee angles                                           | rad         |
+    | 20-23  | hip velocities                                        | rad/s       |
+    | 24-27  | knee velocities                                       | rad/s       |
+    | 28-31  | foot contacts (1 = touching)                          |             |
+    | 32-33  | cos, sin of the oscillator phase                      |             |
+    | 34-37  | leg outputs y_i / r0                                  |             |
+    | 38-45  | cos, sin of each leg's gait phase (LF, LH, RH, RF)    |             |
+    | 46-    | previous action (8 residual, 4 direct)                |             |
 
     ## Rewards
     Per control step, with weights from :class:`RewardWeights` (``info`` holds each term with its
@@ -246,7 +247,7 @@ class CPGQuadEnv(gym.Env):
         self.generator = make_generator(generator, self._default_gait, 1.0, self.g, self.r0, zero_lag)
         n_actions = 8 if action_mode == "residual" else 4
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
-        n_obs = 44 + n_actions
+        n_obs = 46 + n_actions
         self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
 
         self.render_mode = render_mode
@@ -420,19 +421,22 @@ class CPGQuadEnv(gym.Env):
 
     def _get_obs(self) -> np.ndarray:
         robot, obs = self.robot, self._obs_buffer
-        phase = self.generator.oscillator_phase
+        phase, heading = self.generator.oscillator_phase, robot.heading()
         obs[0:3] = robot.gravity_in_body()
         obs[3:6] = robot.body_linear_velocity()
         obs[6:9] = robot.body_angular_velocity()
         obs[9] = robot.body_height()
-        obs[10:18] = robot.joint_angles()
-        obs[18:26] = robot.joint_velocities()
-        obs[26:30] = robot.foot_contacts()
-        obs[30] = math.cos(phase)
-        obs[31] = math.sin(phase)
-        obs[32:36] = self.generator.leg_outputs / self.r0
-        obs[36:44] = self._gait_encoding()
-        obs[44:] = self._prev_action
+        # heading is penalised by the reward, and gravity alone cannot see it
+        obs[10] = math.cos(heading)
+        obs[11] = math.sin(heading)
+        obs[12:20] = robot.joint_angles()
+        obs[20:28] = robot.joint_velocities()
+        obs[28:32] = robot.foot_contacts()
+        obs[32] = math.cos(phase)
+        obs[33] = math.sin(phase)
+        obs[34:38] = self.generator.leg_outputs / self.r0
+        obs[38:46] = self._gait_encoding()
+        obs[46:] = self._prev_action
         return obs.copy()
 
     def _gait_encoding(self) -> np.ndarray:

@@ -48,17 +48,18 @@ def test_gymnasium_and_sb3_env_checkers_pass():
 def test_spaces_and_observation_layout():
     env = CPGQuadEnv(gait="bound")
     obs, info = env.reset(seed=3)
-    assert env.action_space.shape == (8,) and env.observation_space.shape == (52,)
-    assert obs.dtype == np.float32 and obs.shape == (52,)
+    assert env.action_space.shape == (8,) and env.observation_space.shape == (54,)
+    assert obs.dtype == np.float32 and obs.shape == (54,)
     np.testing.assert_allclose(obs[0:3], [0, 0, -1], atol=0.05)  # gravity points down in the torso frame
+    np.testing.assert_allclose(obs[10:12], [1, 0], atol=0.05)  # heading along +x
     phases = 2 * np.pi * phase_vector("bound")
     np.testing.assert_allclose(
-        obs[36:44], np.column_stack([np.cos(phases), np.sin(phases)]).ravel(), atol=1e-6
+        obs[38:46], np.column_stack([np.cos(phases), np.sin(phases)]).ravel(), atol=1e-6
     )
-    np.testing.assert_array_equal(obs[44:], 0.0)
+    np.testing.assert_array_equal(obs[46:], 0.0)
     assert info["gait"] == "bound" and info["gait_table"] == {"LF": 0.0, "LH": 0.5, "RH": 0.5, "RF": 0.0}
     direct = CPGQuadEnv(action_mode="direct")
-    assert direct.action_space.shape == (4,) and direct.reset(seed=0)[0].shape == (48,)
+    assert direct.action_space.shape == (4,) and direct.reset(seed=0)[0].shape == (50,)
 
 
 def test_zero_action_is_the_open_loop_gait_bit_for_bit():
@@ -214,7 +215,7 @@ def test_runs_under_gymnasium_async_vector_env_and_sb3_subproc():
     obs, _ = envs.reset(seed=0)
     for _ in range(5):
         obs, *_ = envs.step(np.zeros((2, 8)))
-    assert obs.shape == (2, 52) and np.all(np.isfinite(obs))
+    assert obs.shape == (2, 54) and np.all(np.isfinite(obs))
     envs.close()
     # Subprocesses start fresh: the "module:id" form imports cpg_env there so the id is registered.
     vec = make_vec_env(
@@ -222,7 +223,7 @@ def test_runs_under_gymnasium_async_vector_env_and_sb3_subproc():
     )
     vec.reset()
     obs, rewards, dones, infos = vec.step(np.zeros((2, 8)))
-    assert obs.shape == (2, 52) and "reward_forward" in infos[0]
+    assert obs.shape == (2, 54) and "reward_forward" in infos[0]
     vec.close()
 
 

@@ -48,10 +48,10 @@ def trot_rows():
 
 @pytest.mark.parametrize("baseline", [SineBaseline(), CPGBaseline()])
 def test_baselines_return_zero_residuals_single_and_batched(baseline):
-    single, state = baseline.predict(np.ones(52, np.float32))
+    single, state = baseline.predict(np.ones(54, np.float32))
     assert single.shape == (8,) and single.dtype == np.float32 and not single.any()
     assert state is None
-    batch, _ = baseline.predict(np.ones((3, 52), np.float32), episode_start=np.ones(3, bool))
+    batch, _ = baseline.predict(np.ones((3, 54), np.float32), episode_start=np.ones(3, bool))
     assert batch.shape == (3, 8) and not batch.any()
 
 
@@ -74,7 +74,7 @@ def test_env_kwargs_may_not_change_an_agents_generator():
 
 def test_named_agent_forwards_predict_and_env_kwargs():
     agent = NamedAgent(CPGBaseline(), name="wrapped", env_kwargs={"generator": "cpg", "gait": "trot"})
-    assert agent.predict(np.zeros(52))[0].shape == (8,)
+    assert agent.predict(np.zeros(54))[0].shape == (8,)
     assert merged_env_kwargs(agent, {"gait": "pace"}) == {"generator": "cpg", "gait": "pace"}
 
 

@@ -1,0 +1,486 @@
+"""Typed configuration of a residual-PPO run, loaded from layered YAML.
+
+A config file (``configs/ppo_residual.yaml``) has three layers, applied in this order::
+
+    defaults:            # env / ppo / train sections, shared by every run
+      env: {...}
+      ppo: {...}
+      train: {...}
+    gaits:               # per-gait overrides, keyed by gait name (configs/gaits.yaml)
+      trot: {env: {...}, ppo: {...}}
+    direct:              # overrides for PPO from scratch (env.action_mode == "direct")
+      ppo: {...}
+
+then the caller's ``overrides`` (the command line) on top of everything. A resolved
+``config.yaml`` from a run folder (plain ``env`` / ``ppo`` / ``train`` sections) is accepted too,
+so ``--config runs/<run>/config.yaml`` reproduces that run.
+
+Unknown keys at any level raise :class:`ConfigError` naming the key, where it was and the valid
+keys; values of the wrong type raise it naming the field and the expected type.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from cpg_env.env import HealthLimits, RewardWeights
+from cpg_env.gaits import gait_names
+
+SECTIONS: tuple[str, ...] = ("env", "ppo", "train")
+LAYERS: tuple[str, ...] = ("defaults", "gaits", "direct")
+
+
+class ConfigError(ValueError):
+    """A config file or override that does not fit the dataclasses below."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment: ``CPGQuad-v0`` keyword arguments plus the vectorisation around it."""
+
+    env_id: str = "CPGQuad-v0"
+    """Gymnasium id of the environment."""
+    gait: str = "trot"
+    """Gait name from configs/gaits.yaml (the gait of every episode unless ``multi_gait`` is set)."""
+    multi_gait: tuple[str, ...] = ()
+    """If not empty, each episode's gait is drawn uniformly from these names at reset."""
+    frequency_hz: float | None = None
+    """Stride frequency; None takes the gait's tuned frequency from configs/mapping.yaml."""
+    generator: Literal["cpg", "sine"] = "cpg"
+    """Open-loop backbone: the seed's CPG or the procedural sine gait."""
+    action_mode: Literal["residual", "direct"] = "residual"
+    """``residual``: 8 offset/scale residuals on the CPG; ``direct``: 4 hip targets (from scratch)."""
+    max_offset_rad: float = 0.15
+    """Hip offset shift at a residual action of +-1."""
+    max_scale_frac: float = 0.25
+    """Relative hip amplitude change at a residual action of +-1."""
+    control_dt: float = 0.02
+    """Seconds per agent step (a whole number of physics steps)."""
+    reward_weights: RewardWeights = field(default_factory=RewardWeights)
+    """Weights of the reward terms (the env's own dataclass)."""
+    target_speed: float | None = None
+    """Forward speed to track in m/s; None rewards speed itself."""
+    terminate_when_unhealthy: bool = True
+    """End the episode when the robot falls."""
+    health_limits: HealthLimits = field(default_factory=HealthLimits)
+    """When the robot counts as fallen (the env's own dataclass)."""
+    reset_noise_scale: float = 0.01
+    """Uniform noise on the joint angles and velocities at reset."""
+    spine_target_rad: float = 0.0
+    """Spine servo target."""
+    time_limit_s: float = 20.0
+    """Simulated seconds per episode before the env truncates it."""
+    n_envs: int = 4
+    """Environments stepped per policy call."""
+    vec_env: Literal["auto", "dummy", "subproc"] = "dummy"
+    """``dummy``: all envs in this process; ``subproc``: one process each; ``auto``: subproc if n_envs > 1.
+
+    One env step takes ~0.3 ms, less than a SubprocVecEnv round trip, so on few cores ``dummy``
+    is faster (2 cores: 1,400 vs 710 env steps/s with 2 envs)."""
+    norm_obs: bool = True
+    """Normalise observations with running statistics (VecNormalize)."""
+    norm_reward: bool = True
+    """Scale rewards by the running std of the discounted return (VecNormalize)."""
+    clip_obs: float = 10.0
+    """Clip normalised observations to +-clip_obs."""
+
+    def __post_init__(self) -> None:
+        known = gait_names()
+        for name in (self.gait, *self.multi_gait):
+            if name not in known:
+                raise ConfigError(f"env: unknown gait {name!r}; valid gaits are {list(known)}")
+        _check("env.n_envs", self.n_envs >= 1, "must be >= 1", self.n_envs)
+        _check("env.time_limit_s", self.time_limit_s > 0, "must be > 0", self.time_limit_s)
+        _check("env.clip_obs", self.clip_obs > 0, "must be > 0", self.clip_obs)
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for ``gym.make(env_id, **kwargs)``."""
+        vectorisation = {"env_id", "multi_gait", "n_envs", "vec_env", "norm_obs", "norm_reward", "clip_obs"}
+        return {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in vectorisation
+        }
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Stable-Baselines3 PPO hyperparameters and the policy network."""
+
+    learning_rate: float = 3e-4
+    """Adam step size."""
+    anneal_lr: bool = False
+    """Decay the learning rate linearly to 0 over the run."""
+    n_steps: int = 512
+    """Steps per environment per rollout."""
+    batch_size: int = 256
+    """Minibatch size of each gradient step."""
+    n_epochs: int = 10
+    """Passes over each rollout."""
+    gamma: float = 0.99
+    """Discount factor (also VecNormalize's reward discount)."""
+    gae_lambda: float = 0.95
+    """GAE bias/variance trade-off."""
+    clip_range: float = 0.2
+    """PPO probability-ratio clip."""
+    ent_coef: float = 0.0
+    """Entropy bonus weight."""
+    vf_coef: float = 0.5
+    """Value loss weight."""
+    max_grad_norm: float = 0.5
+    """Gradient norm clip."""
+    target_kl: float | None = None
+    """Stop an update's epochs early past this KL; None never stops."""
+    log_std_init: float = -1.6
+    """Initial log std of the Gaussian policy (small: the residual starts near the hand-tuned gait)."""
+    net_arch: tuple[int, ...] = (64, 64)
+    """Hidden layer sizes of the policy and the value networks (separate, same shape)."""
+    activation: Literal["tanh", "relu", "elu"] = "tanh"
+    """Hidden activation."""
+    ortho_init: bool = True
+    """SB3's orthogonal initialisation (gain 0.01 on the action head)."""
+    zero_init_action_mean: bool = True
+    """Zero the action head's weights and bias so the initial mean action is exactly 0."""
+    device: str = "cpu"
+    """Torch device; small MLPs run fastest on the CPU."""
+
+    def __post_init__(self) -> None:
+        _check("ppo.learning_rate", self.learning_rate > 0, "must be > 0", self.learning_rate)
+        _check("ppo.n_steps", self.n_steps >= 2, "must be >= 2", self.n_steps)
+        _check("ppo.batch_size", self.batch_size >= 2, "must be >= 2", self.batch_size)
+        _check("ppo.n_epochs", self.n_epochs >= 1, "must be >= 1", self.n_epochs)
+        _check("ppo.gamma", 0 < self.gamma <= 1, "must be in (0, 1]", self.gamma)
+        _check("ppo.gae_lambda", 0 <= self.gae_lambda <= 1, "must be in [0, 1]", self.gae_lambda)
+        _check("ppo.clip_range", self.clip_range > 0, "must be > 0", self.clip_range)
+        _check("ppo.net_arch", all(n >= 1 for n in self.net_arch), "sizes must be >= 1", self.net_arch)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Budget, seeding, checkpoints and logging of one run."""
+
+    exp_name: str = "ppo_residual"
+    """Experiment name, the second part of the run folder name."""
+    total_timesteps: int = 1_000_000
+    """Environment steps of the whole run (a resumed run trains up to this count)."""
+    seed: int = 0
+    """Seed of the policy and of env i (seed + i)."""
+    checkpoint_every_steps: int = 100_000
+    """Write a checkpoint (latest + step-numbered) every this many environment steps."""
+    log_every_steps: int = 20_000
+    """Print env steps per second and episode statistics every this many steps."""
+    run_root: str = "runs"
+    """Folder that holds the run folders."""
+    progress_bar: bool = True
+    """Show a tqdm progress bar."""
+    tensorboard: bool = True
+    """Write TensorBoard logs into the run folder."""
+    stats_window_episodes: int = 20
+    """Episodes averaged for the logged episode reward and speed."""
+    torch_threads: int = 1
+    """Torch CPU threads: 1 leaves the other cores to the environments."""
+
+    def __post_init__(self) -> None:
+        _check("train.total_timesteps", self.total_timesteps >= 1, "must be >= 1", self.total_timesteps)
+        _check(
+            "train.checkpoint_every_steps",
+            self.checkpoint_every_steps >= 1,
+            "must be >= 1",
+            self.checkpoint_every_steps,
+        )
+        _check("train.log_every_steps", self.log_every_steps >= 1, "must be >= 1", self.log_every_steps)
+        _check(
+            "train.stats_window_episodes",
+            self.stats_window_episodes >= 1,
+            "must be >= 1",
+            self.stats_window_episodes,
+        )
+        _check("train.torch_threads", self.torch_threads >= 1, "must be >= 1", self.torch_threads)
+        if not re.fullmatch(r"[A-Za-z0-9_.\-]+", self.exp_name):
+            raise ConfigError(
+                f"train.exp_name must be letters, digits, '_', '-' or '.', got {self.exp_name!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Config:
+    """A resolved run configuration."""
+
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """The environment."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """The algorithm."""
+    train: TrainConfig = field(default_factory=TrainConfig)
+    """The run."""
+
+    def __post_init__(self) -> None:
+        rollout = self.ppo.n_steps * self.env.n_envs
+        if self.ppo.batch_size > rollout:
+            raise ConfigError(
+                f"ppo.batch_size={self.ppo.batch_size} is larger than a rollout "
+                f"(ppo.n_steps * env.n_envs = {self.ppo.n_steps} * {self.env.n_envs} = {rollout})"
+            )
+
+    @property
+    def gait_label(self) -> str:
+        """The gait part of the run name: the gait, or ``multi-<gaits>`` for multi-gait runs."""
+        return "multi-" + "-".join(self.env.multi_gait) if self.env.multi_gait else self.env.gait
+
+    def run_name(self, timestamp: str) -> str:
+        """``<env>__<exp>_<gait>__<seed>__<timestamp>``, CleanRL style."""
+        return f"{self.env.env_id}__{self.train.exp_name}_{self.gait_label}__{self.train.seed}__{timestamp}"
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dicts, lists and scalars (tuples become lists), ready for YAML."""
+        return _plain(dataclasses.asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], where: str = "config") -> Config:
+        """Build and validate a config from nested dicts (missing fields take their defaults)."""
+        return _build(cls, data, where)
+
+
+# --- YAML -------------------------------------------------------------------------------------
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads ``3e-4`` as a float (YAML 1.1 wants ``3.0e-4``)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789")
+)
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """A YAML file's top-level mapping (an empty file is an empty mapping)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"config file {path} not found")
+    data = yaml.load(path.read_text(), Loader=_Loader)  # a SafeLoader subclass: no arbitrary objects
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
+    return data
+
+
+def to_yaml(config: Config, path: str | Path | None = None) -> str:
+    """The resolved config as YAML (written to ``path`` if given); ``load_config`` reads it back."""
+    text = "# Resolved CPGQuad residual-PPO config (agents/config.py); every field is spelled out.\n"
+    text += yaml.safe_dump(config.to_dict(), sort_keys=False, default_flow_style=False)
+    if path is not None:
+        Path(path).write_text(text)
+    return text
+
+
+def load_config(path: str | Path) -> Config:
+    """Read a resolved config (``env`` / ``ppo`` / ``train`` sections), e.g. a run's config.yaml."""
+    data = read_yaml(path)
+    _check_keys(data, Config, str(path))
+    return Config.from_dict(data, where=str(path))
+
+
+def resolve_config(
+    path: str | Path,
+    gait: str | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> Config:
+    """Resolve a layered config file for ``gait`` (None: the file's default gait).
+
+    Layers: ``defaults``, then ``gaits[gait]`` (skipped for multi-gait runs, whose gaits share one
+    policy), then ``direct`` if the resulting ``env.action_mode`` is ``"direct"``, then
+    ``overrides`` (nested ``{"train": {"seed": 1}, ...}``), which always win.
+    """
+    where = str(path)
+    data = read_yaml(path)
+    overrides = dict(overrides or {})
+    _check_keys(overrides, Config, "overrides")
+    if set(data) <= set(SECTIONS):
+        layered: dict[str, Any] = {"defaults": data}  # a resolved config.yaml
+    else:
+        unknown = sorted(set(data) - set(LAYERS))
+        if unknown:
+            raise ConfigError(
+                f"{where}: unknown top-level key {unknown[0]!r}; valid keys are {list(LAYERS)} "
+                f"(or only {list(SECTIONS)} for a resolved config)"
+            )
+        layered = data
+
+    defaults = _mapping(layered.get("defaults"), f"{where}: defaults")
+    _check_keys(defaults, Config, f"{where}: defaults")
+    per_gait = _mapping(layered.get("gaits"), f"{where}: gaits")
+    known = gait_names()
+    for name, layer in per_gait.items():
+        if name not in known:
+            raise ConfigError(f"{where}: gaits: unknown gait {name!r}; valid gaits are {list(known)}")
+        _check_keys(_mapping(layer, f"{where}: gaits.{name}"), Config, f"{where}: gaits.{name}")
+    direct = _mapping(layered.get("direct"), f"{where}: direct")
+    _check_keys(direct, Config, f"{where}: direct")
+
+    layers = [defaults]
+    if gait is not None:
+        layers.append({"env": {"gait": gait}})
+    peek = _merge(*layers, overrides)
+    env_peek = peek.get("env", {})
+    if not env_peek.get("multi_gait"):
+        chosen = env_peek.get("gait", EnvConfig.gait)
+        layers.append(per_gait.get(chosen) or {})
+    if _merge(*layers, overrides).get("env", {}).get("action_mode") == "direct":
+        layers.append(direct)
+    return Config.from_dict(_merge(*layers, overrides), where=where)
+
+
+def with_overrides(config: Config, overrides: Mapping[str, Any]) -> Config:
+    """A copy of ``config`` with nested ``overrides`` applied (validated like a file)."""
+    _check_keys(overrides, Config, "overrides")
+    return Config.from_dict(_merge(config.to_dict(), overrides))
+
+
+# --- validation -------------------------------------------------------------------------------
+
+
+def _check(name: str, ok: bool, what: str, value: object) -> None:
+    if not ok:
+        raise ConfigError(f"{name} {what}, got {value!r}")
+
+
+def _mapping(value: object, where: str) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{where} must be a mapping, got {type(value).__name__} {value!r}")
+    return dict(value)
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _check_keys(data: Mapping[str, Any], cls: type, where: str) -> None:
+    """Raise on any key, at any depth, that is not a field of ``cls`` (or of its nested dataclasses)."""
+    data = _mapping(data, where)
+    hints = _hints(cls)
+    valid = [f.name for f in dataclasses.fields(cls)]
+    for key, value in data.items():
+        if key not in valid:
+            raise ConfigError(f"{where}: unknown key {key!r}; valid keys are {valid}")
+        hint = hints[key]
+        if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
+            _check_keys(value, hint, f"{where}.{key}")
+
+
+def _build(cls: type, data: Mapping[str, Any], where: str) -> Any:
+    data = _mapping(data, where)
+    _check_keys(data, cls, where)
+    hints = _hints(cls)
+    kwargs = {key: _coerce(value, hints[key], f"{where}.{key}") for key, value in data.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as error:  # the env's own dataclasses validate too
+        raise ConfigError(f"{where}: {error}") from error
+
+
+def _type_name(hint: Any) -> str:
+    return getattr(hint, "__name__", None) or str(hint).replace("typing.", "")
+
+
+def _coerce(value: Any, hint: Any, where: str) -> Any:
+    """``value`` checked against the type hint ``hint`` (ints are accepted as floats)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: expected a mapping of {list(_hints(hint))}, got {value!r}")
+        return _build(hint, value, where)
+    if origin in (typing.Union, types.UnionType):
+        if value is None:
+            if type(None) in args:
+                return None
+            raise ConfigError(f"{where}: expected {_type_name(hint)}, got null")
+        others = [a for a in args if a is not type(None)]
+        errors = []
+        for option in others:
+            try:
+                return _coerce(value, option, where)
+            except ConfigError as error:
+                errors.append(str(error))
+        raise ConfigError(
+            errors[0] if len(errors) == 1 else f"{where}: expected {_type_name(hint)}, got {value!r}"
+        )
+    if origin is Literal:
+        if value not in args:
+            raise ConfigError(f"{where}: must be one of {list(args)}, got {value!r}")
+        return value
+    if origin in (tuple, list):
+        if isinstance(value, str) or not isinstance(value, Sequence):
+            raise ConfigError(f"{where}: expected a list, got {type(value).__name__} {value!r}")
+        item = args[0] if args else Any
+        items = [_coerce(v, item, f"{where}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if hint is Any:
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true or false, got {type(value).__name__} {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer, got {type(value).__name__} {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {type(value).__name__} {value!r}")
+        return value
+    raise TypeError(f"{where}: no config coercion for type {hint!r}")  # a bug in the dataclasses
+
+
+def _merge(*layers: Mapping[str, Any]) -> dict[str, Any]:
+    """Deep-merge mappings left to right; later non-mapping values replace earlier ones."""
+    out: dict[str, Any] = {}
+    for layer in layers:
+        for key, value in layer.items():
+            if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+                out[key] = _merge(out[key], value)
+            elif isinstance(value, Mapping):
+                out[key] = _merge(value)
+            else:
+                out[key] = value
+    return out
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "EnvConfig",
+    "PPOConfig",
+    "TrainConfig",
+    "load_config",
+    "read_yaml",
+    "resolve_config",
+    "to_yaml",
+    "with_overrides",
+]
