@@ -61,9 +61,7 @@ class EpisodeTrace:
         for name in ("x_m", "y_m", "power_w", "roll_rad", "pitch_rad"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
-                raise ValueError(
-                    f"EpisodeTrace.{name} has shape {value.shape}, expected ({n},) to match t_s"
-                )
+                raise ValueError(f"EpisodeTrace.{name} has shape {value.shape}, expected ({n},) to match t_s")
             object.__setattr__(self, name, value)
         object.__setattr__(self, "contacts", _validate_contacts(self.contacts, n))
         if not isinstance(self.fell, bool | np.bool_):
@@ -86,9 +84,7 @@ def _validate_times(t_s: np.ndarray | Sequence[float]) -> np.ndarray:
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0))
-        raise ValueError(
-            f"t_s must be strictly increasing, but t_s[{k}]={t[k]} and t_s[{k + 1}]={t[k + 1]}"
-        )
+        raise ValueError(f"t_s must be strictly increasing, but t_s[{k}]={t[k]} and t_s[{k + 1}]={t[k + 1]}")
     return t
 
 
@@ -97,9 +93,7 @@ def _validate_contacts(contacts: np.ndarray | Sequence, n: int | None = None) ->
     c = np.asarray(contacts)
     expected = f"({n}, {_N_LEGS})" if n is not None else f"(N, {_N_LEGS})"
     if c.ndim != 2 or c.shape[1] != _N_LEGS or (n is not None and c.shape[0] != n):
-        raise ValueError(
-            f"contacts has shape {c.shape}, expected {expected} with legs in order {LEGS}"
-        )
+        raise ValueError(f"contacts has shape {c.shape}, expected {expected} with legs in order {LEGS}")
     if c.dtype != bool:
         # Accept 0/1 integer or float logs, but not e.g. contact forces passed by mistake.
         if not np.all((c == 0) | (c == 1)):
@@ -116,17 +110,14 @@ def _validate_times_and_contacts(
     return t, _validate_contacts(contacts, t.shape[0])
 
 
-def _as_phase_array(
-    phases: Mapping[str, float] | np.ndarray | Sequence[float], name: str
-) -> np.ndarray:
+def _as_phase_array(phases: Mapping[str, float] | np.ndarray | Sequence[float], name: str) -> np.ndarray:
     """Return a (4,) float array in LEGS order from a leg -> phase mapping or a sequence."""
     if isinstance(phases, Mapping):
         missing = [leg for leg in LEGS if leg not in phases]
         unknown = [key for key in phases if key not in LEGS]
         if missing or unknown:
             raise ValueError(
-                f"{name} must give a phase for exactly the legs {LEGS}; "
-                f"missing {missing}, unknown {unknown}"
+                f"{name} must give a phase for exactly the legs {LEGS}; missing {missing}, unknown {unknown}"
             )
         return np.array([float(phases[leg]) for leg in LEGS])
     arr = np.asarray(phases, dtype=float)
@@ -166,9 +157,7 @@ def _circular_mean_cycles(phases: np.ndarray) -> float:
 # ---------------------------------------------------------------------------------------------
 
 
-def touchdown_times(
-    t_s: np.ndarray | Sequence[float], contacts: np.ndarray | Sequence
-) -> list[np.ndarray]:
+def touchdown_times(t_s: np.ndarray | Sequence[float], contacts: np.ndarray | Sequence) -> list[np.ndarray]:
     """Per leg (LEGS order), the times of the samples where contact goes False -> True."""
     t, c = _validate_times_and_contacts(t_s, contacts)
     # A touchdown is stamped at the first sample in contact; every leg shares this one-sample
@@ -197,9 +186,7 @@ def _leg_periods_s(touchdowns: list[np.ndarray]) -> np.ndarray:
     return periods
 
 
-def stride_frequency_hz(
-    t_s: np.ndarray | Sequence[float], contacts: np.ndarray | Sequence
-) -> float:
+def stride_frequency_hz(t_s: np.ndarray | Sequence[float], contacts: np.ndarray | Sequence) -> float:
     """Stride frequency: median over stepping legs of 1 / mean touchdown interval; nan if none."""
     return _measured_stride_frequency_hz(t_s, contacts)
 
@@ -311,9 +298,7 @@ def cost_of_transport(
     return energy / (mass * g * distance)
 
 
-def froude_number(
-    speed_m_s: float, leg_length_m: float, gravity: float = STANDARD_GRAVITY_M_S2
-) -> float:
+def froude_number(speed_m_s: float, leg_length_m: float, gravity: float = STANDARD_GRAVITY_M_S2) -> float:
     """Froude number v^2 / (g L), so gaits of differently sized animals can be compared."""
     speed = float(speed_m_s)
     if not math.isfinite(speed):

@@ -4,13 +4,15 @@
     PYTHONPATH=. python scripts/benchmark_gaits.py --full          # 5 seeds, 20 s episodes
     PYTHONPATH=. python scripts/benchmark_gaits.py --transitions --video --rerun results/benchmark.rrd
     PYTHONPATH=. python scripts/benchmark_gaits.py --ppo runs/<run> runs/<other run>
+    PYTHONPATH=. python scripts/benchmark_gaits.py --pretrained            # + shipped policies
 
 Writes into ``--out`` (default ``results/``): ``benchmark.csv`` (one row per episode),
 ``benchmark.md`` (mean ± std per gait and agent), ``gait_<gait>.png`` (footfall diagrams),
 ``speed.png``, ``cost_of_transport.png``; with ``--transitions`` also ``transitions.csv``,
 ``transitions.png`` and a section of ``benchmark.md``; with ``--video`` ``video_<gait>.mp4`` (the
 hand-tuned CPG, first seed); with ``--rerun FILE.rrd`` a Rerun recording of every first-seed
-episode.
+episode. ``--pretrained [GAIT ...]`` adds the residual policies shipped in agents/pretrained/ (all, or
+the gaits named) as the agent ``pretrained``, each on its own gait only.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from agents.baselines import CPGBaseline, SineBaseline
 from cpg_env.evaluation import (
     DEFAULT_CONTACT_DEBOUNCE_S,
     Agent,
+    BenchmarkResult,
     NamedAgent,
     TransitionPlan,
     markdown_table,
@@ -66,6 +69,15 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--ppo", nargs="+", type=Path, default=[], metavar="RUN_DIR", help="trained residual-PPO runs"
     )
+    p.add_argument(
+        "--pretrained",
+        nargs="*",
+        metavar="GAIT",
+        help="add the shipped residual policies (all, or these gaits), each on its own gait",
+    )
+    p.add_argument(
+        "--pretrained-dir", type=Path, help="folder of shipped policies (default: agents/pretrained)"
+    )
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     p.add_argument("--video", action="store_true", help="an mp4 per gait (hand-tuned CPG, first seed)")
     p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="log first-seed episodes to a Rerun file")
@@ -98,11 +110,49 @@ def load_ppo(run_dir: Path) -> NamedAgent:
     return NamedAgent(policy, name=f"ppo:{run_dir.resolve().name}", env_kwargs=env_kwargs)
 
 
+def load_pretrained_agents(args: argparse.Namespace) -> dict[str, Agent]:
+    """Gait -> shipped policy for ``--pretrained`` (none named: every shipped gait among --gaits)."""
+    if args.pretrained is None:
+        return {}
+    from agents.pretrained import PRETRAINED_DIR, PretrainedNotFoundError, list_pretrained, pretrained_agents
+
+    root = args.pretrained_dir or PRETRAINED_DIR
+    named = list(args.pretrained)
+    outside = [g for g in named if g not in args.gaits]
+    if outside:
+        raise SystemExit(f"--pretrained {' '.join(outside)}: not among --gaits {' '.join(args.gaits)}")
+    gaits = named or [g for g in list_pretrained(root) if g in args.gaits]
+    if not gaits:
+        raise SystemExit(f"--pretrained: no shipped policy in {root} for --gaits {' '.join(args.gaits)}")
+    try:
+        return dict(pretrained_agents(gaits, root))
+    except PretrainedNotFoundError as err:
+        raise SystemExit(f"--pretrained: {err}") from err
+
+
+def merge_results(first: BenchmarkResult, more: Sequence[BenchmarkResult]) -> BenchmarkResult:
+    """One benchmark from several, rows grouped by gait in ``first``'s gait order."""
+    rows = [row for result in (first, *more) for row in result.rows]
+    order = {gait: i for i, gait in enumerate(first.gaits)}
+    episodes = dict(first.episodes)
+    agents = list(first.agents)
+    for result in more:
+        episodes |= result.episodes
+        agents += [name for name in result.agents if name not in agents]
+    return BenchmarkResult(
+        rows=sorted(rows, key=lambda row: order[row["gait"]]),  # stable: agent order kept per gait
+        episodes=episodes,
+        agents=tuple(agents),
+        gaits=first.gaits,
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and write its outputs; returns the exit code."""
     args = parse_args(argv)
     started = time.perf_counter()
     agents: list[Agent] = [SineBaseline(), CPGBaseline(), *(load_ppo(run) for run in args.ppo)]
+    pretrained = load_pretrained_agents(args)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
 
@@ -112,7 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         recorder = RerunRecorder(args.rerun)
 
-    n_episodes = len(args.gaits) * len(agents) * args.seeds
+    n_episodes = (len(args.gaits) * len(agents) + len(pretrained)) * args.seeds
     with tqdm(total=n_episodes, desc="benchmark", unit="ep") as bar:
 
         def tick(row: dict) -> None:
@@ -129,6 +179,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             recorder=recorder,
             on_episode=tick,
         )
+        # A shipped policy only knows its own gait, so each runs alone on it.
+        extra = [
+            run_benchmark(
+                [agent],
+                [gait],
+                range(args.seeds),
+                args.episode_s,
+                warmup_s=args.warmup_s,
+                contact_debounce_s=args.contact_debounce_s,
+                recorder=recorder,
+                on_episode=tick,
+            )
+            for gait, agent in pretrained.items()
+        ]
+    if extra:
+        result = merge_results(result, extra)
     write_csv(result.rows, out / "benchmark.csv")
 
     mode = "full" if args.full else "quick"
@@ -168,7 +234,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     if not args.no_plots:
         for gait in result.gaits:
-            episodes = {name: result.episodes[(name, gait)] for name in result.agents}
+            episodes = {
+                name: result.episodes[(name, gait)]
+                for name in result.agents
+                if (name, gait) in result.episodes
+            }
             save_figure(
                 gait_diagram(
                     episodes, gait, start_s=args.warmup_s, contact_debounce_s=args.contact_debounce_s

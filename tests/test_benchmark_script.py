@@ -72,3 +72,50 @@ def test_ppo_flag_fails_clearly_for_a_missing_run(tmp_path, benchmark_main):
                 str(tmp_path / "no_such_run"),
             ]
         )
+
+
+@pytest.fixture(scope="module")
+def shipped_trot(tmp_path_factory) -> Path:
+    """A folder of shipped policies holding one tiny trot policy (128 env steps)."""
+    from agents.config import resolve_config
+    from agents.pretrained import install_pretrained
+    from agents.residual_ppo import train
+
+    overrides = {
+        "env": {"n_envs": 1, "time_limit_s": 1.0},
+        "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+        "train": {
+            "total_timesteps": 128,
+            "checkpoint_every_steps": 128,
+            "log_every_steps": 128,
+            "progress_bar": False,
+            "tensorboard": False,
+            "run_root": str(tmp_path_factory.mktemp("runs")),
+        },
+    }
+    config = resolve_config(SCRIPT.parent.parent / "configs" / "ppo_residual.yaml", "trot", overrides)
+    dest = tmp_path_factory.mktemp("pretrained")
+    install_pretrained(train(config, command="pytest"), dest=dest)
+    return dest
+
+
+def test_pretrained_flag_runs_each_shipped_policy_on_its_own_gait(tmp_path, benchmark_main, shipped_trot):
+    out = tmp_path / "results"
+    argv = ["--gaits", "trot", "bound", "--seeds", "1", "--episode-s", "1.0", "--out", str(out)]
+    assert benchmark_main([*argv, "--pretrained", "--pretrained-dir", str(shipped_trot)]) == 0
+    with (out / "benchmark.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["gait"], r["agent"]) for r in rows] == [
+        ("trot", "sine"),
+        ("trot", "cpg"),
+        ("trot", "pretrained"),
+        ("bound", "sine"),
+        ("bound", "cpg"),
+    ]
+    assert "| trot | pretrained |" in (out / "benchmark.md").read_text()
+
+
+def test_pretrained_flag_names_the_shipped_gaits_when_one_is_missing(tmp_path, benchmark_main, shipped_trot):
+    argv = ["--gaits", "trot", "bound", "--seeds", "1", "--episode-s", "0.2", "--out", str(tmp_path)]
+    with pytest.raises(SystemExit, match=r"'bound'.*available gaits: trot"):
+        benchmark_main([*argv, "--pretrained", "bound", "--pretrained-dir", str(shipped_trot)])

@@ -143,9 +143,7 @@ def test_touchdown_phases_recover_gait_table(gait):
     assert circular_mean_abs_error(measured, target) < 0.01
 
 
-def contacts_from_touchdowns(
-    t_s: np.ndarray, touchdowns_s: list[np.ndarray], stance_s: float
-) -> np.ndarray:
+def contacts_from_touchdowns(t_s: np.ndarray, touchdowns_s: list[np.ndarray], stance_s: float) -> np.ndarray:
     """Each leg is down for stance_s after each of its touchdowns."""
     contacts = np.zeros((t_s.size, len(touchdowns_s)), dtype=bool)
     for leg, times in enumerate(touchdowns_s):
@@ -225,9 +223,7 @@ def test_phase_error_sign_is_measured_minus_target_wrapped():
 def test_phase_error_across_wrap_is_short_way_round():
     errors = phase_errors([0.0, 0.9, 0.1, 0.5], [0.0, 0.1, 0.9, 0.5])
     np.testing.assert_allclose(errors, [0.0, -0.2, 0.2, 0.0], atol=1e-12)
-    assert circular_mean_abs_error([0.0, 0.9, 0.1, 0.5], [0.0, 0.1, 0.9, 0.5]) == pytest.approx(
-        0.4 / 3
-    )
+    assert circular_mean_abs_error([0.0, 0.9, 0.1, 0.5], [0.0, 0.1, 0.9, 0.5]) == pytest.approx(0.4 / 3)
 
 
 def test_phase_error_range_is_half_open():
@@ -354,9 +350,7 @@ def test_warmup_hides_startup_transient_from_gait_stats_only():
 def test_warmup_longer_than_episode_gives_nan_gait_stats():
     t = np.arange(0.0, 1.0, DT_S)
     trace = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6), fell=True)
-    m = episode_metrics(
-        trace, target_phases=GAITS["trot"], mass_kg=10.0, leg_length_m=0.3, warmup_s=2.0
-    )
+    m = episode_metrics(trace, target_phases=GAITS["trot"], mass_kg=10.0, leg_length_m=0.3, warmup_s=2.0)
     assert math.isnan(m["duty_LF"])
     assert math.isnan(m["stride_frequency_hz"])
     assert math.isnan(m["phase_error_cycles"])
@@ -404,9 +398,7 @@ def test_target_table_missing_a_leg_is_rejected():
     t = np.arange(0.0, 2.0, DT_S)
     trace = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6))
     with pytest.raises(ValueError, match=r"target_phases .*missing \['RF'\]"):
-        episode_metrics(
-            trace, target_phases={"LF": 0, "LH": 0.5, "RH": 0}, mass_kg=10.0, leg_length_m=0.3
-        )
+        episode_metrics(trace, target_phases={"LF": 0, "LH": 0.5, "RH": 0}, mass_kg=10.0, leg_length_m=0.3)
     with pytest.raises(ValueError, match=r"unknown \['XX'\]"):
         phase_errors(GAITS["trot"], {"LF": 0, "LH": 0.5, "RH": 0, "RF": 0.5, "XX": 0.1})
     with pytest.raises(ValueError, match=r"target has shape \(3,\), expected \(4,\)"):
@@ -417,9 +409,7 @@ def test_negative_warmup_and_mass_in_episode_metrics_are_rejected():
     t = np.arange(0.0, 2.0, DT_S)
     trace = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6))
     with pytest.raises(ValueError, match="warmup_s must be a finite number >= 0, got -1"):
-        episode_metrics(
-            trace, target_phases=GAITS["trot"], mass_kg=10.0, leg_length_m=0.3, warmup_s=-1
-        )
+        episode_metrics(trace, target_phases=GAITS["trot"], mass_kg=10.0, leg_length_m=0.3, warmup_s=-1)
     with pytest.raises(ValueError, match="mass_kg must be a finite number > 0, got -2"):
         episode_metrics(trace, target_phases=GAITS["trot"], mass_kg=-2, leg_length_m=0.3)
 
@@ -433,9 +423,7 @@ def test_bad_stride_frequency_is_rejected():
 def test_episode_trace_rejects_mismatched_field_shapes():
     t = np.arange(0.0, 1.0, DT_S)
     good = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6)).__dict__
-    with pytest.raises(
-        ValueError, match=r"EpisodeTrace\.x_m has shape \(999,\), expected \(1000,\)"
-    ):
+    with pytest.raises(ValueError, match=r"EpisodeTrace\.x_m has shape \(999,\), expected \(1000,\)"):
         EpisodeTrace(**{**good, "x_m": np.zeros(999)})
     with pytest.raises(ValueError, match=r"contacts has shape \(1000, 2\), expected \(1000, 4\)"):
         EpisodeTrace(**{**good, "contacts": np.zeros((1000, 2), dtype=bool)})

@@ -1,0 +1,663 @@
+"""Residual PPO against the baselines on one gait: evaluation, the issue's targets, learning curves.
+
+:func:`compare` evaluates, on the same gait and the same evaluation seeds,
+
+- ``residual_ppo``: the trained residual policy (in the env settings it was trained with);
+- ``cpg``: the hand-tuned CPG, i.e. the zero residual (in the residual run's env settings);
+- ``sine``: the procedural sine gait (likewise);
+- ``direct_ppo``: PPO from scratch on the hip targets, if a direct run is given (in its own settings),
+
+and checks the targets: the residual's speed gain over the hand-tuned CPG, its change in cost of
+transport, no more falls than the CPG, and how large the residuals it sends are against their
+limits. Learning curves come from each run's ``progress.csv`` (agents/callbacks.py).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from matplotlib.figure import Figure
+
+from agents.baselines import CPGBaseline, SineBaseline
+from agents.callbacks import CHECKPOINT_DIR, PROGRESS_FILE
+from agents.config import EnvConfig
+from agents.pretrained import load_policy_folder
+from agents.residual_ppo import ResidualPolicyAgent
+from cpg_env.evaluation import (
+    AGENT_FIXED_KEYS,
+    BENCHMARK_COLUMNS,
+    DEFAULT_WARMUP_S,
+    Column,
+    NamedAgent,
+    evaluate,
+    markdown_table,
+    write_csv,
+)
+from cpg_env.metrics import LEGS
+from cpg_env.plots import save_figure
+
+RESIDUAL = "residual_ppo"
+CPG = CPGBaseline.name
+SINE = SineBaseline.name
+DIRECT = "direct_ppo"
+AGENT_DESCRIPTIONS: Mapping[str, str] = {
+    RESIDUAL: "residual PPO on the hand-tuned CPG",
+    CPG: "hand-tuned CPG (zero residual)",
+    SINE: "procedural sine gait",
+    DIRECT: "PPO from scratch (hip targets)",
+}
+DEFAULT_SEEDS = range(100, 110)
+"""Evaluation seeds: apart from the training seeds (0 + env index), the same for every agent."""
+AT_LIMIT = 1.0 - 1e-6
+"""|action| from which a residual counts as at its limit (SB3 clips actions to the ±1 box)."""
+SPEED_COLUMN = "forward_speed_mean_m_s"
+"""progress.csv's column of the mean forward speed of recent training episodes."""
+
+Curve = dict[str, np.ndarray]
+"""One run's progress.csv: column name -> float array (one entry per rollout)."""
+
+
+# --- learning curves ------------------------------------------------------------------------
+
+
+def read_progress(path: str | Path) -> Curve:
+    """A progress.csv as float columns (empty cells are nan)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no learning curve at {path}")
+    with path.open(newline="") as file:
+        rows = list(csv.DictReader(file))
+    columns = list(rows[0]) if rows else []
+    return {
+        name: np.array([float(row[name]) if row.get(name) not in (None, "") else math.nan for row in rows])
+        for name in columns
+    }
+
+
+def run_folder(path: str | Path) -> Path:
+    """The run folder of a run folder, its checkpoints/ folder or a checkpoint .zip in it."""
+    path = Path(path)
+    if path.is_file():
+        path = path.parent
+    return path.parent if path.name == CHECKPOINT_DIR else path
+
+
+def learning_curves(run_dirs: Mapping[str, str | Path] | Iterable[str | Path]) -> dict[str, Curve]:
+    """Each run's progress.csv, keyed by the mapping's names (or by run folder name)."""
+    named = (
+        dict(run_dirs)
+        if isinstance(run_dirs, Mapping)
+        else {run_folder(p).resolve().name: p for p in run_dirs}
+    )
+    return {name: read_progress(run_folder(path) / PROGRESS_FILE) for name, path in named.items()}
+
+
+def steps_to_reach(curve: Mapping[str, np.ndarray], speed_m_s: float) -> int | None:
+    """Env steps at the first rollout whose training speed is >= ``speed_m_s`` (None: never)."""
+    speeds = np.asarray(curve[SPEED_COLUMN], dtype=float)
+    reached = np.flatnonzero(speeds >= speed_m_s)  # nan compares False: rollouts with no episode yet
+    return int(curve["timesteps"][reached[0]]) if reached.size else None
+
+
+# --- residual sizes -------------------------------------------------------------------------
+
+
+class ActionRecorder:
+    """An evaluation Recorder that keeps every action the agent sent."""
+
+    def __init__(self) -> None:
+        self.actions: list[np.ndarray] = []
+
+    def begin_episode(
+        self, env: gym.Env, observation: np.ndarray, info: Mapping[str, Any], label: str
+    ) -> None:
+        """Nothing to do at reset: an episode's first action comes with its first step."""
+
+    def record_step(
+        self,
+        env: gym.Env,
+        observation: np.ndarray,
+        action: np.ndarray,
+        reward: float,
+        info: Mapping[str, Any],
+    ) -> None:
+        """Keep a copy of the action."""
+        self.actions.append(np.array(action, dtype=float, copy=True))
+
+    def end_episode(self, env: gym.Env) -> None:
+        """Nothing to flush."""
+
+    def array(self, action_dim: int) -> np.ndarray:
+        """(steps, action_dim) of every recorded action."""
+        return np.stack(self.actions) if self.actions else np.zeros((0, action_dim))
+
+
+@dataclass(frozen=True)
+class ResidualSize:
+    """How large one residual dimension was over the evaluation episodes, in the env's units."""
+
+    name: str
+    """``offset_<leg>`` or ``scale_<leg>``."""
+    kind: Literal["offset", "scale"]
+    """Offset shift (rad) or relative amplitude change (fraction)."""
+    limit: float
+    """The size at |a| = 1: max_offset_rad or max_scale_frac."""
+    mean_abs: float
+    """Mean |a| * limit over all evaluation steps."""
+    max_abs: float
+    """Max |a| * limit."""
+    at_limit_frac: float
+    """Fraction of steps with |a| clipped at 1."""
+
+    @property
+    def unit(self) -> str:
+        """The unit: "rad" for offsets, "frac" for scales."""
+        return "rad" if self.kind == "offset" else "frac"
+
+    @property
+    def within_limits(self) -> bool:
+        """Never at the limit: the policy did not need more room than the env gives it."""
+        return self.at_limit_frac == 0.0
+
+
+def residual_sizes(actions: np.ndarray, max_offset_rad: float, max_scale_frac: float) -> list[ResidualSize]:
+    """Per dimension of (steps, 8) residual actions (offsets LF..RF, then scales), their sizes."""
+    a = np.abs(np.clip(np.asarray(actions, dtype=float), -1.0, 1.0))
+    if a.ndim != 2 or a.shape[1] != 2 * len(LEGS) or a.shape[0] == 0:
+        raise ValueError(f"need (steps >= 1, {2 * len(LEGS)}) residual actions, got shape {a.shape}")
+    sizes = []
+    for i in range(a.shape[1]):
+        kind: Literal["offset", "scale"] = "offset" if i < len(LEGS) else "scale"
+        limit = max_offset_rad if kind == "offset" else max_scale_frac
+        column = a[:, i]
+        sizes.append(
+            ResidualSize(
+                name=f"{kind}_{LEGS[i % len(LEGS)]}",
+                kind=kind,
+                limit=float(limit),
+                mean_abs=float(column.mean() * limit),
+                max_abs=float(column.max() * limit),
+                at_limit_frac=float(np.mean(column >= AT_LIMIT)),
+            )
+        )
+    return sizes
+
+
+# --- the comparison -------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Targets:
+    """What the residual policy should achieve against the hand-tuned CPG."""
+
+    min_speed_gain_pct: float = 20.0
+    """Mean forward speed at least this much above the CPG's."""
+    max_cot_change_pct: float | None = None
+    """Cost of transport at most this much above the CPG's; None reports the change unjudged."""
+
+
+@dataclass(frozen=True)
+class Check:
+    """One line of the report: what was measured, against what, and whether it was met."""
+
+    text: str
+    met: bool | None
+    """None: reported without a target."""
+
+    @property
+    def line(self) -> str:
+        """The text, then ": met" / ": not met" when there is a target."""
+        return self.text if self.met is None else f"{self.text}: {'met' if self.met else 'not met'}"
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """Every agent's evaluation episodes and summary, and the target checks."""
+
+    rows: list[dict[str, Any]]
+    """One row per (agent, seed), as cpg_env.evaluation.evaluate writes them."""
+    summary: dict[str, dict[str, tuple[float, float]]]
+    """Agent -> metric -> (mean, std) over seeds."""
+    agents: tuple[str, ...]
+    """Agent names in evaluation order."""
+    gait: str
+    seeds: tuple[int, ...]
+    episode_s: float
+    warmup_s: float
+    residual_run: Path
+    direct_run: Path | None
+    trained_on: dict[str, str]
+    """Trained agent -> the gait (or multi-gait label) it was trained on."""
+    residual_sizes: tuple[ResidualSize, ...]
+    curves: dict[str, Curve]
+    """Trained agent -> its learning curve (only runs that have a progress.csv)."""
+    steps_to_cpg_speed: dict[str, int | None]
+    """Trained agent -> env steps until its training speed reached the CPG's evaluation speed."""
+    speed_gain_pct: float
+    """Residual over CPG mean speed, in % of the CPG's."""
+    cot_change_pct: float
+    """Residual vs CPG mean cost of transport, in % of the CPG's (negative: cheaper)."""
+    falls: dict[str, int]
+    """Agent -> episodes that ended in a fall."""
+    checks: tuple[Check, ...]
+
+    def mean(self, agent: str, key: str) -> float:
+        """An agent's mean of one metric over seeds."""
+        return self.summary[agent][key][0]
+
+    @property
+    def all_targets_met(self) -> bool:
+        """Every check that has a target is met."""
+        return all(c.met for c in self.checks if c.met is not None)
+
+
+def percent_change(value: float, reference: float) -> float:
+    """100 * (value - reference) / |reference|; nan where the reference is 0 or not finite."""
+    if not (math.isfinite(reference) and reference != 0.0) or math.isnan(value):
+        return math.nan
+    return 100.0 * (value - reference) / abs(reference)
+
+
+def _evaluation_gait(env_cfg: EnvConfig, gait: str | None, run: Path) -> str:
+    if gait is not None:
+        return gait
+    if env_cfg.multi_gait:
+        raise ValueError(
+            f"{run.name} was trained on several gaits {list(env_cfg.multi_gait)}; pass the gait to evaluate"
+        )
+    return env_cfg.gait
+
+
+def _trained_label(agent: ResidualPolicyAgent) -> str:
+    env_cfg = agent.config.env if agent.config is not None else None
+    if env_cfg is None:
+        return "?"
+    return "multi-" + "-".join(env_cfg.multi_gait) if env_cfg.multi_gait else env_cfg.gait
+
+
+def _load_trained(path: Path, action_mode: str, device: str) -> ResidualPolicyAgent:
+    agent = load_policy_folder(path, device=device)
+    if agent.config is None:
+        raise ValueError(f"{path} has no config.yaml beside its checkpoint; cannot tell its env settings")
+    if agent.config.env.action_mode != action_mode:
+        raise ValueError(
+            f"{path} was trained with action_mode={agent.config.env.action_mode!r}, expected {action_mode!r} "
+            "(the residual run comes first, PPO from scratch goes in direct_run / --direct)"
+        )
+    return agent
+
+
+def _fmt_pct(value: float) -> str:
+    return "n/a" if not math.isfinite(value) else f"{value:+.1f} %"
+
+
+def _steps_text(name: str, steps: int | None, curve: Curve) -> str:
+    trained = int(curve["timesteps"][-1]) if curve["timesteps"].size else 0
+    return f"{name} {steps:,}" if steps is not None else f"{name} not reached in {trained:,}"
+
+
+def _checks(
+    result_means: Mapping[str, Mapping[str, tuple[float, float]]],
+    falls: Mapping[str, int],
+    n_episodes: int,
+    sizes: Sequence[ResidualSize],
+    curves: Mapping[str, Curve],
+    steps: Mapping[str, int | None],
+    targets: Targets,
+) -> tuple[Check, ...]:
+    """The report's lines, stated plainly."""
+    speed = {a: s["mean_speed_m_s"][0] for a, s in result_means.items()}
+    cot = {a: s["cost_of_transport"][0] for a, s in result_means.items()}
+    gain = percent_change(speed[RESIDUAL], speed[CPG])
+    cot_change = percent_change(cot[RESIDUAL], cot[CPG])
+    checks = [
+        Check(
+            f"residual speed {_fmt_pct(gain)} over hand-tuned CPG, {speed[RESIDUAL]:.3f} vs {speed[CPG]:.3f} m/s "
+            f"(target ≥ {targets.min_speed_gain_pct:g} %)",
+            bool(math.isfinite(gain) and gain >= targets.min_speed_gain_pct),
+        ),
+        Check(
+            f"residual cost of transport {_fmt_pct(cot_change)} vs hand-tuned CPG, {cot[RESIDUAL]:.2f} vs "
+            f"{cot[CPG]:.2f} "
+            + (
+                "(lower is better; no target)"
+                if targets.max_cot_change_pct is None
+                else f"(target ≤ {targets.max_cot_change_pct:+g} %)"
+            ),
+            None
+            if targets.max_cot_change_pct is None
+            else bool(math.isfinite(cot_change) and cot_change <= targets.max_cot_change_pct),
+        ),
+        Check(
+            f"residual falls {falls[RESIDUAL]}/{n_episodes} vs hand-tuned CPG {falls[CPG]}/{n_episodes} "
+            "(target: no more than the CPG)",
+            falls[RESIDUAL] <= falls[CPG],
+        ),
+    ]
+    at_limit = [s for s in sizes if not s.within_limits]
+    largest = {
+        kind: max((s for s in sizes if s.kind == kind), key=lambda s: s.max_abs)
+        for kind in ("offset", "scale")
+    }
+    extent = "; ".join(
+        f"largest {kind} {s.name} {s.max_abs:.3f} of {s.limit:g} {s.unit}" for kind, s in largest.items()
+    )
+    if at_limit:
+        where = ", ".join(f"{s.name} ({100 * s.at_limit_frac:.0f} % of steps)" for s in at_limit)
+        checks.append(Check(f"residuals at their limit on {where} ({extent}; target: within limits)", False))
+    else:
+        checks.append(Check(f"residuals within their limits on all {len(sizes)} dimensions ({extent})", True))
+    if DIRECT in speed:
+        checks.append(
+            Check(
+                f"PPO from scratch speed {_fmt_pct(percent_change(speed[DIRECT], speed[CPG]))} vs hand-tuned "
+                f"CPG, {speed[DIRECT]:.3f} m/s; falls {falls[DIRECT]}/{n_episodes}",
+                None,
+            )
+        )
+    if curves:
+        reached = "; ".join(_steps_text(name, steps[name], curve) for name, curve in curves.items())
+        checks.append(
+            Check(
+                f"env steps until the training speed reached the hand-tuned CPG's {speed[CPG]:.3f} m/s: {reached}",
+                None,
+            )
+        )
+    return tuple(checks)
+
+
+def compare(
+    residual_run: str | Path,
+    *,
+    direct_run: str | Path | None = None,
+    gait: str | None = None,
+    seeds: Iterable[int] = DEFAULT_SEEDS,
+    episode_s: float = 20.0,
+    warmup_s: float | None = None,
+    targets: Targets | None = None,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
+    device: str = "cpu",
+) -> ComparisonResult:
+    """Evaluate the residual policy, the hand-tuned CPG, the sine gait and PPO from scratch, and check targets.
+
+    ``residual_run`` / ``direct_run``: run folders, checkpoint .zips or shipped policy folders.
+    ``gait`` defaults to the residual run's gait; ``warmup_s`` to min(2 s, episode_s / 4).
+    """
+    targets = targets or Targets()
+    residual_run = Path(residual_run)
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ValueError("compare needs at least one evaluation seed")
+    if episode_s <= 0:
+        raise ValueError(f"episode_s must be > 0, got {episode_s}")
+    warmup = min(DEFAULT_WARMUP_S, episode_s / 4) if warmup_s is None else float(warmup_s)
+
+    residual = _load_trained(residual_run, "residual", device)
+    residual_env = residual.config.env
+    gait = _evaluation_gait(residual_env, gait, residual_run)
+    episode = {"gait": gait, "time_limit_s": float(episode_s)}
+    # The baselines run in the residual run's env (reward weights, health limits, noise), so
+    # that "cpg" is exactly the residual policy at a = 0.
+    shared = {k: v for k, v in residual_env.env_kwargs().items() if k not in AGENT_FIXED_KEYS}
+
+    recorder = ActionRecorder()
+    runs: list[tuple[Any, dict[str, Any], ActionRecorder | None]] = [
+        (NamedAgent(residual, RESIDUAL, residual_env.env_kwargs()), episode, recorder),
+        (CPGBaseline(), shared | episode, None),
+        (SineBaseline(), shared | episode, None),
+    ]
+    trained = {RESIDUAL: residual_run}
+    trained_on = {RESIDUAL: _trained_label(residual)}
+    if direct_run is not None:
+        direct_run = Path(direct_run)
+        direct = _load_trained(direct_run, "direct", device)
+        runs.append((NamedAgent(direct, DIRECT, direct.config.env.env_kwargs()), episode, None))
+        trained[DIRECT] = direct_run
+        trained_on[DIRECT] = _trained_label(direct)
+
+    rows: list[dict[str, Any]] = []
+    summary: dict[str, dict[str, tuple[float, float]]] = {}
+    for agent, env_kwargs, hook in runs:
+        result = evaluate(
+            agent, env_kwargs, len(seeds), seeds, warmup_s=warmup, recorder=hook, on_episode=on_episode
+        )
+        rows.extend(result.rows)
+        summary[result.rows[0]["agent"]] = result.summary
+
+    falls = {name: int(sum(float(r["fell"]) for r in rows if r["agent"] == name)) for name in summary}
+    sizes = residual_sizes(
+        recorder.array(2 * len(LEGS)), residual_env.max_offset_rad, residual_env.max_scale_frac
+    )
+    curves = learning_curves(
+        {name: path for name, path in trained.items() if (run_folder(path) / PROGRESS_FILE).is_file()}
+    )
+    cpg_speed = summary[CPG]["mean_speed_m_s"][0]
+    steps = {name: steps_to_reach(curve, cpg_speed) for name, curve in curves.items()}
+    return ComparisonResult(
+        rows=rows,
+        summary=summary,
+        agents=tuple(summary),
+        gait=gait,
+        seeds=seeds,
+        episode_s=float(episode_s),
+        warmup_s=warmup,
+        residual_run=residual_run,
+        direct_run=direct_run,
+        trained_on=trained_on,
+        residual_sizes=tuple(sizes),
+        curves=curves,
+        steps_to_cpg_speed=steps,
+        speed_gain_pct=percent_change(summary[RESIDUAL]["mean_speed_m_s"][0], cpg_speed),
+        cot_change_pct=percent_change(
+            summary[RESIDUAL]["cost_of_transport"][0], summary[CPG]["cost_of_transport"][0]
+        ),
+        falls=falls,
+        checks=_checks(summary, falls, len(seeds), sizes, curves, steps, targets),
+    )
+
+
+# --- report ---------------------------------------------------------------------------------
+
+
+def _benchmark_column(header: str, shown_as: str | None = None) -> Column:
+    column = next(c for c in BENCHMARK_COLUMNS if c.header == header)
+    return Column(shown_as or header, column.format)
+
+
+COMPARISON_COLUMNS: tuple[Column, ...] = (
+    Column("description", lambda rows: AGENT_DESCRIPTIONS.get(str(rows[0]["agent"]), "")),
+    _benchmark_column("speed (m/s)"),
+    _benchmark_column("CoT"),
+    _benchmark_column("fell", "falls"),
+    _benchmark_column("distance (m)"),
+    _benchmark_column("length (s)"),
+    _benchmark_column("phase err (cyc)"),
+)
+"""The comparison table: one line per agent, mean ± std over the evaluation seeds."""
+
+
+def _seed_text(seeds: Sequence[int]) -> str:
+    contiguous = len(seeds) > 2 and list(seeds) == list(range(seeds[0], seeds[0] + len(seeds)))
+    return f"{seeds[0]}–{seeds[-1]}" if contiguous else ", ".join(map(str, seeds))
+
+
+def residual_size_table(sizes: Sequence[ResidualSize]) -> str:
+    """The residual sizes as a markdown table, one line per action dimension."""
+    lines = [
+        "| dimension | limit | mean \\|a\\| | max \\|a\\| | at limit (% of steps) | within limit |",
+        "|---|---|---|---|---|---|",
+    ]
+    for s in sizes:
+        lines.append(
+            f"| {s.name} | {s.limit:g} {s.unit} | {s.mean_abs:.4f} {s.unit} | {s.max_abs:.4f} {s.unit} | "
+            f"{100 * s.at_limit_frac:.1f} | {'yes' if s.within_limits else 'no'} |"
+        )
+    return "\n".join(lines)
+
+
+def comparison_markdown(result: ComparisonResult) -> str:
+    """The comparison as a markdown report: the table, the target lines, the residual sizes."""
+    runs = f"Residual run: `{result.residual_run.resolve().name}` (trained on {result.trained_on[RESIDUAL]})"
+    if result.direct_run is not None:
+        runs += f"; PPO from scratch: `{result.direct_run.resolve().name}` (trained on {result.trained_on[DIRECT]})"
+    lines = [
+        f"# Residual PPO vs baselines: {result.gait}",
+        "",
+        runs + ".",
+        "",
+        f"Evaluation: {len(result.seeds)} seeds ({_seed_text(result.seeds)}) × {result.episode_s:g} s on "
+        f"{result.gait}, deterministic actions, the same seeds for every agent; gait statistics after "
+        f"{result.warmup_s:g} s warm-up. The baselines run in the residual run's env settings. Cells are "
+        "mean ± std over seeds; 'falls' counts episodes ended by a fall.",
+        "",
+        markdown_table(result.rows, group_keys=("agent",), columns=COMPARISON_COLUMNS),
+        "",
+        "## Targets",
+        "",
+        *(f"- {check.line}" for check in result.checks),
+        "",
+        "## Residual sizes",
+        "",
+        "|a| of the residual policy's actions over all evaluation steps, in the env's units "
+        "(offsets: a · max_offset_rad; scales: a · max_scale_frac). A dimension clipped at |a| = 1 "
+        "is at its limit.",
+        "",
+        residual_size_table(result.residual_sizes),
+    ]
+    if result.curves:
+        lines += [
+            "",
+            "Learning curves (learning_curves.png) show the mean forward speed of recent training episodes "
+            "(stochastic actions), against the hand-tuned CPG's evaluation speed.",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+# --- figures --------------------------------------------------------------------------------
+
+
+def learning_curve_figure(
+    curves: Mapping[str, Curve], cpg_speed_m_s: float, steps: Mapping[str, int | None] | None = None
+) -> Figure:
+    """Training speed and episode reward of each run against env steps, with the CPG's speed as a line."""
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    ax_speed, ax_reward = fig.subplots(1, 2, sharex=True)
+    for i, (name, curve) in enumerate(curves.items()):
+        color = f"C{i}"
+        ax_speed.plot(curve["timesteps"], curve[SPEED_COLUMN], color=color, label=name)
+        ax_reward.plot(curve["timesteps"], curve["ep_reward_mean"], color=color, label=name)
+        reached = (steps or {}).get(name)
+        if reached is not None:
+            ax_speed.plot([reached], [cpg_speed_m_s], "o", color=color, ms=6)
+    ax_speed.axhline(
+        cpg_speed_m_s, color="black", ls="--", lw=1, label=f"hand-tuned CPG ({cpg_speed_m_s:.3f} m/s)"
+    )
+    ax_speed.set_ylabel("forward speed (m/s)")
+    ax_speed.set_title("training-episode speed (dot: reaches the CPG's)")
+    ax_reward.set_ylabel("episode reward")
+    ax_reward.set_title("training-episode reward")
+    for ax in (ax_speed, ax_reward):
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+    ax_speed.legend(fontsize=8)
+    if not curves:
+        ax_speed.text(0.5, 0.5, "no progress.csv", transform=ax_speed.transAxes, ha="center")
+    return fig
+
+
+def residual_size_figure(sizes: Sequence[ResidualSize]) -> Figure:
+    """Mean and max |residual| per action dimension against its limit (offsets in rad, scales as fraction)."""
+    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for ax, kind, title in zip(
+        axes, ("offset", "scale"), ("hip offset shift", "hip amplitude change"), strict=True
+    ):
+        group = [s for s in sizes if s.kind == kind]
+        if not group:
+            continue
+        x = np.arange(len(group))
+        ax.bar(x - 0.2, [s.mean_abs for s in group], 0.4, label="mean |a|")
+        bars = ax.bar(x + 0.2, [s.max_abs for s in group], 0.4, label="max |a|")
+        limit, unit = group[0].limit, group[0].unit
+        ax.axhline(limit, color="tab:red", ls="--", lw=1, label=f"limit {limit:g} {unit}")
+        for bar, s in zip(bars, group, strict=True):
+            if not s.within_limits:
+                ax.annotate(
+                    f"{100 * s.at_limit_frac:.0f} % at limit",
+                    (bar.get_x() + bar.get_width() / 2, bar.get_height()),
+                    ha="center",
+                    va="bottom",
+                    fontsize=7,
+                )
+        ax.set_xticks(x, [s.name.split("_", 1)[1] for s in group])
+        ax.set_ylim(0, 1.15 * limit if limit > 0 else 1.0)
+        ax.set_ylabel(unit)
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+    fig.suptitle("residual sizes over the evaluation episodes")
+    return fig
+
+
+def write_outputs(result: ComparisonResult, out: str | Path, plots: bool = True) -> dict[str, Path]:
+    """Write comparison.md, comparison.csv, residuals.csv and (with ``plots``) the two figures."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "markdown": out / "comparison.md",
+        "csv": write_csv(result.rows, out / "comparison.csv"),
+        "residuals_csv": write_csv(
+            [
+                {
+                    "dimension": s.name,
+                    "unit": s.unit,
+                    "limit": s.limit,
+                    "mean_abs": s.mean_abs,
+                    "max_abs": s.max_abs,
+                    "at_limit_frac": s.at_limit_frac,
+                    "within_limits": s.within_limits,
+                }
+                for s in result.residual_sizes
+            ],
+            out / "residuals.csv",
+        ),
+    }
+    paths["markdown"].write_text(comparison_markdown(result))
+    if plots:
+        cpg_speed = result.mean(CPG, "mean_speed_m_s")
+        paths["learning_curves"] = save_figure(
+            learning_curve_figure(result.curves, cpg_speed, result.steps_to_cpg_speed),
+            out / "learning_curves.png",
+        )
+        paths["residuals"] = save_figure(residual_size_figure(result.residual_sizes), out / "residuals.png")
+    return paths
+
+
+__all__ = [
+    "CPG",
+    "DIRECT",
+    "RESIDUAL",
+    "SINE",
+    "ActionRecorder",
+    "Check",
+    "ComparisonResult",
+    "ResidualSize",
+    "Targets",
+    "compare",
+    "comparison_markdown",
+    "learning_curve_figure",
+    "learning_curves",
+    "percent_change",
+    "read_progress",
+    "residual_size_figure",
+    "residual_sizes",
+    "run_folder",
+    "steps_to_reach",
+    "write_outputs",
+]

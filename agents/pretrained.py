@@ -1,0 +1,166 @@
+"""Residual-PPO policies shipped with the repository, one per gait, under ``agents/pretrained/<gait>/``.
+
+Each gait's folder holds what evaluating the policy needs, and where it came from::
+
+    model.zip          the SB3 PPO checkpoint (the run's latest)
+    vecnormalize.pkl   its frozen observation statistics
+    config.yaml        the run's resolved config (agents.config.load_config reads it)
+    progress.csv       the run's learning curve
+    comparison.md      scripts/evaluate.py's report on it (when installed from there)
+    command.txt, git_revision.txt, source.txt   how and from which run it was trained
+
+``load_pretrained("trot")`` gives a :class:`~agents.residual_ppo.ResidualPolicyAgent`;
+``install_pretrained(run_dir, "trot")`` copies a run into place.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+
+from stable_baselines3 import PPO
+
+from agents.callbacks import PROGRESS_FILE, load_vec_normalize
+from agents.config import load_config
+from agents.residual_ppo import CONFIG_FILE, ResidualPolicyAgent, checkpoint_paths
+from cpg_env.evaluation import NamedAgent
+from cpg_env.gaits import gait_names
+
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+"""Where the shipped policies live (a folder per gait)."""
+MODEL_FILE = "model.zip"
+VECNORMALIZE_FILE = "vecnormalize.pkl"
+COMPARISON_FILE = "comparison.md"
+SOURCE_FILE = "source.txt"
+PROVENANCE_FILES: tuple[str, ...] = ("command.txt", "git_revision.txt")
+"""Run-folder files copied along when present: the command lines and git revisions of its sessions."""
+
+
+class PretrainedNotFoundError(FileNotFoundError):
+    """No shipped policy for the asked gait (the message lists the gaits there are)."""
+
+
+def is_policy_folder(path: str | Path) -> bool:
+    """Whether ``path`` is a folder in the shipped layout (model.zip + vecnormalize.pkl + config.yaml)."""
+    path = Path(path)
+    return all((path / name).is_file() for name in (MODEL_FILE, VECNORMALIZE_FILE, CONFIG_FILE))
+
+
+def list_pretrained(root: str | Path = PRETRAINED_DIR) -> dict[str, Path]:
+    """Gait -> folder of every complete shipped policy under ``root``, sorted by gait."""
+    root = Path(root)
+    if not root.is_dir():
+        return {}
+    # Dot-folders are install_pretrained's staging copies, complete or not.
+    return {
+        p.name: p
+        for p in sorted(root.iterdir())
+        if p.is_dir() and not p.name.startswith(".") and is_policy_folder(p)
+    }
+
+
+def load_policy_folder(path: str | Path, device: str = "cpu") -> ResidualPolicyAgent:
+    """A policy from a shipped-layout folder, or from anything ``ResidualPolicyAgent.load`` takes."""
+    path = Path(path)
+    if not (path.is_dir() and is_policy_folder(path)):
+        return ResidualPolicyAgent.load(path, device=device)
+    # ResidualPolicyAgent.load expects checkpoints/latest*.{zip,pkl} beside a config.yaml two
+    # levels up; the shipped folder is flat, so put the agent together from its three files.
+    model = PPO.load(path / MODEL_FILE, device=device)
+    return ResidualPolicyAgent(
+        model, load_vec_normalize(path / VECNORMALIZE_FILE), load_config(path / CONFIG_FILE)
+    )
+
+
+def load_pretrained(gait: str, root: str | Path = PRETRAINED_DIR, device: str = "cpu") -> ResidualPolicyAgent:
+    """The shipped residual policy for ``gait``; :class:`PretrainedNotFoundError` lists the others."""
+    available = list_pretrained(root)
+    if gait not in available:
+        shipped = ", ".join(available) if available else "none"
+        raise PretrainedNotFoundError(
+            f"no pretrained policy for gait {gait!r} in {root}; available gaits: {shipped}. "
+            "Install one with agents.pretrained.install_pretrained(run_dir, gait) "
+            "or scripts/evaluate.py RUN_DIR --install-pretrained"
+        )
+    return load_policy_folder(available[gait], device=device)
+
+
+def as_agent(policy: ResidualPolicyAgent, name: str) -> NamedAgent:
+    """A loaded policy as a named evaluation agent, pinned to the env settings it was trained in."""
+    env_kwargs = policy.config.env.env_kwargs() if policy.config is not None else {}
+    return NamedAgent(policy, name=name, env_kwargs=env_kwargs)
+
+
+def pretrained_agents(
+    gaits: Iterable[str] | None = None, root: str | Path = PRETRAINED_DIR, name: str = "pretrained"
+) -> dict[str, NamedAgent]:
+    """Gait -> its shipped policy as an evaluation agent, for ``gaits`` (None: every shipped gait)."""
+    chosen = list(list_pretrained(root)) if gaits is None else list(dict.fromkeys(gaits))
+    return {gait: as_agent(load_pretrained(gait, root), name) for gait in chosen}
+
+
+def install_pretrained(
+    run_dir: str | Path,
+    gait: str | None = None,
+    dest: str | Path = PRETRAINED_DIR,
+    comparison_md: str | Path | None = None,
+) -> Path:
+    """Copy a run's latest checkpoint, statistics, config and progress.csv to ``dest/<gait>/``.
+
+    ``gait`` defaults to the run's trained gait (a multi-gait run must name one). An existing
+    folder for the gait is replaced whole, so no file of an older policy is left beside the new one.
+    """
+    run_dir = Path(run_dir)
+    config_path = run_dir / CONFIG_FILE
+    if not config_path.is_file():
+        raise FileNotFoundError(f"{run_dir} has no {CONFIG_FILE}: not a run folder")
+    config = load_config(config_path)
+    if gait is None:
+        if config.env.multi_gait:
+            raise ValueError(
+                f"{run_dir.name} was trained on several gaits {list(config.env.multi_gait)}; name the one to install"
+            )
+        gait = config.env.gait
+    if gait not in gait_names():
+        raise ValueError(f"unknown gait {gait!r}; valid gaits are {list(gait_names())}")
+    zip_path, vecnorm_path = checkpoint_paths(run_dir)
+
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    # Fill a sibling temporary folder first, so a failed copy never leaves a half-installed gait.
+    staging = Path(tempfile.mkdtemp(prefix=f".{gait}.", dir=dest))
+    try:
+        shutil.copyfile(zip_path, staging / MODEL_FILE)
+        shutil.copyfile(vecnorm_path, staging / VECNORMALIZE_FILE)
+        shutil.copyfile(config_path, staging / CONFIG_FILE)
+        for name in (PROGRESS_FILE, *PROVENANCE_FILES):
+            if (run_dir / name).is_file():
+                shutil.copyfile(run_dir / name, staging / name)
+        if comparison_md is not None:
+            shutil.copyfile(comparison_md, staging / COMPARISON_FILE)
+        (staging / SOURCE_FILE).write_text(
+            f"run: {run_dir.resolve().name}\ncheckpoint: {zip_path.relative_to(run_dir)}\n"
+        )
+        target = dest / gait
+        if target.exists():
+            shutil.rmtree(target)
+        staging.rename(target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return target
+
+
+__all__ = [
+    "PRETRAINED_DIR",
+    "PretrainedNotFoundError",
+    "as_agent",
+    "install_pretrained",
+    "is_policy_folder",
+    "list_pretrained",
+    "load_policy_folder",
+    "load_pretrained",
+    "pretrained_agents",
+]

@@ -1,0 +1,108 @@
+"""Compare a residual-PPO run with the hand-tuned CPG, the sine gait and (optionally) PPO from scratch.
+
+    python scripts/evaluate.py runs/CPGQuad-v0__ppo_residual_trot__0__<time>
+    python scripts/evaluate.py runs/<residual run> --direct runs/<direct run> --install-pretrained
+    python scripts/evaluate.py agents/pretrained/trot --seeds 3 --episode-s 8
+
+Evaluates every agent on the same gait and seeds (100, 101, ...) and writes into --out (default
+results/evaluate/<run name>/): comparison.md (the table and the target lines, also printed),
+comparison.csv (one row per episode), residuals.csv, learning_curves.png and residuals.png.
+--install-pretrained then copies the run, with its comparison.md, to agents/pretrained/<gait>/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+if __package__ in (None, ""):
+    # `python scripts/evaluate.py` from a checkout without `pip install -e .`
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from tqdm import tqdm
+
+from agents.comparison import DEFAULT_SEEDS, compare, comparison_markdown, write_outputs
+from agents.config import ConfigError
+from agents.pretrained import PRETRAINED_DIR, install_pretrained
+from cpg_env.gaits import gait_names
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """The command line."""
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument(
+        "run_dir", type=Path, metavar="RUN_DIR", help="residual-PPO run (or a shipped policy folder)"
+    )
+    p.add_argument(
+        "--direct", type=Path, metavar="RUN_DIR", help="a PPO-from-scratch run (action_mode direct)"
+    )
+    p.add_argument("--gait", choices=gait_names(), help="gait to evaluate (default: the run's)")
+    p.add_argument("--seeds", type=int, default=len(DEFAULT_SEEDS), help="evaluation seeds per agent")
+    p.add_argument(
+        "--first-seed", type=int, default=DEFAULT_SEEDS.start, help="seeds are first, first + 1, ..."
+    )
+    p.add_argument("--episode-s", type=float, default=20.0, help="episode length in simulated seconds")
+    p.add_argument("--out", type=Path, help="output folder (default: results/evaluate/<run name>)")
+    p.add_argument(
+        "--install-pretrained",
+        action="store_true",
+        help="copy the run and its report to agents/pretrained/<gait>/ (or --pretrained-dir)",
+    )
+    p.add_argument(
+        "--pretrained-dir", type=Path, default=PRETRAINED_DIR, help="where --install-pretrained copies to"
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    args = p.parse_args(argv)
+    if args.seeds < 1 or args.episode_s <= 0:
+        p.error("--seeds must be >= 1 and --episode-s > 0")
+    if args.out is None:
+        args.out = REPO_ROOT / "results" / "evaluate" / args.run_dir.resolve().name
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the comparison, write its outputs and print the report; returns the exit code."""
+    args = parse_args(argv)
+    started = time.perf_counter()
+    n_agents = 3 + (args.direct is not None)
+    try:
+        with tqdm(total=n_agents * args.seeds, desc="evaluate", unit="ep") as bar:
+
+            def tick(row: dict) -> None:
+                bar.set_postfix_str(f"{row['agent']} seed {row['seed']}")
+                bar.update()
+
+            result = compare(
+                args.run_dir,
+                direct_run=args.direct,
+                gait=args.gait,
+                seeds=range(args.first_seed, args.first_seed + args.seeds),
+                episode_s=args.episode_s,
+                on_episode=tick,
+            )
+    except (ConfigError, FileNotFoundError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    paths = write_outputs(result, args.out, plots=not args.no_plots)
+    print(comparison_markdown(result))
+    if args.install_pretrained:
+        try:
+            # --gait unset installs under the run's own gait (a multi-gait run needed --gait above).
+            installed = install_pretrained(
+                args.run_dir, args.gait, dest=args.pretrained_dir, comparison_md=paths["markdown"]
+            )
+        except (FileNotFoundError, ValueError) as error:
+            print(f"error: --install-pretrained: {error}", file=sys.stderr)
+            return 2
+        print(f"installed {args.run_dir} as {installed}", file=sys.stderr)
+    print(f"wrote {args.out}/ in {time.perf_counter() - started:.1f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
