@@ -1,0 +1,157 @@
+"""Tune the hip mapping (offsets, scales and optionally the frequency) per gait and/or shared.
+
+    python scripts/tune_mapping.py --tune-frequency --shared --write configs/mapping.yaml
+    python scripts/tune_mapping.py --gaits trot bound --budget 60 --episode-s 5    # a quick look
+
+Each set is searched on seeds 0..--seeds-1 with --episode-s episodes (see cpg_env.tuning for the
+objective), then validated on --validation-seeds fresh seeds (1000, 1001, ...) of 20 s. Writes
+``summary.csv``, ``summary.md``, ``convergence.csv`` and ``command.txt`` into --out; with --write,
+merges the tuned sets (and their figures) into that mapping.yaml, keeping the entries not tuned.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from cpg_env.gaits import gait_names
+from cpg_env.mapping import HipMapping
+from cpg_env.tuning import METHODS, SearchSpace, TuningConfig, run_tuning, write_outputs
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """The command line."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument(
+        "--gaits", nargs="+", choices=gait_names(), default=list(gait_names()), help="gaits to tune"
+    )
+    p.add_argument("--seeds", type=int, default=3, help="search seeds per candidate (0..n-1)")
+    p.add_argument("--episode-s", type=float, default=10.0, help="search episode length (simulated s)")
+    p.add_argument("--budget", type=int, default=250, help="candidate evaluations per gait")
+    p.add_argument("--tune-frequency", action="store_true", help="search the CPG frequency too")
+    p.add_argument(
+        "--frequency-hz",
+        type=float,
+        default=1.0,
+        help="the frequency when not tuned (and the search's starting frequency)",
+    )
+    p.add_argument(
+        "--offset-bounds",
+        nargs=2,
+        type=float,
+        default=(-0.6, 0.6),
+        metavar=("LOW", "HIGH"),
+        help="hip offset bounds (rad)",
+    )
+    p.add_argument(
+        "--scale-bounds",
+        nargs=2,
+        type=float,
+        default=(0.0, 1.0),
+        metavar=("LOW", "HIGH"),
+        help="hip scale bounds (rad); a low > 0 makes every leg swing",
+    )
+    p.add_argument(
+        "--frequency-bounds",
+        nargs=2,
+        type=float,
+        default=(0.5, 2.5),
+        metavar=("LOW", "HIGH"),
+        help="frequency bounds (Hz), with --tune-frequency",
+    )
+    p.add_argument("--shared", action="store_true", help="also tune one set shared by all --gaits")
+    p.add_argument("--shared-only", action="store_true", help="tune only the shared set")
+    p.add_argument("--shared-budget", type=int, default=120, help="candidate evaluations for the shared set")
+    p.add_argument("--shared-seeds", type=int, default=2, help="search seeds per gait for the shared set")
+    p.add_argument("--method", choices=METHODS, default="hybrid", help="optimiser")
+    p.add_argument("--restarts", type=int, default=1, help="independent searches per set, sharing its budget")
+    p.add_argument("--seed", type=int, default=0, help="optimiser seed")
+    p.add_argument("--workers", type=int, default=2, help="processes scoring candidates")
+    p.add_argument("--fall-penalty", type=float, default=0.5, help="m/s taken off a fallen episode's score")
+    p.add_argument(
+        "--phase-weight",
+        type=float,
+        default=2.0,
+        help="m/s taken off per cycle of footfall-phase error above 0.1",
+    )
+    p.add_argument(
+        "--validation-seeds", type=int, default=5, help="fresh seeds (1000, 1001, ...) to validate on"
+    )
+    p.add_argument("--validation-episode-s", type=float, default=20.0, help="validation episode length")
+    p.add_argument(
+        "--start",
+        nargs=4,
+        type=float,
+        metavar=("FRONT_OFF", "FRONT_SCALE", "HIND_OFF", "HIND_SCALE"),
+        help="the search's start mapping (default GhostDog's: 0.1 0.5 -0.2 0.8)",
+    )
+    p.add_argument("--write", type=Path, metavar="MAPPING_YAML", help="merge the tuned sets into this file")
+    p.add_argument(
+        "--keep-better",
+        action="store_true",
+        help="with --write, keep an existing entry whose search (same objective) scored higher",
+    )
+    p.add_argument("--out", type=Path, default=Path("results/tuning"), help="folder for the summaries")
+    args = p.parse_args(argv)
+    if min(args.seeds, args.shared_seeds, args.validation_seeds, args.budget, args.shared_budget) < 1:
+        p.error("--seeds, --shared-seeds, --validation-seeds, --budget and --shared-budget must be >= 1")
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Tune, validate, write."""
+    args = parse_args(argv)
+    config = TuningConfig(
+        gaits=tuple(args.gaits),
+        per_gait=not args.shared_only,
+        shared=args.shared or args.shared_only,
+        space=SearchSpace(
+            offset_rad=tuple(args.offset_bounds),
+            scale_rad=tuple(args.scale_bounds),
+            frequency_hz=tuple(args.frequency_bounds),
+            tune_frequency=args.tune_frequency,
+            fixed_frequency_hz=args.frequency_hz,
+        ),
+        budget=args.budget,
+        shared_budget=args.shared_budget,
+        search_seeds=args.seeds,
+        shared_search_seeds=args.shared_seeds,
+        episode_s=args.episode_s,
+        fall_penalty_m_s=args.fall_penalty,
+        phase_weight_m_s_per_cycle=args.phase_weight,
+        method=args.method,
+        restarts=args.restarts,
+        seed=args.seed,
+        workers=args.workers,
+        validation_seeds=tuple(range(1000, 1000 + args.validation_seeds)),
+        validation_episode_s=args.validation_episode_s,
+        start=HipMapping(*args.start) if args.start else None,
+    )
+    command = shlex.join(["python", "scripts/tune_mapping.py", *(sys.argv[1:] if argv is None else argv)])
+    start = time.perf_counter()
+    shown: list[str] = []
+
+    def progress(name: str, evaluations: int, best: float) -> None:
+        if shown and shown[-1] != name:
+            print()
+        shown.append(name)
+        print(
+            f"\r[{time.perf_counter() - start:6.0f} s] {name:<18} {evaluations:4d} evaluations, best {best:+.3f}",
+            end="",
+            flush=True,
+        )
+
+    sets = run_tuning(config, progress)
+    print()
+    paths = write_outputs(sets, args.out, command, args.write, args.keep_better)
+    print(paths["md"].read_text())
+    print(f"wrote {', '.join(str(p) for p in paths.values())} in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,293 @@
+"""Mapping tuning: the optimisers find optima, tuning beats a bad start, runs repeat, YAML round-trips."""
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cpg_env.mapping import MAPPING_FILE, HipMapping, load_mapping
+from cpg_env.tuning import (
+    CHANCE_PHASE_ERROR_CYCLES,
+    Objective,
+    SearchSpace,
+    TuningConfig,
+    Validation,
+    cma_es,
+    differential_evolution,
+    entry_for,
+    explore_then_refine,
+    footfall_error,
+    tune,
+    validate,
+    write_mapping_yaml,
+)
+
+STANDING_STILL = HipMapping(
+    front_offset_rad=0.0, front_scale_rad=0.0, hind_offset_rad=0.0, hind_scale_rad=0.0
+)
+"""A known-bad start: zero scales, so the legs never move and the robot goes nowhere."""
+
+
+def tiny_objective(**overrides) -> Objective:
+    settings = {"space": SearchSpace(), "gaits": ("trot",), "seeds": (0, 1), "episode_s": 2.0} | overrides
+    return Objective(**settings)
+
+
+def peak(x: np.ndarray) -> np.ndarray:
+    """A smooth test function over the unit cube with its maximum 0 at (0.3, 0.7, 0.5)."""
+    return -np.sum((x - np.array([0.3, 0.7, 0.5])) ** 2, axis=1)
+
+
+@pytest.mark.parametrize("optimiser", [cma_es, explore_then_refine, differential_evolution])
+def test_optimisers_find_the_peak_of_a_quadratic(optimiser):
+    points, scores = optimiser(peak, np.full(3, 0.9), 300, np.random.default_rng(0))
+    assert len(scores) <= 300
+    best = points[np.argmax(scores)]
+    np.testing.assert_allclose(best, [0.3, 0.7, 0.5], atol=0.06)
+
+
+def test_cma_es_stays_in_the_unit_cube_from_a_corner():
+    points, _ = cma_es(lambda x: -np.sum(x, axis=1), np.zeros(4), 120, np.random.default_rng(1), sigma0=0.5)
+    assert points.min() >= 0.0 and points.max() <= 1.0
+
+
+def test_tuning_improves_on_a_mapping_that_stands_still():
+    result = tune(tiny_objective(), budget=20, seed=0, start=STANDING_STILL)
+    assert result.n_evaluations == 20
+    start_speeds = [e.speed_m_s for e in tiny_objective().episodes(SearchSpace().encode(STANDING_STILL))]
+    assert max(abs(v) for v in start_speeds) < 0.02
+    assert result.objective > result.start_objective + 0.1
+    assert min(result.speeds_m_s["trot"]) > 0.05
+    assert result.best_so_far[-1] == pytest.approx(result.objective)
+    assert np.all(np.diff(result.best_so_far) >= 0)
+
+
+def test_same_seed_same_result_and_pool_matches_serial():
+    objective = tiny_objective(seeds=(0,), episode_s=1.0)
+    space = SearchSpace(tune_frequency=True)
+    objective = replace(objective, space=space)
+    first = tune(objective, budget=10, seed=3)
+    again = tune(objective, budget=10, seed=3)
+    pooled = tune(objective, budget=10, seed=3, workers=2)
+    other = tune(objective, budget=10, seed=4)
+    assert first == again == pooled
+    assert other.best_so_far != first.best_so_far
+
+
+def test_restarts_share_the_budget_and_keep_the_best():
+    objective = tiny_objective(seeds=(0,), episode_s=1.0)
+    single = tune(objective, budget=10, seed=5)
+    double = tune(objective, budget=20, seed=5, restarts=2)
+    assert double.n_evaluations == 20 and double.restarts == 2
+    # the first restart is the single search, evaluation for evaluation
+    assert double.best_so_far[:10] == single.best_so_far
+    assert double.objective >= single.objective
+
+
+def test_tuned_values_are_rounded_to_what_the_yaml_holds():
+    result = tune(replace(tiny_objective(episode_s=1.0), space=SearchSpace(tune_frequency=True)), budget=5)
+    for value in (*vars(result.mapping).values(), result.frequency_hz):
+        assert value == round(value, 4)
+    assert result.objective == pytest.approx(np.mean([e.score for e in result.episodes]))
+
+
+def test_fall_is_penalised():
+    falls = tiny_objective(fall_penalty_m_s=0.5, episode_s=4.0)
+    # hind feet thrown far back at 1.73 Hz tip the trotting robot over within about a second
+    tipping = HipMapping(
+        front_offset_rad=-0.57, front_scale_rad=0.67, hind_offset_rad=-0.45, hind_scale_rad=0.65
+    )
+    unit = SearchSpace(tune_frequency=True).encode(tipping, 1.73)
+    objective = replace(falls, space=SearchSpace(tune_frequency=True))
+    episodes = objective.episodes(unit)
+    assert all(e.fell for e in episodes)
+    for e in episodes:
+        assert e.score <= e.speed_m_s - 0.5 + 1e-12
+        assert e.duration_s < 2.0
+
+
+def trot_contacts(n_strides: int = 6, dt: float = 0.02, duty: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(0.0, n_strides, dt)
+    phases = np.array([0.0, 0.5, 0.0, 0.5])
+    contacts = ((t[:, None] - phases[None, :]) % 1.0) < duty
+    return t, contacts
+
+
+def test_footfall_error_of_a_perfect_trot_is_zero():
+    t, contacts = trot_contacts()
+    error, missing = footfall_error(t, contacts, (0.0, 0.5, 0.0, 0.5), warmup_s=0.5, debounce=0)
+    assert missing == 0
+    assert error == pytest.approx(0.0, abs=0.03)
+
+
+def test_footfall_error_charges_a_leg_that_never_lands_at_chance():
+    t, contacts = trot_contacts()
+    contacts[:, 2] = True  # RH drags along the floor the whole time
+    error, missing = footfall_error(t, contacts, (0.0, 0.5, 0.0, 0.5), warmup_s=0.5, debounce=0)
+    assert missing == 1
+    assert error == pytest.approx(CHANCE_PHASE_ERROR_CYCLES / 3, abs=0.02)
+
+
+def test_pace_contacts_are_half_a_cycle_off_the_trot_table():
+    t, contacts = trot_contacts()
+    error, _ = footfall_error(t, contacts, (0.0, 0.0, 0.5, 0.5), warmup_s=0.5, debounce=0)
+    assert error == pytest.approx((0.5 + 0.5 + 0.0) / 3, abs=0.03)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "named"),
+    [
+        ({"offset_rad": (0.5, -0.5)}, "offset_rad"),
+        ({"scale_rad": (0.0, 3.0)}, "scale_rad"),
+        ({"scale_rad": (-0.2, 1.0)}, "scale_rad"),
+        ({"frequency_hz": (1.0, math.nan)}, "frequency_hz"),
+        ({"frequency_hz": "fast"}, "fast"),
+        ({"fixed_frequency_hz": -1.0}, "-1.0"),
+    ],
+)
+def test_bad_bounds_raise_naming_the_value(kwargs, named):
+    with pytest.raises(ValueError, match=named):
+        SearchSpace(**kwargs)
+
+
+def test_start_outside_the_bounds_raises_naming_it():
+    with pytest.raises(ValueError, match=r"front_scale_rad=1\.2"):
+        SearchSpace().encode(HipMapping(front_scale_rad=1.2))
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: tiny_objective(gaits=("gallop",)),
+        lambda: validate("gallop", HipMapping(), 1.0, seeds=(1000,), episode_s=1.0),
+        lambda: TuningConfig(gaits=("trot", "gallop")),
+    ],
+)
+def test_unknown_gait_raises_naming_it(call):
+    with pytest.raises(ValueError, match="'gallop'"):
+        call()
+
+
+def test_bad_settings_raise_naming_the_value():
+    with pytest.raises(ValueError, match="'annealing'"):
+        tune(tiny_objective(), budget=5, method="annealing")
+    with pytest.raises(ValueError, match=r"budget.*got 0"):
+        tune(tiny_objective(), budget=0)
+    with pytest.raises(ValueError, match=r"restarts.*got 0"):
+        tune(tiny_objective(), budget=5, restarts=0)
+    with pytest.raises(ValueError, match="episode_s"):
+        tiny_objective(episode_s=0.0)
+    with pytest.raises(ValueError, match="overlap"):
+        TuningConfig(gaits=("trot",), validation_seeds=(0, 1000))
+
+
+def validation(speeds, fell, phase_error=0.05, gait="trot") -> Validation:
+    n = len(speeds)
+    return Validation(
+        gait,
+        HipMapping(),
+        1.0,
+        tuple(range(1000, 1000 + n)),
+        20.0,
+        tuple(speeds),
+        tuple(fell),
+        (phase_error,) * n,
+        (0,) * n,
+        (1.0,) * n,
+    )
+
+
+def test_acceptance_needs_four_clean_fast_seeds_and_the_footfall_pattern():
+    fast = validation([0.35, 0.4, 0.31, 0.33, 0.1], [False] * 5)
+    assert fast.n_passing == 4 and fast.accepted
+    one_fall = validation([0.35, 0.4, 0.31, 0.33, 0.5], [False, False, False, True, False])
+    assert one_fall.n_passing == 4 and one_fall.accepted
+    two_falls = validation([0.35, 0.4, 0.31, 0.33, 0.5], [False, False, True, True, False])
+    assert not two_falls.accepted
+    wrong_pattern = validation([0.4] * 5, [False] * 5, phase_error=0.2)
+    assert wrong_pattern.pattern_kept is False and not wrong_pattern.accepted
+    walk = validation([0.4] * 5, [False] * 5, phase_error=0.2, gait="walk_lateral")
+    assert walk.pattern_kept is None and walk.accepted
+
+
+def test_validation_uses_the_benchmark_scoring():
+    v = validate("trot", HipMapping(), 1.0, seeds=(1000, 1001), episode_s=2.0)
+    assert v.seeds == (1000, 1001) and len(v.speeds_m_s) == 2
+    assert 0.0 < v.speed_mean_m_s < 0.3
+    assert v.figures()["fell"] == "0/2"
+
+
+def test_yaml_writer_round_trips_through_load_mapping_and_merges(tmp_path):
+    objective = replace(tiny_objective(seeds=(0,), episode_s=1.0), space=SearchSpace(tune_frequency=True))
+    trot = tune(objective, budget=3, seed=0)
+    pace = tune(replace(objective, gaits=("pace",)), budget=3, seed=1)
+    path = tmp_path / "mapping.yaml"
+    shared = entry_for(replace(trot, gaits=("trot", "pace")), {"note": "test"}, "pytest")
+    write_mapping_yaml(path, {"trot": entry_for(trot, {"speed_m_s_mean": 0.1}, "pytest")}, shared)
+    write_mapping_yaml(path, {"pace": entry_for(pace, None, "pytest")})  # keeps trot and the shared set
+
+    for gait, result in (("trot", trot), ("pace", pace)):
+        loaded = load_mapping(gait, path)
+        assert loaded.mapping == result.mapping
+        assert loaded.frequency_hz == result.frequency_hz
+    assert load_mapping("bound", path).mapping == trot.mapping  # no entry: the shared set
+    assert path.read_text().startswith("# CPG output -> hip angle mapping")
+    assert "speed_m_s_mean: 0.1" in path.read_text()
+    assert not list(tmp_path.glob(".*partial"))
+
+
+def test_the_repo_mapping_file_loads_for_every_gait():
+    from cpg_env.gaits import gait_names
+
+    for gait in gait_names():
+        tuned = load_mapping(gait, MAPPING_FILE)
+        assert isinstance(tuned.mapping, HipMapping)
+
+
+def test_tune_mapping_script_writes_its_outputs(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "tune_mapping", Path(__file__).parents[1] / "scripts" / "tune_mapping.py"
+    )
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    before = MAPPING_FILE.read_text()
+    out, yaml_path = tmp_path / "tuning", tmp_path / "mapping.yaml"
+    argv = [
+        "--gaits",
+        "trot",
+        "pace",
+        "--budget",
+        "4",
+        "--seeds",
+        "1",
+        "--episode-s",
+        "1",
+        "--tune-frequency",
+        "--shared",
+        "--shared-budget",
+        "3",
+        "--shared-seeds",
+        "1",
+        "--validation-seeds",
+        "1",
+        "--validation-episode-s",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--write",
+        str(yaml_path),
+    ]
+    assert script.main(argv) == 0
+    for name in ("summary.csv", "summary.md", "convergence.csv", "command.txt"):
+        assert (out / name).is_file()
+    summary = (out / "summary.csv").read_text().splitlines()
+    assert len(summary) == 1 + 2 + 2  # header, trot, pace, shared on trot and on pace
+    assert load_mapping("trot", yaml_path).frequency_hz is not None
+    assert "--budget 4" in (out / "command.txt").read_text()
+    assert MAPPING_FILE.read_text() == before
