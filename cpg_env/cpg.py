@@ -24,7 +24,7 @@ Zero lag
 A chain lag of exactly 0 makes tau = tan(0)/omega = 0: the neuron's limit is a pass-through,
 y_n = I (k -> 1). Written as an ODE that keeps every output continuous when a gait switches to
 a zero lag mid-run, a pass-through neuron follows its input's derivative and closes any gap
-exponentially: dy_n/dt = dI/dt + (I - y_n)/tau_settle, with tau_settle = 0.1 cycle. Once the
+exponentially: dy_n/dt = dI/dt + (I - y_n)/tau_settle, with tau_settle = 0.25 cycle. Once the
 gap is closed (or when it starts closed, as every start state here does) y_n = I exactly.
 ``zero_lag="seed"`` instead reproduces the seed, which replaces a lag of 0 by 0.001 cycle.
 """
@@ -54,8 +54,12 @@ NEURONS_PER_CHAIN = 4
 
 SEED_ZERO_LAG_CYCLES = 0.001
 """The seed's stand-in for a zero lag ("instead of 0.0, use 0.001"), read as cycles."""
-ZERO_LAG_SETTLE_CYCLES = 0.1
-"""Time constant, in cycles, with which a pass-through neuron closes a gap to its input."""
+ZERO_LAG_SETTLE_CYCLES = 0.25
+"""Time constant, in cycles, with which a pass-through neuron closes a gap to its input.
+
+A quarter cycle keeps a leg's change over a 20 ms control step at a switch to a zero lag about
+as large as the gait's own swing (0.1 cycle doubled it), and still closes the gap to 1e-3 in
+under two cycles."""
 COLD_START_KICK = 0.1
 """The seed's cold start: every neuron at 0 except y0."""
 SINE_ALIGNED_PHASE_RAD = -math.pi / 2

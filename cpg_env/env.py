@@ -15,7 +15,7 @@ from gymnasium import spaces
 
 from cpg_env.cpg import ZERO_LAG_MODES, ZeroLagMode, check_positive_finite
 from cpg_env.gaits import LEGS, Gait, GaitSpec, resolve_gait
-from cpg_env.generators import GENERATORS, make_generator
+from cpg_env.generators import CPG_STARTS, GENERATORS, make_generator
 from cpg_env.mapping import HipMapping, load_mapping
 from cpg_env.robot import DEFAULT_XML, HIP_RANGE_RAD, GhostDog, load_model
 
@@ -152,7 +152,8 @@ class CPGQuadEnv(gym.Env):
     ## Starting State
     The robot stands (knees at rest, hips at 0) with uniform noise of ``reset_noise_scale`` on
     the joint angles and velocities, drawn from ``np_random``. The CPG starts settled with
-    LF = r0 sin(2 pi f t), so it gives the sine generator's hip targets from t = 0.
+    LF = r0 sin(2 pi f t), so it gives the sine generator's hip targets from t = 0; with
+    ``cpg_start="cold"`` it starts as in the seed (y0 = 0.1, all else 0) and grows at rate g.
 
     ## Episode End
     Terminated when fallen (torso up-axis z < ``min_upright``, torso lower than
@@ -165,6 +166,7 @@ class CPGQuadEnv(gym.Env):
     ``gait`` (name or leg -> phase table), ``frequency_hz`` (None: the gait's tuned frequency in
     configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``, ``mapping`` (a
     :class:`HipMapping`, or None for configs/mapping.yaml), ``generator`` ("cpg" | "sine"),
+    ``cpg_start`` ("settled" | "cold": the seed's start, whose transient is where g acts),
     ``action_mode`` ("residual" | "direct"), ``max_offset_rad``, ``max_scale_frac``,
     ``control_dt``, ``reward_weights``, ``target_speed``, ``terminate_when_unhealthy``,
     ``health_limits``, ``reset_noise_scale``, ``spine_target_rad``, ``time_limit_s``,
@@ -188,6 +190,7 @@ class CPGQuadEnv(gym.Env):
         zero_lag: ZeroLagMode = "exact",
         mapping: HipMapping | None = None,
         generator: Literal["cpg", "sine"] = "cpg",
+        cpg_start: Literal["settled", "cold"] = "settled",
         action_mode: Literal["residual", "direct"] = "residual",
         max_offset_rad: float = 0.15,
         max_scale_frac: float = 0.25,
@@ -206,6 +209,7 @@ class CPGQuadEnv(gym.Env):
         camera_name: str = "track",
     ) -> None:
         _check_choice("generator", generator, GENERATORS)
+        _check_choice("cpg_start", cpg_start, CPG_STARTS)
         _check_choice("action_mode", action_mode, ACTION_MODES)
         _check_choice("zero_lag", zero_lag, ZERO_LAG_MODES)
         if render_mode is not None:
@@ -244,7 +248,9 @@ class CPGQuadEnv(gym.Env):
                 f"control_dt={control_dt!r} must be a whole multiple of the physics timestep {self.model.opt.timestep}"
             )
 
-        self.generator = make_generator(generator, self._default_gait, 1.0, self.g, self.r0, zero_lag)
+        self.generator = make_generator(
+            generator, self._default_gait, 1.0, self.g, self.r0, zero_lag, cpg_start
+        )
         n_actions = 8 if action_mode == "residual" else 4
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
         n_obs = 46 + n_actions

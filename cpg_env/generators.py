@@ -48,14 +48,31 @@ class RhythmGenerator(Protocol):
         """The four leg outputs now (LF, LH, RH, RF)."""
 
 
+CPG_STARTS: tuple[str, ...] = ("settled", "cold")
+"""How :class:`CPGGenerator` starts each episode (see :func:`cpg_env.cpg.start_state`)."""
+
+
 class CPGGenerator:
-    """The seed's CPG network (:class:`cpg_env.cpg.CPG`), started settled."""
+    """The seed's CPG network (:class:`cpg_env.cpg.CPG`), started settled (default) or cold.
+
+    ``start="cold"`` is the seed's start (y0 = 0.1, every other neuron 0): the legs grow to full
+    amplitude at the oscillator's rate g, which is the only way g shows in an open-loop episode.
+    """
 
     name = "cpg"
 
     def __init__(
-        self, gait: GaitSpec | Gait, frequency_hz: float, g: float, r0: float, zero_lag: ZeroLagMode = "exact"
+        self,
+        gait: GaitSpec | Gait,
+        frequency_hz: float,
+        g: float,
+        r0: float,
+        zero_lag: ZeroLagMode = "exact",
+        start: str = "settled",
     ) -> None:
+        if start not in CPG_STARTS:
+            raise ValueError(f"cpg start must be one of {CPG_STARTS}, got {start!r}")
+        self.start = start
         self.network = CPG(gait, frequency_hz=frequency_hz, g=g, r0=r0, zero_lag=zero_lag)
 
     gait = property(lambda self: self.network.gait)
@@ -63,10 +80,10 @@ class CPGGenerator:
     r0 = property(lambda self: self.network.params.r0)
 
     def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
-        """Settle every neuron on the new gait's limit cycle, LF = r0 sin(2 pi f t)."""
+        """Settle every neuron on the new gait's limit cycle, LF = r0 sin(2 pi f t) (or start cold)."""
         self.network.set_gait(gait)
         self.network.set_params(frequency_hz=frequency_hz)
-        self.network.reset("settled", phase_rad=SINE_ALIGNED_PHASE_RAD)
+        self.network.reset(self.start, phase_rad=SINE_ALIGNED_PHASE_RAD)
 
     def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
         """Leg outputs at each substep (the CPG's exact discretisation)."""
@@ -155,10 +172,13 @@ def make_generator(
     g: float,
     r0: float,
     zero_lag: ZeroLagMode = "exact",
+    cpg_start: str = "settled",
 ) -> CPGGenerator | SineGenerator:
-    """Build the generator named ``kind`` ("cpg" or "sine")."""
+    """Build the generator named ``kind`` ("cpg" or "sine"); ``cpg_start`` is the CPG's start."""
     if kind == "cpg":
-        return CPGGenerator(gait, frequency_hz, g, r0, zero_lag)
+        return CPGGenerator(gait, frequency_hz, g, r0, zero_lag, cpg_start)
+    if cpg_start != "settled":
+        raise ValueError(f"cpg_start={cpg_start!r} needs generator='cpg'; the sine gait has no transient")
     if kind == "sine":
         return SineGenerator(gait, frequency_hz, r0)
     raise ValueError(f"generator must be one of {GENERATORS}, got {kind!r}")

@@ -76,8 +76,26 @@ class TunedGait:
 
 def load_mapping(gait_name: str | None = None, path: Path = MAPPING_FILE) -> TunedGait:
     """The mapping for ``gait_name`` from mapping.yaml (its override, else the shared set)."""
-    raw = yaml.safe_load(Path(path).read_text())
+    raw = _read_mapping_file(Path(path))
     entry = raw.get("gaits", {}).get(gait_name) if gait_name else None
     if entry is None:
         return TunedGait(HipMapping.from_config(raw["shared"]), raw["shared"].get("frequency_hz"))
     return TunedGait(HipMapping.from_config(entry), entry.get("frequency_hz"))
+
+
+_parsed_files: dict[tuple[str, int, int, int], dict] = {}
+
+
+def _read_mapping_file(path: Path) -> dict:
+    """The parsed file, cached until it changes on disk.
+
+    The env asks at every reset, and parsing the YAML (with its figures) costs ~15 ms, more than
+    50 control steps. Keying on inode, mtime and size keeps a rewritten file visible (the tuner
+    replaces it by a rename, which gives it a new inode).
+    """
+    stat = path.stat()
+    key = (str(path.resolve()), stat.st_ino, stat.st_mtime_ns, stat.st_size)
+    if key not in _parsed_files:
+        _parsed_files.clear()
+        _parsed_files[key] = yaml.safe_load(path.read_text())
+    return _parsed_files[key]

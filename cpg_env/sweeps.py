@@ -8,8 +8,10 @@ What each parameter does in this env (worth saying next to any curve):
 
 - ``frequency_hz``: ω = 2πf of the oscillator; the legs' amplitudes stay as the mapping sets them.
 - ``r0``: the limit-cycle radius, so it scales every leg output; the hip amplitude is scale · r0.
-- ``g``: how fast the oscillator returns to its limit cycle. The CPG starts settled on the cycle
-  and nothing perturbs it, so g only matters in transients: its curves should be flat.
+- ``g``: how fast the oscillator returns to its limit cycle. Started settled and never perturbed,
+  the CPG would make every g give the same episode, so the g sweep starts the CPG cold, as the
+  seed does (y0 = 0.1, all else 0): the legs then grow to full amplitude at rate g, and a slow g
+  spends the first seconds of the episode at a shuffling amplitude.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ SWEEP_PARAMS: tuple[str, ...] = ("frequency_hz", "r0", "g")
 PARAM_NOTES: dict[str, str] = {
     "frequency_hz": "ω = 2πf; hip amplitudes fixed by the mapping",
     "r0": "r0 scales the CPG output: hip amplitude = scale · r0",
-    "g": "g only acts in transients (the CPG starts settled on its limit cycle)",
+    "g": "g only acts in transients, so this sweep starts the CPG cold (the seed's y0 = 0.1 start)",
 }
 PARAM_LABELS: dict[str, str] = {
     "frequency_hz": "CPG frequency f (Hz)",
@@ -47,6 +49,8 @@ DEFAULT_VALUES: dict[str, tuple[float, ...]] = {
     "g": (0.5, 1.0, 2.0, 5.0, 10.0, 20.0),
 }
 """The default sweep's values per parameter (the frequencies span the tuned gaits' 1.5-2.3 Hz)."""
+PARAM_ENV_KWARGS: dict[str, dict[str, Any]] = {"g": {"cpg_start": "cold"}}
+"""Env settings a parameter's sweep needs to show anything (a caller's ``env_kwargs`` win)."""
 CSV_COLUMNS: tuple[str, ...] = (
     "gait",
     "param",
@@ -134,7 +138,8 @@ def sweep(
     if not (math.isfinite(episode_s) and episode_s > 0):
         raise ValueError(f"episode_s must be a finite number > 0, got {episode_s!r}")
     tasks = [(g, v, int(s)) for g in gaits for v in values for s in seeds]
-    run = partial(sweep_episode, param=param, episode_s=float(episode_s), env_kwargs=dict(env_kwargs or {}))
+    kwargs = PARAM_ENV_KWARGS.get(param, {}) | dict(env_kwargs or {})
+    run = partial(sweep_episode, param=param, episode_s=float(episode_s), env_kwargs=kwargs)
     if workers <= 1:
         return [run(t) for t in tasks]
     with multiprocessing.get_context("spawn").Pool(workers) as pool:

@@ -303,8 +303,8 @@ def test_legs_are_in_chain_order():
     [
         ("walk_lateral", "trot", 5.5),
         ("trot", "walk_diagonal", 9.0),
-        ("trot", "pronk", 1.0),
-        ("bound", "pace", 3.0),
+        ("trot", "pronk", 2.0),
+        ("bound", "pace", 3.5),
     ],
 )
 def test_switch_settles_within_the_documented_number_of_cycles(first, second, max_cycles):

@@ -157,12 +157,33 @@ def test_reset_options_choose_gait_and_frequency_for_the_episode():
 
 def test_schedule_switches_gait_mid_episode_and_cpg_targets_stay_continuous():
     schedule = [{"time_s": 1.0, "gait": "pace"}, {"time_s": 2.0, "frequency_hz": 1.5}]
-    env = CPGQuadEnv(gait="trot")
-    _, _, infos = rollout(env, n_steps=150, options={"schedule": schedule})
-    assert infos[40]["gait"] == "trot" and infos[60]["gait"] == "pace" and infos[120]["frequency_hz"] == 1.5
-    targets = np.array([info["hip_targets"] for info in infos[1:]])
-    jumps = np.abs(np.diff(targets, axis=0)).max(axis=1)
-    assert jumps[45:55].max() < 2.0 * jumps[10:40].max()
+    largest_step = {}
+    for generator in ("cpg", "sine"):
+        env = CPGQuadEnv(gait="trot", generator=generator, terminate_when_unhealthy=False)
+        _, _, infos = rollout(env, n_steps=150, options={"schedule": schedule})
+        assert (
+            infos[40]["gait"] == "trot" and infos[60]["gait"] == "pace" and infos[120]["frequency_hz"] == 1.5
+        )
+        targets = np.array([info["hip_targets"] for info in infos[1:]])
+        jumps = np.abs(np.diff(targets, axis=0)).max(axis=1)
+        largest_step[generator] = jumps[45:55].max(), jumps[10:40].max()
+    (cpg_switch, cpg_steady), (sine_switch, _) = largest_step["cpg"], largest_step["sine"]
+    # the CPG's neurons glide to the new lags no faster than the gait itself moves; the table jumps
+    assert cpg_switch < 1.1 * cpg_steady
+    assert sine_switch > 3.0 * cpg_switch
+
+
+def test_cold_cpg_start_is_the_seeds_and_grows_at_rate_g():
+    env = CPGQuadEnv(gait="trot", cpg_start="cold", g=5.0, reset_noise_scale=0.0)
+    env.reset(seed=0)
+    np.testing.assert_allclose(env.generator.neurons, [0.1] + [0.0] * 13, atol=1e-15)
+    for _ in range(25):  # 0.5 s: r = r0 - (r0 - 0.1) exp(-g t)
+        env.step(np.zeros(8))
+    assert np.hypot(*env.generator.neurons[:2]) == pytest.approx(1.0 - 0.9 * np.exp(-2.5), rel=1e-9)
+    with pytest.raises(ValueError, match=r"cpg_start.*settled.*cold.*'warm'"):
+        CPGQuadEnv(cpg_start="warm")
+    with pytest.raises(ValueError, match="cpg_start='cold' needs generator='cpg'"):
+        CPGQuadEnv(generator="sine", cpg_start="cold")
 
 
 def test_bad_inputs_raise_naming_the_value():
@@ -291,7 +312,13 @@ def test_trot_with_default_mapping_walks_forward_for_20_seconds(generator):
 
 
 def test_body_floor_touch_sensors_agree_with_the_contact_list():
-    env = CPGQuadEnv(gait="canter", mapping=HipMapping(), terminate_when_unhealthy=False, time_limit_s=6.0)
+    env = CPGQuadEnv(
+        gait="canter",
+        frequency_hz=1.0,
+        mapping=HipMapping(),
+        terminate_when_unhealthy=False,
+        time_limit_s=6.0,
+    )
     env.reset(seed=0)
     sensor, contacts = [], []
     for _ in range(300):

@@ -39,10 +39,18 @@ def test_one_row_per_gait_value_and_seed_in_order():
 
 
 def test_g_only_matters_in_transients():
-    # The CPG starts settled on its limit cycle, so the convergence rate never gets to act.
-    rows = sweep(["trot"], "g", [0.5, 5.0, 50.0], seeds=[0], episode_s=2.0)
+    # Settled on its limit cycle, the CPG never lets the convergence rate act: identical episodes.
+    rows = sweep(
+        ["trot"], "g", [0.5, 5.0, 50.0], seeds=[0], episode_s=2.0, env_kwargs={"cpg_start": "settled"}
+    )
     speeds = [r["speed_m_s"] for r in rows]
     assert max(speeds) - min(speeds) < 1e-6
+
+
+def test_g_sweep_starts_cold_so_a_slow_oscillator_spends_less_energy_growing():
+    # From the seed's cold start the hips swing at amplitude ~ r(t), which reaches r0 at rate g.
+    slow, fast = sweep(["trot"], "g", [0.5, 20.0], seeds=[0], episode_s=2.0)
+    assert slow["energy_j"] < 0.7 * fast["energy_j"]
 
 
 def test_r0_scales_the_hip_amplitude_and_so_the_energy():

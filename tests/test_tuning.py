@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpg_env.mapping import MAPPING_FILE, HipMapping, load_mapping
+from cpg_env.mapping import MAPPING_FILE, HipMapping, TunedGait, load_mapping
 from cpg_env.tuning import (
     CHANCE_PHASE_ERROR_CYCLES,
     Objective,
@@ -236,6 +236,18 @@ def test_yaml_writer_round_trips_through_load_mapping_and_merges(tmp_path):
     assert path.read_text().startswith("# CPG output -> hip angle mapping")
     assert "speed_m_s_mean: 0.1" in path.read_text()
     assert not list(tmp_path.glob(".*partial"))
+
+
+def test_load_mapping_sees_a_rewritten_file(tmp_path):
+    # the env reads mapping.yaml at every reset through a cache; a tuner's rewrite must show
+    path = tmp_path / "mapping.yaml"
+    first, second = HipMapping(front_scale_rad=0.4), HipMapping(front_scale_rad=0.6)
+    write_mapping_yaml(path, {}, {"front": first.to_config()["front"], "hind": first.to_config()["hind"]})
+    assert load_mapping("trot", path).mapping == first
+    assert load_mapping("trot", path) == load_mapping("trot", path)
+    write_mapping_yaml(path, {"trot": {**second.to_config(), "frequency_hz": 1.7}})
+    assert load_mapping("trot", path) == TunedGait(second, 1.7)
+    assert load_mapping("pace", path).mapping == first
 
 
 def test_the_repo_mapping_file_loads_for_every_gait():
