@@ -173,7 +173,9 @@ class CPGQuadEnv(gym.Env):
     ``xml_file``, ``render_mode``, ``width``, ``height``, ``camera_name``.
 
     ``reset(options=...)`` accepts ``gait``, ``frequency_hz`` and ``schedule`` (a list of
-    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode).
+    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode). An episode whose
+    schedule switches gait uses the shared mapping of configs/mapping.yaml (and its frequency
+    until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
 
     ## Version History
     - v0: initial release.
@@ -279,14 +281,17 @@ class CPGQuadEnv(gym.Env):
         gait_name = options["gait"] if isinstance(options.get("gait"), str) else (
             None if options.get("gait") is not None else self._gait_name
         )  # fmt: skip
-        tuned = load_mapping(gait_name)
+        self._schedule = parse_schedule(options.get("schedule") or ())
+        self._next_switch = 0
+        # The mapping stays fixed through an episode, so one that switches gait gets the shared
+        # set, tuned to serve every gait; a per-gait set is only good for its own gait.
+        switches_gait = any(entry.gait is not None for entry in self._schedule)
+        tuned = load_mapping(None if switches_gait else gait_name)
         self.mapping = self._fixed_mapping or tuned.mapping
         frequency = options.get("frequency_hz", self._default_frequency_hz)
         if frequency is None:
             frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
         frequency = check_positive_finite("frequency_hz", frequency)
-        self._schedule = parse_schedule(options.get("schedule") or ())
-        self._next_switch = 0
 
         self.generator.reset(gait, frequency)
         self._offsets, self._scales = self.mapping.offsets(), self.mapping.scales()

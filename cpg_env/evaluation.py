@@ -539,11 +539,15 @@ class Switch:
 
 @dataclass(frozen=True)
 class TransitionPlan:
-    """An episode that starts in one gait and switches at set times."""
+    """An episode that starts in one gait and switches at set times.
+
+    The default is the issue's walk -> trot -> gallop at rising frequency, placed around the
+    shared mapping's tuned 1.85 Hz (the env gives a gait-switching episode the shared set).
+    """
 
     start_gait: str = "walk_lateral"
-    start_frequency_hz: float = 0.8
-    switches: tuple[Switch, ...] = (Switch(5.0, "trot", 1.2), Switch(10.0, "transverse_gallop", 1.6))
+    start_frequency_hz: float = 1.4
+    switches: tuple[Switch, ...] = (Switch(5.0, "trot", 1.85), Switch(10.0, "transverse_gallop", 2.2))
     duration_s: float = 15.0
 
     def reset_options(self) -> dict[str, Any]:

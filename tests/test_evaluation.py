@@ -197,8 +197,9 @@ def tiny_transitions():
 def test_cpg_switches_gait_with_a_smaller_hip_target_jump_than_sine(tiny_transitions):
     by_agent = {row["agent"]: row for row in tiny_transitions.rows}
     sine, cpg = by_agent["sine"], by_agent["cpg"]
-    # At t = 1.25 s the sine's LH and RH targets jump by a full hind amplitude (about 0.8 rad).
-    assert sine["max_hip_step_at_switch_rad"] > 0.5
+    # At t = 1.25 s the sine's LH and RH phases jump by a quarter cycle, so their targets by up to
+    # sqrt(2) hind amplitudes (0.42 rad with the shared mapping's 0.30), here 0.27.
+    assert sine["max_hip_step_at_switch_rad"] > 0.25
     assert sine["max_hip_step_at_switch_rad"] > 3 * sine["max_hip_step_ordinary_rad"]
     assert cpg["max_hip_step_at_switch_rad"] < sine["max_hip_step_at_switch_rad"] / 2
     assert cpg["max_hip_step_at_switch_rad"] <= 1.5 * cpg["max_hip_step_ordinary_rad"]
