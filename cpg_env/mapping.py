@@ -6,6 +6,7 @@ holds one shared set and optional per-gait overrides (see scripts/tune_mapping.p
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
@@ -75,8 +76,18 @@ class TunedGait:
 
 
 def load_mapping(gait_name: str | None = None, path: Path = MAPPING_FILE) -> TunedGait:
-    """The mapping for ``gait_name`` from mapping.yaml (its override, else the shared set)."""
-    raw = yaml.safe_load(Path(path).read_text())
+    """The mapping for ``gait_name`` from mapping.yaml (its override, else the shared set).
+
+    The file is read on every call, so an edit is picked up at once, but each distinct text is
+    parsed only once: parsing mapping.yaml takes ~20 ms, and the env loads it on every reset.
+    """
+    return _tuned_gait(Path(path).read_text(), gait_name)
+
+
+@functools.lru_cache(maxsize=32)
+def _tuned_gait(text: str, gait_name: str | None) -> TunedGait:
+    # TunedGait and HipMapping are frozen, so every caller can share the cached one.
+    raw = yaml.safe_load(text)
     entry = raw.get("gaits", {}).get(gait_name) if gait_name else None
     if entry is None:
         return TunedGait(HipMapping.from_config(raw["shared"]), raw["shared"].get("frequency_hz"))

@@ -219,6 +219,18 @@ def test_validation_uses_the_benchmark_scoring():
     assert v.figures()["fell"] == "0/2"
 
 
+def test_load_mapping_sees_an_edited_file_at_once(tmp_path):
+    # parses are cached by file text, so an edit (even of the same size, at once) is never stale
+    path = tmp_path / "mapping.yaml"
+    entry = (
+        "shared:\n  front: {offset_rad: 0.1, scale_rad: 0.5}\n  hind: {offset_rad: -0.2, scale_rad: 0.8}\n"
+    )
+    path.write_text(entry)
+    assert load_mapping("trot", path).mapping == HipMapping()
+    path.write_text(entry.replace("0.8", "0.7"))
+    assert load_mapping("trot", path).mapping == HipMapping(hind_scale_rad=0.7)
+
+
 def test_yaml_writer_round_trips_through_load_mapping_and_merges(tmp_path):
     objective = replace(tiny_objective(seeds=(0,), episode_s=1.0), space=SearchSpace(tune_frequency=True))
     trot = tune(objective, budget=3, seed=0)
