@@ -16,6 +16,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 
 from cpg_env.gaits import LEGS
 
@@ -35,6 +36,9 @@ SPINE = "spine"
 STAND_KEYFRAME = "stand"
 BODY_TOUCH_SENSORS = ("torso", "head", "pelvis")
 """Touch sensors (``<name>_touch``) enclosing the geoms whose floor contact means a fall."""
+POWER_ACTUATORS = (*(f"{leg}_hip" for leg in LEGS), SPINE)
+"""Actuators whose |torque x speed| is the mechanical power; each has ``<name>_torque`` and
+``<name>_speed`` sensors."""
 
 HIP_RANGE_RAD: tuple[float, float] = (-math.pi / 2, math.pi / 2)
 SPINE_RANGE_RAD: tuple[float, float] = (-0.6, 0.6)
@@ -112,11 +116,14 @@ class GhostDog:
 
         self._hip_act = np.array([_id(model, act, f"{leg}_hip") for leg in LEGS])
         self._spine_act = _id(model, act, SPINE)
-        self._power_acts = np.append(self._hip_act, self._spine_act)
+        self._power_acts = np.array([_id(model, act, name) for name in POWER_ACTUATORS])
 
         sensor = mujoco.mjtObj.mjOBJ_SENSOR
         self._power_buffers: dict[int, np.ndarray] = {}
         self._hips_are_first = bool(np.array_equal(self._hip_act, np.arange(4)))
+        torque = model.sensor_adr[[_id(model, sensor, f"{name}_torque") for name in POWER_ACTUATORS]]
+        speed = model.sensor_adr[[_id(model, sensor, f"{name}_speed") for name in POWER_ACTUATORS]]
+        self._substeps = _Substeps(model, data, self._hip_act, _as_slice(torque), _as_slice(speed))
 
         touch = [_id(model, sensor, f"{leg}_foot_touch") for leg in LEGS]
         body_touch = [_id(model, sensor, f"{name}_touch") for name in BODY_TOUCH_SENSORS]
@@ -135,6 +142,26 @@ class GhostDog:
 
         self._stand_key = _id(model, mujoco.mjtObj.mjOBJ_KEY, STAND_KEYFRAME)
         self._spine_target_rad = 0.0
+
+        # Views into data for the per-step accessors (data's arrays never move; a fresh view per
+        # call costs more than the read). Slices where the addresses are consecutive.
+        self._qpos, self._qvel, self._qacc = data.qpos, data.qvel, data.qacc
+        self._xpos = data.xpos[self._torso]
+        self._xmat = data.xmat[self._torso]
+        self._rotation_t = self._xmat.reshape(3, 3).T
+        self._lin_vel = data.qvel[self._root_dof : self._root_dof + 3]
+        self._ang_vel = data.qvel[self._root_dof + 3 : self._root_dof + 6]
+        self._foot_touch = data.sensordata[_as_slice(self._touch_adr)]
+        self._body_touch = [int(adr) for adr in self._body_touch_adr]
+        self._sensordata = data.sensordata
+
+    def __getstate__(self) -> dict:
+        # The rollout runner holds views into data and a C++ object: rebuild them on unpickling.
+        return {"model": self.model, "data": self.data, "spine_target_rad": self._spine_target_rad}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["model"], state["data"])
+        self._spine_target_rad = state["spine_target_rad"]
 
     @property
     def total_mass_kg(self) -> float:
@@ -168,10 +195,18 @@ class GhostDog:
     def step_hip_targets(self, targets_rad: np.ndarray) -> float:
         """One physics step per row of ``targets_rad`` (n, 4); return the mechanical energy, J.
 
-        The same as ``set_hip_targets(row); mj_step`` per row, with the energy summed over hips and
-        spine as |tau * qdot| * timestep. This is the hot loop of the env, so it clips once, writes
-        through cached views and multiplies into a preallocated buffer.
+        The same, bit for bit, as ``set_hip_targets(row); mj_step`` per row (that loop is
+        :meth:`step_hip_targets_loop`), with the energy summed over hips and spine as
+        |tau * qdot| * timestep. This is the hot loop of the env, so the substeps run in C.
         """
+        # np.minimum(np.maximum()) is np.clip, at half the call overhead
+        energy_j = self._substeps.run(np.minimum(np.maximum(targets_rad, HIP_RANGE_RAD[0]), HIP_RANGE_RAD[1]))
+        if energy_j is None:  # rollout stopped at a warning and put data back at the start
+            return self.step_hip_targets_loop(targets_rad)
+        return energy_j
+
+    def step_hip_targets_loop(self, targets_rad: np.ndarray) -> float:
+        """:meth:`step_hip_targets` as a plain Python loop over ``mj_step`` (the reference)."""
         model, data = self.model, self.data
         targets = np.clip(targets_rad, *HIP_RANGE_RAD)
         products = self._power_buffers.get(len(targets))
@@ -198,12 +233,12 @@ class GhostDog:
 
     def torso_upright(self) -> float:
         """World z of the torso's up axis (1 upright, 0 on its side, -1 upside down)."""
-        return float(self.data.xmat[self._torso, 8])
+        return float(self._xmat[8])
 
     def gravity_in_body(self) -> np.ndarray:
         """Unit gravity direction in the torso frame, (3,)."""
         # R^T (0, 0, -1) is minus the third row of R.
-        return -self.data.xmat[self._torso, 6:9].copy()
+        return -self._xmat[6:9]
 
     def body_position(self) -> np.ndarray:
         """Torso origin in the world, (3,)."""
@@ -211,21 +246,25 @@ class GhostDog:
 
     def body_height(self) -> float:
         """World z of the torso origin."""
-        return float(self.data.xpos[self._torso, 2])
+        return float(self._xpos[2])
 
     def world_linear_velocity(self) -> np.ndarray:
         """Torso origin's linear velocity in the world frame, (3,)."""
         # A free joint's linear velocity is already in world coordinates.
         return self.data.qvel[self._root_dof : self._root_dof + 3].copy()
 
+    def body_xy(self) -> tuple[float, float]:
+        """World x and y of the torso origin (the first two of :meth:`body_position`)."""
+        return float(self._xpos[0]), float(self._xpos[1])
+
     def body_linear_velocity(self) -> np.ndarray:
         """Torso origin's linear velocity in the torso frame, (3,)."""
-        return self._torso_rotation().T @ self.data.qvel[self._root_dof : self._root_dof + 3]
+        return self._rotation_t @ self._lin_vel
 
     def body_angular_velocity(self) -> np.ndarray:
         """Torso angular velocity in the torso frame, (3,)."""
         # A free joint's angular velocity is already in the body's local frame.
-        return self.data.qvel[self._root_dof + 3 : self._root_dof + 6].copy()
+        return self._ang_vel.copy()
 
     def roll_pitch_yaw(self) -> np.ndarray:
         """Torso roll, pitch and yaw (z-y-x Tait-Bryan angles), radians, (3,)."""
@@ -240,18 +279,18 @@ class GhostDog:
 
     def heading(self) -> float:
         """Torso yaw away from +x, radians (the yaw of :meth:`roll_pitch_yaw`, cheaper)."""
-        r = self.data.xmat[self._torso]
+        r = self._xmat
         return math.atan2(r[3], r[0])
 
     # Joints and actuators.
 
     def joint_angles(self) -> np.ndarray:
         """Hip angles then knee angles, (8,) (one gather for the observation)."""
-        return self.data.qpos[self._joint_qpos]
+        return self._qpos[self._joint_qpos]
 
     def joint_velocities(self) -> np.ndarray:
         """Hip velocities then knee velocities, (8,)."""
-        return self.data.qvel[self._joint_dof]
+        return self._qvel[self._joint_dof]
 
     def hip_angles(self) -> np.ndarray:
         """Hip angles (positive swings the foot forward), (4,)."""
@@ -282,7 +321,7 @@ class GhostDog:
 
     def foot_contacts(self) -> np.ndarray:
         """Whether each foot's touch sensor reads a contact, (4,) bool."""
-        return self.data.sensordata[self._touch_adr] > FOOT_TOUCH_THRESHOLD_N
+        return self._foot_touch > FOOT_TOUCH_THRESHOLD_N
 
     def body_touches_floor(self) -> bool:
         """Whether any robot geom other than a foot is in contact with the floor.
@@ -290,7 +329,8 @@ class GhostDog:
         Read from touch sensors around the torso, head and pelvis (robot geoms collide only
         with the floor, and the leg links not at all).
         """
-        return bool((self.data.sensordata[self._body_touch_adr] > 0.0).any())
+        sensordata = self._sensordata
+        return any(sensordata[adr] > 0.0 for adr in self._body_touch)
 
     def body_touches_floor_by_contacts(self) -> bool:
         """The same question answered from the contact list (slower; a cross-check for tests)."""
@@ -308,9 +348,85 @@ class GhostDog:
 
     def state_is_finite(self) -> bool:
         """Whether qpos, qvel and qacc are all finite."""
-        d = self.data
+        total = np.add.reduce  # ndarray.sum, without the method's Python-level wrapper
         # a sum is non-finite if any term is (or if it overflows, which is a divergence too)
-        return math.isfinite(d.qpos.sum() + d.qvel.sum() + d.qacc.sum())
+        return math.isfinite(total(self._qpos) + total(self._qvel) + total(self._qacc))
+
+
+class _Substeps:
+    """A control step's physics steps, run in C by ``mujoco.rollout``: the same, bit for bit, as
+    ``data.ctrl[hips] = row; mj_step(model, data)`` per row.
+
+    Rollout restarts from the state it is handed (mj_getState, plus the solver's warm start) and
+    leaves ``data`` at the last step. Every other user input (spine ctrl, applied forces, mocap)
+    goes in as it is now, so rollout's defaults for missing inputs never apply. It differs from the
+    loop in one way: it zeroes the warning counters and stops stepping at the first warning. So the
+    counters are put back, and after a warning (a diverging simulation, which the env ends) the
+    start state is restored for the caller to rerun the step with the Python loop.
+    """
+
+    _STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    _INPUTS = int(mujoco.mjtState.mjSTATE_USER)
+
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, hip_act: np.ndarray, torque: slice, speed: slice
+    ) -> None:
+        self.model, self.data = model, data
+        self._hips, self._torque, self._speed = _as_slice(hip_act), torque, speed
+        self._models, self._datas = [model], [data]  # rollout takes a batch: here, of one
+        self._state0 = np.empty((1, mujoco.mj_stateSize(model, self._STATE)))
+        self._inputs0 = np.empty(mujoco.mj_stateSize(model, self._INPUTS))
+        self._warmstart0 = np.empty((1, model.nv))
+        self._warnings = data.warning.number  # a view into data
+        self._warnings0 = np.empty_like(self._warnings)
+        self._buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._rollout = rollout.Rollout(nthread=0)  # no thread pool: it runs on this thread
+
+    def run(self, targets: np.ndarray) -> float | None:
+        """Step once per row of hip targets; return sum |tau * qdot| * dt (J), or None after a
+        MuJoCo warning, with ``data`` back at the start state."""
+        model, data = self.model, self.data
+        inputs, sensors, products = self._buffers.get(len(targets)) or self._allocate(len(targets))
+        mujoco.mj_getState(model, data, self._state0[0], self._STATE)
+        mujoco.mj_getState(model, data, self._inputs0, self._INPUTS)
+        np.copyto(self._warmstart0[0], data.qacc_warmstart)
+        np.copyto(self._warnings0, self._warnings)
+        inputs[0] = self._inputs0
+        inputs[0, :, self._hips] = targets  # an input row starts with ctrl (mjtState order)
+        self._rollout.rollout(
+            self._models, self._datas, self._state0, inputs, control_spec=self._INPUTS, skip_checks=True,
+            nstep=len(targets), initial_warmstart=self._warmstart0, sensordata=sensors, chunk_size=1,
+        )  # fmt: skip
+        if np.count_nonzero(self._warnings):  # (cheaper than .any())
+            self._restore_start()
+            return None
+        np.copyto(self._warnings, self._warnings0)
+        # summed as the loop sums them: its products[:, acts] is Fortran-ordered, actuator-major
+        np.multiply(sensors[0, :, self._torque], sensors[0, :, self._speed], out=products)
+        return float(np.abs(products, out=products).sum()) * model.opt.timestep
+
+    def _allocate(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self._buffers[n] = (
+            np.empty((1, n, len(self._inputs0))),
+            np.empty((1, n, self.model.nsensordata)),
+            np.empty((n, len(POWER_ACTUATORS)), order="F"),
+        )
+        return self._buffers[n]
+
+    def _restore_start(self) -> None:
+        model, data = self.model, self.data
+        mujoco.mj_setState(model, data, self._state0[0], self._STATE)
+        mujoco.mj_setState(model, data, self._inputs0, self._INPUTS)
+        np.copyto(data.qacc_warmstart, self._warmstart0[0])
+        np.copyto(self._warnings, self._warnings0)
+
+
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """Consecutive indices as a slice (a view, and a cheaper write), anything else as given."""
+    indices = np.asarray(indices)
+    if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
+        return slice(int(indices[0]), int(indices[0]) + len(indices))
+    return indices
 
 
 def ghostdog_hip_targets(time_s: float) -> np.ndarray:

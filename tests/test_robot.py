@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -234,6 +235,50 @@ def test_hip_targets_are_clipped_and_spine_target_survives_reset(robot: GhostDog
     robot.reset_to_stand()
     assert robot.data.ctrl[robot.model.actuator("spine").id] == pytest.approx(0.3)
     np.testing.assert_allclose(robot.data.ctrl[hips], 0.0)
+
+
+def _physics_state(robot: GhostDog) -> list[np.ndarray]:
+    d = robot.data
+    return [
+        np.array([d.time]), d.qpos.copy(), d.qvel.copy(), d.qacc.copy(), d.qacc_warmstart.copy(),
+        d.ctrl.copy(), d.sensordata.copy(), d.xpos.copy(), d.xmat.copy(), d.warning.number.copy(),
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("upset", [None, "nan_velocity", "huge_position"])
+def test_step_hip_targets_equals_the_python_mj_step_loop_bit_for_bit(model: mujoco.MjModel, upset) -> None:
+    # step_hip_targets runs the substeps in C (mujoco.rollout); the plain loop is the reference,
+    # also after MuJoCo warns and resets a diverged state (which rollout stops at, and hands back).
+    fast, slow = (GhostDog(model, mujoco.MjData(model)) for _ in range(2))
+    for dog in (fast, slow):
+        dog.reset_to_stand()
+        dog.set_spine_target(0.1)
+    rng = np.random.default_rng(0)
+    for step in range(60):
+        if upset is not None and step == 30:
+            for dog in (fast, slow):
+                if upset == "nan_velocity":
+                    dog.data.qvel[:] = np.nan
+                else:
+                    dog.data.qpos[9] = 1e11
+        targets = rng.uniform(-2.0, 2.0, (10, 4))  # beyond the hip range too: both clip
+        energy_fast, energy_slow = fast.step_hip_targets(targets), slow.step_hip_targets_loop(targets)
+        assert energy_fast == energy_slow
+        for a, b in zip(_physics_state(fast), _physics_state(slow), strict=True):
+            np.testing.assert_array_equal(a, b)
+    if upset is not None:
+        assert fast.data.warning.number.any()
+
+
+def test_robot_unpickles_with_views_into_its_own_data(robot: GhostDog) -> None:
+    robot.step_hip_targets(np.full((10, 4), 0.3))
+    clone, twin = (pickle.loads(pickle.dumps(robot)) for _ in range(2))
+    targets = np.full((10, 4), -0.2)
+    assert clone.step_hip_targets(targets) == twin.step_hip_targets_loop(targets)
+    np.testing.assert_array_equal(clone.data.qpos, twin.data.qpos)
+    # the accessors read the clone's data, not copies taken at pickling
+    assert clone.body_height() == clone.data.xpos[clone.model.body("torso").id, 2] != robot.body_height()
+    np.testing.assert_array_equal(clone.joint_angles(), twin.joint_angles())
 
 
 def test_upside_down_body_touches_floor(robot: GhostDog) -> None:

@@ -144,6 +144,18 @@
     <touch name="torso_touch" site="torso_touch"/>
     <touch name="head_touch" site="head_touch"/>
     <touch name="pelvis_touch" site="pelvis_touch"/>
+    <!-- Servo torque and speed at every physics step, for the mechanical energy: mujoco.rollout
+         runs a control step's substeps in C and hands back only sensordata, one row a substep. -->
+    <actuatorfrc name="LF_hip_torque" actuator="LF_hip"/>
+    <actuatorfrc name="LH_hip_torque" actuator="LH_hip"/>
+    <actuatorfrc name="RH_hip_torque" actuator="RH_hip"/>
+    <actuatorfrc name="RF_hip_torque" actuator="RF_hip"/>
+    <actuatorfrc name="spine_torque" actuator="spine"/>
+    <actuatorvel name="LF_hip_speed" actuator="LF_hip"/>
+    <actuatorvel name="LH_hip_speed" actuator="LH_hip"/>
+    <actuatorvel name="RH_hip_speed" actuator="RH_hip"/>
+    <actuatorvel name="RF_hip_speed" actuator="RF_hip"/>
+    <actuatorvel name="spine_speed" actuator="spine"/>
   </sensor>
 
   <keyframe>
