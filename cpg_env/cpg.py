@@ -172,6 +172,8 @@ def _to_neurons_matrix() -> np.ndarray:
 
 
 _S = _to_neurons_matrix()
+_LEG_STATE = np.array([0, *(n + 2 for n in LEG_NEURONS[1:])])
+"""Where each leg's output lives in x: LF's limit-cycle part a0 (its transient b0 is x[2])."""
 
 
 def _generator(params: CPGParams) -> np.ndarray:
@@ -458,7 +460,11 @@ class CPG:
     @property
     def leg_outputs(self) -> np.ndarray:
         """The four leg outputs now (LF, LH, RH, RF)."""
-        return self.legs(self.state)
+        # legs(state) without the whole S @ x: LF = y0 = a0 + b0, the other legs are chain
+        # neurons, copied (each row of S is one or two ones, so this is its product exactly)
+        legs = self._x[_LEG_STATE]
+        legs[0] += self._x[2]
+        return legs
 
     @property
     def oscillator_phase(self) -> float:

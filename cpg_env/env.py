@@ -259,6 +259,7 @@ class CPGQuadEnv(gym.Env):
         self._obs = np.zeros(n_obs, np.float32)
         self._obs_buffer = np.zeros(n_obs, np.float32)
         self._encoded_gait: Gait | None = None
+        self._warning_counts = self.data.warning.number  # a view into data
 
     # --- episode --------------------------------------------------------------------------
 
@@ -298,10 +299,10 @@ class CPGQuadEnv(gym.Env):
         """Hold the residual for one control step while the generator drives every substep."""
         action = self._check_action(action)
         self._apply_schedule()
-        x_before, y_before = self.robot.body_position()[:2]
+        x_before, y_before = self.robot.body_xy()
         energy_j, hip_targets = self._simulate_control_step(action)
         self.t += self.control_dt
-        x_after, y_after = self.robot.body_position()[:2]
+        x_after, y_after = self.robot.body_xy()
 
         if not self.robot.state_is_finite() or self._physics_diverged():
             # Never hand out NaNs: end the episode on the last finite observation.
@@ -311,20 +312,25 @@ class CPGQuadEnv(gym.Env):
             self._warnings_at_reset = self._divergence_warnings()
             return self._obs.copy(), 0.0, True, False, info
 
-        velocity = np.array([x_after - x_before, y_after - y_before]) / self.control_dt
+        # on Python floats: the same IEEE operations as on a (2,) array, at a fraction of the cost
+        x_velocity = (x_after - x_before) / self.control_dt
+        y_velocity = (y_after - y_before) / self.control_dt
         power_w = energy_j / self.control_dt
         reason = self._fall_reason()
-        terms = self._reward_terms(velocity, power_w, action, healthy=reason is None)
+        terms = self._reward_terms(x_velocity, y_velocity, power_w, action, healthy=reason is None)
         reward = sum(terms.values())
         self._prev_action = action
         self._last_hip_targets = hip_targets
-        self._obs = self._get_obs()
+        foot_contacts = self.robot.foot_contacts()  # for both the observation and info
+        self._obs = self._get_obs(foot_contacts)
         terminated = reason is not None and self.terminate_when_unhealthy
         truncated = self.t >= self.time_limit_s - 1e-9 and not terminated
-        info = self._info() | terms | {
-            "x_velocity": float(velocity[0]),
-            "y_velocity": float(velocity[1]),
-            "mechanical_power_w": float(power_w),
+        info = self._info(foot_contacts)
+        info |= terms
+        info |= {
+            "x_velocity": x_velocity,
+            "y_velocity": y_velocity,
+            "mechanical_power_w": power_w,
             "termination_reason": reason if terminated else None,
             "fallen": reason is not None,
         }  # fmt: skip
@@ -356,7 +362,8 @@ class CPGQuadEnv(gym.Env):
         else:
             offsets, scales = self._residual_mapping(action)
             targets = offsets + scales * self.generator.advance(self.control_dt, self.n_substeps)
-        return self.robot.step_hip_targets(targets), targets[-1].copy()
+        # the last row is only read (info copies it), so a view of this step's fresh targets will do
+        return self.robot.step_hip_targets(targets), targets[-1]
 
     def _hip_targets_now(self) -> np.ndarray:
         if self.action_mode == "direct":
@@ -377,7 +384,8 @@ class CPGQuadEnv(gym.Env):
         return self._divergence_warnings() > self._warnings_at_reset
 
     def _divergence_warnings(self) -> int:
-        return int(self.data.warning.number[_DIVERGENCE_WARNINGS].sum())
+        counts = self._warning_counts
+        return sum(int(counts[warning]) for warning in _DIVERGENCE_WARNINGS)
 
     def _fall_reason(self) -> str | None:
         if self.robot.torso_upright() < self.limits.min_upright:
@@ -392,21 +400,21 @@ class CPGQuadEnv(gym.Env):
         return tuple(f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw"))
 
     def _reward_terms(
-        self, velocity: np.ndarray, power_w: float, action: np.ndarray, healthy: bool
+        self, x_velocity: float, y_velocity: float, power_w: float, action: np.ndarray, healthy: bool
     ) -> dict[str, float]:
         w = self.weights
         if self.target_speed is None:
-            forward = w.forward * velocity[0]
+            forward = w.forward * x_velocity
         else:
-            forward = w.forward * math.exp(-(((velocity[0] - self.target_speed) / w.tracking_sigma_m_s) ** 2))
+            forward = w.forward * math.exp(-(((x_velocity - self.target_speed) / w.tracking_sigma_m_s) ** 2))
         heading = self.robot.heading()
         return {
-            "reward_forward": float(forward),
+            "reward_forward": forward,
             "reward_healthy": w.healthy if healthy else 0.0,
-            "reward_energy": -w.energy * float(power_w),
+            "reward_energy": -w.energy * power_w,
             "reward_action": -w.action * float(action @ action),
-            "reward_drift": -w.drift * float(velocity[1] ** 2),
-            "reward_yaw": -w.yaw * float(heading**2),
+            "reward_drift": -w.drift * y_velocity**2,
+            "reward_yaw": -w.yaw * heading**2,
         }
 
     def _add_reset_noise(self) -> None:
@@ -419,22 +427,20 @@ class CPGQuadEnv(gym.Env):
         self.data.qvel[6:] += self.np_random.uniform(-s, s, self.model.nv - 6)
         mujoco.mj_forward(self.model, self.data)
 
-    def _get_obs(self) -> np.ndarray:
-        robot, obs = self.robot, self._obs_buffer
-        phase, heading = self.generator.oscillator_phase, robot.heading()
+    def _get_obs(self, foot_contacts: np.ndarray | None = None) -> np.ndarray:
+        """The observation (a fresh array); ``foot_contacts`` if the caller has them already."""
+        robot, generator, obs = self.robot, self.generator, self._obs_buffer
+        phase, heading = generator.oscillator_phase, robot.heading()
         obs[0:3] = robot.gravity_in_body()
         obs[3:6] = robot.body_linear_velocity()
         obs[6:9] = robot.body_angular_velocity()
-        obs[9] = robot.body_height()
         # heading is penalised by the reward, and gravity alone cannot see it
-        obs[10] = math.cos(heading)
-        obs[11] = math.sin(heading)
+        obs[9:12] = robot.body_height(), math.cos(heading), math.sin(heading)
         obs[12:20] = robot.joint_angles()
         obs[20:28] = robot.joint_velocities()
-        obs[28:32] = robot.foot_contacts()
-        obs[32] = math.cos(phase)
-        obs[33] = math.sin(phase)
-        obs[34:38] = self.generator.leg_outputs / self.r0
+        obs[28:32] = robot.foot_contacts() if foot_contacts is None else foot_contacts
+        obs[32:34] = math.cos(phase), math.sin(phase)
+        obs[34:38] = generator.leg_outputs / self.r0
         obs[38:46] = self._gait_encoding()
         obs[46:] = self._prev_action
         return obs.copy()
@@ -445,23 +451,26 @@ class CPGQuadEnv(gym.Env):
         if self._encoded_gait is not gait:
             phases = 2.0 * np.pi * np.asarray(gait.phases)
             self._gait_code = np.column_stack([np.cos(phases), np.sin(phases)]).ravel()
+            self._gait_table = gait.as_dict()
             self._encoded_gait = gait
         return self._gait_code
 
-    def _info(self) -> dict[str, Any]:
-        gait = self.generator.gait
-        x, y, _ = self.robot.body_position()
+    def _info(self, foot_contacts: np.ndarray | None = None) -> dict[str, Any]:
+        """The per-step info (fresh containers); ``foot_contacts`` if the caller has them already."""
+        generator = self.generator
+        self._gait_encoding()  # refreshes the cached gait table too
+        x, y = self.robot.body_xy()
         return {
             "t_s": self.t,
-            "gait": gait.name,
-            "gait_table": gait.as_dict(),
-            "frequency_hz": self.generator.frequency_hz,
-            "oscillator_phase": self.generator.oscillator_phase,
-            "x_position": float(x),
-            "y_position": float(y),
-            "foot_contacts": self.robot.foot_contacts(),
+            "gait": generator.gait.name,
+            "gait_table": self._gait_table.copy(),
+            "frequency_hz": generator.frequency_hz,
+            "oscillator_phase": generator.oscillator_phase,
+            "x_position": x,
+            "y_position": y,
+            "foot_contacts": self.robot.foot_contacts() if foot_contacts is None else foot_contacts,
             "hip_targets": self._last_hip_targets.copy(),
-            "mapping": dict(self._mapping_info),
+            "mapping": self._mapping_info.copy(),
         }
 
     # --- rendering ------------------------------------------------------------------------
