@@ -257,7 +257,7 @@ class CPGQuadEnv(gym.Env):
         self._prev_action = np.zeros(n_actions)
         self._schedule: tuple[ScheduleEntry, ...] = ()
         self._obs = np.zeros(n_obs, np.float32)
-        self._obs_buffer = np.zeros(n_obs, np.float32)
+        """The last finite observation, rewritten in place by :meth:`_get_obs`; only copies go out."""
         self._encoded_gait: Gait | None = None
         self._warning_counts = self.data.warning.number  # a view into data
 
@@ -292,7 +292,7 @@ class CPGQuadEnv(gym.Env):
         self.t = 0.0
         self._prev_action = np.zeros(self.action_space.shape[0])
         self._last_hip_targets = self._hip_targets_now()
-        self._obs = self._get_obs()
+        self._get_obs()
         return self._obs.copy(), self._info()
 
     def step(self, action):
@@ -322,7 +322,7 @@ class CPGQuadEnv(gym.Env):
         self._prev_action = action
         self._last_hip_targets = hip_targets
         foot_contacts = self.robot.foot_contacts()  # for both the observation and info
-        self._obs = self._get_obs(foot_contacts)
+        self._get_obs(foot_contacts)
         terminated = reason is not None and self.terminate_when_unhealthy
         truncated = self.t >= self.time_limit_s - 1e-9 and not terminated
         info = self._info(foot_contacts)
@@ -345,7 +345,7 @@ class CPGQuadEnv(gym.Env):
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
         # one sum is cheaper than an elementwise test, and any NaN or inf makes it non-finite
-        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
+        if not math.isfinite(np.add.reduce(a)) and not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a.tolist()}")
         return np.minimum(np.maximum(a, -1.0), 1.0)
 
@@ -428,8 +428,9 @@ class CPGQuadEnv(gym.Env):
         mujoco.mj_forward(self.model, self.data)
 
     def _get_obs(self, foot_contacts: np.ndarray | None = None) -> np.ndarray:
-        """The observation (a fresh array); ``foot_contacts`` if the caller has them already."""
-        robot, generator, obs = self.robot, self.generator, self._obs_buffer
+        """Write the observation into ``self._obs`` and return it (the env's own array: hand out
+        copies); ``foot_contacts`` if the caller has them already."""
+        robot, generator, obs = self.robot, self.generator, self._obs
         phase, heading = generator.oscillator_phase, robot.heading()
         obs[0:3] = robot.gravity_in_body()
         obs[3:6] = robot.body_linear_velocity()
@@ -443,7 +444,7 @@ class CPGQuadEnv(gym.Env):
         obs[34:38] = generator.leg_outputs / self.r0
         obs[38:46] = self._gait_encoding()
         obs[46:] = self._prev_action
-        return obs.copy()
+        return obs
 
     def _gait_encoding(self) -> np.ndarray:
         """cos, sin of each leg's phase, interleaved (cached per gait: it changes only at switches)."""

@@ -123,7 +123,9 @@ class GhostDog:
         self._hips_are_first = bool(np.array_equal(self._hip_act, np.arange(4)))
         torque = model.sensor_adr[[_id(model, sensor, f"{name}_torque") for name in POWER_ACTUATORS]]
         speed = model.sensor_adr[[_id(model, sensor, f"{name}_speed") for name in POWER_ACTUATORS]]
-        self._substeps = _Substeps(model, data, self._hip_act, _as_slice(torque), _as_slice(speed))
+        self._substeps = _Substeps(
+            model, data, self._hip_act, HIP_RANGE_RAD, _as_slice(torque), _as_slice(speed)
+        )
 
         touch = [_id(model, sensor, f"{leg}_foot_touch") for leg in LEGS]
         body_touch = [_id(model, sensor, f"{name}_touch") for name in BODY_TOUCH_SENSORS]
@@ -199,8 +201,7 @@ class GhostDog:
         :meth:`step_hip_targets_loop`), with the energy summed over hips and spine as
         |tau * qdot| * timestep. This is the hot loop of the env, so the substeps run in C.
         """
-        # np.minimum(np.maximum()) is np.clip, at half the call overhead
-        energy_j = self._substeps.run(np.minimum(np.maximum(targets_rad, HIP_RANGE_RAD[0]), HIP_RANGE_RAD[1]))
+        energy_j = self._substeps.run(targets_rad)
         if energy_j is None:  # rollout stopped at a warning and put data back at the start
             return self.step_hip_targets_loop(targets_rad)
         return energy_j
@@ -367,43 +368,71 @@ class _Substeps:
 
     _STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
     _INPUTS = int(mujoco.mjtState.mjSTATE_USER)
+    _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+    """All mj_step reads, in mjtState order: time ... history, warm start, inputs, plugin state."""
+    _LEADING = int(
+        mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL
+        | mujoco.mjtState.mjSTATE_ACT | mujoco.mjtState.mjSTATE_HISTORY
+    )  # fmt: skip
 
     def __init__(
-        self, model: mujoco.MjModel, data: mujoco.MjData, hip_act: np.ndarray, torque: slice, speed: slice
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        hip_act: np.ndarray,
+        hip_range: tuple[float, float],
+        torque: slice,
+        speed: slice,
     ) -> None:
         self.model, self.data = model, data
-        self._hips, self._torque, self._speed = _as_slice(hip_act), torque, speed
+        self._hips, self._hip_range = _as_slice(hip_act), hip_range
+        self._torque, self._speed = torque, speed
         self._models, self._datas = [model], [data]  # rollout takes a batch: here, of one
-        self._state0 = np.empty((1, mujoco.mj_stateSize(model, self._STATE)))
-        self._inputs0 = np.empty(mujoco.mj_stateSize(model, self._INPUTS))
-        self._warmstart0 = np.empty((1, model.nv))
+        n_state, n_inputs = mujoco.mj_stateSize(model, self._STATE), mujoco.mj_stateSize(model, self._INPUTS)
+        # Start state, warm start and inputs, side by side as in the INTEGRATION layout: then one
+        # mj_getState reads all three, unless mocap bodies, plugins or plasticity put part of
+        # the state after the inputs (then three reads fill the same arrays).
+        self._snapshot = np.empty(n_state + model.nv + n_inputs)
+        self._state0 = self._snapshot[None, :n_state]  # (1, n): rollout's batch of one
+        self._warmstart0 = self._snapshot[None, n_state : n_state + model.nv]
+        self._inputs0 = self._snapshot[n_state + model.nv :]
+        self._one_read = mujoco.mj_stateSize(model, self._LEADING) == n_state
         self._warnings = data.warning.number  # a view into data
-        self._warnings0 = np.empty_like(self._warnings)
         self._buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._rollout = rollout.Rollout(nthread=0)  # no thread pool: it runs on this thread
 
     def run(self, targets: np.ndarray) -> float | None:
-        """Step once per row of hip targets; return sum |tau * qdot| * dt (J), or None after a
-        MuJoCo warning, with ``data`` back at the start state."""
+        """Step once per row of hip targets (clipped to the hip range); return the energy
+        sum |tau * qdot| * dt (J), or None after a MuJoCo warning, with ``data`` back at the start."""
         model, data = self.model, self.data
         inputs, sensors, products = self._buffers.get(len(targets)) or self._allocate(len(targets))
-        mujoco.mj_getState(model, data, self._state0[0], self._STATE)
-        mujoco.mj_getState(model, data, self._inputs0, self._INPUTS)
-        np.copyto(self._warmstart0[0], data.qacc_warmstart)
-        np.copyto(self._warnings0, self._warnings)
+        if self._one_read:
+            mujoco.mj_getState(model, data, self._snapshot, self._SNAPSHOT)
+        else:
+            mujoco.mj_getState(model, data, self._state0[0], self._STATE)
+            np.copyto(self._warmstart0[0], data.qacc_warmstart)
+            mujoco.mj_getState(model, data, self._inputs0, self._INPUTS)
+        warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
         inputs[0] = self._inputs0
-        inputs[0, :, self._hips] = targets  # an input row starts with ctrl (mjtState order)
+        # an input row starts with ctrl (mjtState order); np.minimum(np.maximum()) is np.clip
+        low, high = self._hip_range
+        if isinstance(self._hips, slice):  # clip straight into the rows
+            hips = inputs[0, :, self._hips]
+            np.minimum(np.maximum(targets, low, out=hips), high, out=hips)
+        else:
+            inputs[0, :, self._hips] = np.minimum(np.maximum(targets, low), high)
         self._rollout.rollout(
             self._models, self._datas, self._state0, inputs, control_spec=self._INPUTS, skip_checks=True,
             nstep=len(targets), initial_warmstart=self._warmstart0, sensordata=sensors, chunk_size=1,
         )  # fmt: skip
-        if np.count_nonzero(self._warnings):  # (cheaper than .any())
-            self._restore_start()
+        if any(self._warnings.tolist()):
+            self._restore_start(warnings0)
             return None
-        np.copyto(self._warnings, self._warnings0)
+        if any(warnings0):  # else the counters rollout zeroed are as they were
+            self._warnings[:] = warnings0
         # summed as the loop sums them: its products[:, acts] is Fortran-ordered, actuator-major
         np.multiply(sensors[0, :, self._torque], sensors[0, :, self._speed], out=products)
-        return float(np.abs(products, out=products).sum()) * model.opt.timestep
+        return float(np.add.reduce(np.abs(products, out=products), axis=None)) * model.opt.timestep
 
     def _allocate(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         self._buffers[n] = (
@@ -413,12 +442,12 @@ class _Substeps:
         )
         return self._buffers[n]
 
-    def _restore_start(self) -> None:
+    def _restore_start(self, warnings0: list[int]) -> None:
         model, data = self.model, self.data
         mujoco.mj_setState(model, data, self._state0[0], self._STATE)
         mujoco.mj_setState(model, data, self._inputs0, self._INPUTS)
         np.copyto(data.qacc_warmstart, self._warmstart0[0])
-        np.copyto(self._warnings, self._warnings0)
+        self._warnings[:] = warnings0
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
