@@ -9,13 +9,16 @@
 
 and checks the targets: the residual's speed gain over the hand-tuned CPG, its change in cost of
 transport, no more falls than the CPG, and how large the residuals it sends are against their
-limits. Learning curves come from each run's ``progress.csv`` (agents/callbacks.py).
+limits. Learning curves come from each run's ``progress.csv`` (agents/callbacks.py): the speed of
+its stochastic training episodes. :func:`checkpoint_curves` adds the deterministic learning curve,
+each saved step checkpoint evaluated like the agents above.
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,9 +30,9 @@ from matplotlib.figure import Figure
 
 from agents.baselines import CPGBaseline, SineBaseline
 from agents.callbacks import CHECKPOINT_DIR, PROGRESS_FILE
-from agents.config import EnvConfig
+from agents.config import EnvConfig, load_config
 from agents.pretrained import load_policy_folder
-from agents.residual_ppo import ResidualPolicyAgent
+from agents.residual_ppo import CONFIG_FILE, ResidualPolicyAgent
 from cpg_env.evaluation import (
     AGENT_FIXED_KEYS,
     BENCHMARK_COLUMNS,
@@ -59,6 +62,10 @@ AT_LIMIT = 1.0 - 1e-6
 """|action| from which a residual counts as at its limit (SB3 clips actions to the ±1 box)."""
 SPEED_COLUMN = "forward_speed_mean_m_s"
 """progress.csv's column of the mean forward speed of recent training episodes."""
+DEFAULT_CHECKPOINT_SEEDS = 3
+"""Seeds per checkpoint of the deterministic learning curve (the comparison's first ones)."""
+STEP_CHECKPOINT = re.compile(r"step_(\d+)\.zip")
+"""A step checkpoint's file name (agents.callbacks.step_tag), with its env steps."""
 
 Curve = dict[str, np.ndarray]
 """One run's progress.csv: column name -> float array (one entry per rollout)."""
@@ -275,6 +282,13 @@ def _evaluation_gait(env_cfg: EnvConfig, gait: str | None, run: Path) -> str:
     return env_cfg.gait
 
 
+def _baseline_env_kwargs(env_cfg: EnvConfig) -> dict[str, Any]:
+    """A residual run's env settings for the baselines, less the ones each baseline pins."""
+    # The baselines run in the residual run's env (reward weights, health limits, noise), so
+    # that "cpg" is exactly the residual policy at a = 0.
+    return {k: v for k, v in env_cfg.env_kwargs().items() if k not in AGENT_FIXED_KEYS}
+
+
 def _trained_label(agent: ResidualPolicyAgent) -> str:
     env_cfg = agent.config.env if agent.config is not None else None
     if env_cfg is None:
@@ -366,7 +380,8 @@ def _checks(
         reached = "; ".join(_steps_text(name, steps[name], curve) for name, curve in curves.items())
         checks.append(
             Check(
-                f"env steps until the training speed reached the hand-tuned CPG's {speed[CPG]:.3f} m/s: {reached}",
+                f"env steps until the training speed (stochastic training episodes, progress.csv) reached "
+                f"the hand-tuned CPG's {speed[CPG]:.3f} m/s: {reached}",
                 None,
             )
         )
@@ -403,9 +418,7 @@ def compare(
     residual_env = residual.config.env
     gait = _evaluation_gait(residual_env, gait, residual_run)
     episode = {"gait": gait, "time_limit_s": float(episode_s)}
-    # The baselines run in the residual run's env (reward weights, health limits, noise), so
-    # that "cpg" is exactly the residual policy at a = 0.
-    shared = {k: v for k, v in residual_env.env_kwargs().items() if k not in AGENT_FIXED_KEYS}
+    shared = _baseline_env_kwargs(residual_env)
 
     recorder = ActionRecorder()
     runs: list[tuple[Any, dict[str, Any], ActionRecorder | None]] = [
@@ -463,6 +476,193 @@ def compare(
     )
 
 
+# --- deterministic learning curve -----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One checkpoint of a run, evaluated deterministically on the curve's seeds."""
+
+    agent: str
+    env_steps: int
+    speed_mean_m_s: float
+    speed_std_m_s: float
+    """Population std over seeds, as the comparison table's."""
+    falls: int
+    episodes: int
+    checkpoint: Path | None
+    """The checkpoint .zip; None for step 0 of a residual run, which is the hand-tuned CPG's figure."""
+
+    @property
+    def source(self) -> str:
+        """Where the figure comes from: the checkpoint's file name, or the CPG stand-in."""
+        return self.checkpoint.name if self.checkpoint is not None else "hand-tuned CPG (zero residual)"
+
+    @property
+    def row(self) -> dict[str, Any]:
+        """The point as a checkpoint_curve.csv row."""
+        return {
+            "agent": self.agent,
+            "env_steps": self.env_steps,
+            "speed_mean_m_s": self.speed_mean_m_s,
+            "speed_std_m_s": self.speed_std_m_s,
+            "falls": self.falls,
+            "episodes": self.episodes,
+            "source": self.source,
+        }
+
+
+def step_checkpoints(run: str | Path) -> list[tuple[int, Path]]:
+    """(env steps, .zip) of every step checkpoint of a run folder, by env steps."""
+    folder = run_folder(run) / CHECKPOINT_DIR
+    found = [
+        (int(match.group(1)), path)
+        for path in (folder.iterdir() if folder.is_dir() else ())
+        if (match := STEP_CHECKPOINT.fullmatch(path.name))
+    ]
+    if not found:
+        raise FileNotFoundError(f"no step checkpoints (step_<n>.zip) in {folder}")
+    return sorted(found)
+
+
+def _curve_point(
+    agent: str, env_steps: int, rows: Sequence[Mapping[str, Any]], checkpoint: Path | None
+) -> CurvePoint:
+    speeds = np.array([float(r["mean_speed_m_s"]) for r in rows])
+    return CurvePoint(
+        agent=agent,
+        env_steps=env_steps,
+        speed_mean_m_s=float(speeds.mean()),
+        speed_std_m_s=float(speeds.std()),
+        falls=int(sum(float(r["fell"]) for r in rows)),
+        episodes=len(rows),
+        checkpoint=checkpoint,
+    )
+
+
+def checkpoint_curve(
+    run: str | Path,
+    *,
+    gait: str | None = None,
+    seeds: Iterable[int] = DEFAULT_SEEDS[:DEFAULT_CHECKPOINT_SEEDS],
+    episode_s: float = 20.0,
+    warmup_s: float | None = None,
+    cpg_rows: Sequence[Mapping[str, Any]] | None = None,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
+    device: str = "cpu",
+) -> list[CurvePoint]:
+    """Each step checkpoint of a run evaluated deterministically on ``seeds`` (``cpg_rows``: the CPG's, for step 0)."""
+    folder = run_folder(run)
+    config = load_config(folder / CONFIG_FILE)
+    checkpoints = step_checkpoints(folder)
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ValueError("checkpoint_curve needs at least one evaluation seed")
+    gait = _evaluation_gait(config.env, gait, folder)
+    warmup = min(DEFAULT_WARMUP_S, episode_s / 4) if warmup_s is None else float(warmup_s)
+    episode = {"gait": gait, "time_limit_s": float(episode_s)}
+    mode = config.env.action_mode
+    name = RESIDUAL if mode == "residual" else DIRECT
+
+    points = []
+    # No checkpoint holds the initial policy. A zero-initialised action head makes a residual run's
+    # initial deterministic action exactly 0, i.e. the hand-tuned CPG, so that is its step 0; a
+    # direct run (or one without zero_init_action_mean) has no known step 0 and gets none.
+    if mode == "residual" and config.ppo.zero_init_action_mean:
+        if cpg_rows is None:
+            cpg_rows = evaluate(
+                CPGBaseline(), _baseline_env_kwargs(config.env) | episode, len(seeds), seeds, warmup_s=warmup
+            ).rows
+        if sorted(int(r["seed"]) for r in cpg_rows) != sorted(seeds):
+            raise ValueError(f"cpg_rows cover seeds {[r['seed'] for r in cpg_rows]}, not {list(seeds)}")
+        points.append(_curve_point(name, 0, cpg_rows, None))
+    for env_steps, path in checkpoints:
+        agent = _load_trained(path, mode, device)
+        result = evaluate(
+            NamedAgent(agent, name, agent.config.env.env_kwargs()),
+            episode,
+            len(seeds),
+            seeds,
+            warmup_s=warmup,
+            on_episode=on_episode,
+        )
+        points.append(_curve_point(name, env_steps, result.rows, path))
+    return points
+
+
+def steps_to_reach_deterministic(points: Sequence[CurvePoint], speed_m_s: float) -> int | None:
+    """Env steps of the first point whose mean deterministic speed is >= ``speed_m_s`` (None: never)."""
+    return next((p.env_steps for p in points if p.speed_mean_m_s >= speed_m_s), None)
+
+
+@dataclass(frozen=True)
+class CheckpointCurves:
+    """The deterministic learning curve of each trained agent of a comparison."""
+
+    points: dict[str, tuple[CurvePoint, ...]]
+    """Trained agent -> its points, by env steps."""
+    seeds: tuple[int, ...]
+    episode_s: float
+    cpg_speed_m_s: float
+    """The hand-tuned CPG's mean speed on these seeds: the speed each curve has to reach."""
+    steps_to_cpg_speed: dict[str, int | None]
+    """Trained agent -> env steps of its first point at or above the CPG's speed."""
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        """Every point as a checkpoint_curve.csv row."""
+        return [p.row for points in self.points.values() for p in points]
+
+
+def checkpoint_curves(
+    result: ComparisonResult,
+    n_seeds: int = DEFAULT_CHECKPOINT_SEEDS,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
+    device: str = "cpu",
+) -> CheckpointCurves:
+    """The deterministic learning curves of a comparison's runs, on its first ``n_seeds`` seeds."""
+    if n_seeds < 1:
+        raise ValueError(f"n_seeds must be >= 1, got {n_seeds}")
+    seeds = tuple(range(result.seeds[0], result.seeds[0] + n_seeds))
+    cpg_rows = [r for r in result.rows if r["agent"] == CPG and r["seed"] in seeds]
+    if len(cpg_rows) != len(seeds):
+        # More curve seeds than the comparison ran: evaluate the CPG on all of them.
+        residual_env = load_config(run_folder(result.residual_run) / CONFIG_FILE).env
+        episode = {"gait": result.gait, "time_limit_s": result.episode_s}
+        cpg_rows = evaluate(
+            CPGBaseline(),
+            _baseline_env_kwargs(residual_env) | episode,
+            len(seeds),
+            seeds,
+            warmup_s=result.warmup_s,
+        ).rows
+    runs = {RESIDUAL: result.residual_run, DIRECT: result.direct_run}
+    points = {
+        name: tuple(
+            checkpoint_curve(
+                run,
+                gait=result.gait,
+                seeds=seeds,
+                episode_s=result.episode_s,
+                warmup_s=result.warmup_s,
+                cpg_rows=cpg_rows if name == RESIDUAL else None,
+                on_episode=on_episode,
+                device=device,
+            )
+        )
+        for name, run in runs.items()
+        if run is not None
+    }
+    cpg_speed = float(np.mean([float(r["mean_speed_m_s"]) for r in cpg_rows]))
+    return CheckpointCurves(
+        points=points,
+        seeds=seeds,
+        episode_s=result.episode_s,
+        cpg_speed_m_s=cpg_speed,
+        steps_to_cpg_speed={name: steps_to_reach_deterministic(p, cpg_speed) for name, p in points.items()},
+    )
+
+
 # --- report ---------------------------------------------------------------------------------
 
 
@@ -502,8 +702,94 @@ def residual_size_table(sizes: Sequence[ResidualSize]) -> str:
     return "\n".join(lines)
 
 
-def comparison_markdown(result: ComparisonResult) -> str:
-    """The comparison as a markdown report: the table, the target lines, the residual sizes."""
+def _curve_cell(point: CurvePoint | None) -> str:
+    if point is None:
+        return "–"
+    cell = f"{point.speed_mean_m_s:.3f} ± {point.speed_std_m_s:.3f}, falls {point.falls}/{point.episodes}"
+    return cell if point.checkpoint is not None else f"{cell} (CPG)"
+
+
+def checkpoint_curve_table(curves: CheckpointCurves) -> str:
+    """The deterministic learning curves as a markdown table: env steps × agent."""
+    by_key = {(p.agent, p.env_steps): p for points in curves.points.values() for p in points}
+    steps = sorted({env_steps for _, env_steps in by_key})
+    lines = [
+        "| env steps | " + " | ".join(curves.points) + " |",
+        "|---|" + "---|" * len(curves.points),
+    ]
+    for env_steps in steps:
+        cells = [_curve_cell(by_key.get((name, env_steps))) for name in curves.points]
+        lines.append(f"| {env_steps:,} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _steps_with_falls(points: Sequence[CurvePoint], steps: int) -> str:
+    # A policy can be fast over the few seconds before it falls: say so beside the figure.
+    point = next(p for p in points if p.env_steps == steps)
+    return f"{steps:,}" + (f" (falls {point.falls}/{point.episodes} there)" if point.falls else "")
+
+
+def _deterministic_steps_text(
+    name: str, points: Sequence[CurvePoint], steps: int | None, speed: float
+) -> str:
+    if steps is None:
+        return f"{name} not reached within {points[-1].env_steps:,} steps"
+    if points[0].env_steps == steps and points[0].checkpoint is None:
+        # Step 0 is the CPG itself, so it "reaches" the CPG by construction; say when training did.
+        trained = steps_to_reach_deterministic([p for p in points if p.checkpoint is not None], speed)
+        after = (
+            _steps_with_falls(points, trained)
+            if trained is not None
+            else f"none within {points[-1].env_steps:,} steps"
+        )
+        return f"{name} {steps:,} (step 0 is the hand-tuned CPG itself; first checkpoint at or above it: {after})"
+    return f"{name} {_steps_with_falls(points, steps)}"
+
+
+def deterministic_steps_line(curves: CheckpointCurves) -> str:
+    """The report line: env steps until each deterministic curve reached the CPG's speed."""
+    reached = "; ".join(
+        _deterministic_steps_text(name, points, curves.steps_to_cpg_speed[name], curves.cpg_speed_m_s)
+        for name, points in curves.points.items()
+    )
+    return (
+        f"env steps until the deterministic policy (saved checkpoints) reached the hand-tuned CPG's "
+        f"{curves.cpg_speed_m_s:.3f} m/s on seeds {_seed_text(curves.seeds)}: {reached}"
+    )
+
+
+def checkpoint_curve_markdown(curves: CheckpointCurves) -> str:
+    """The deterministic learning curves as a report section: how they were made, then the table."""
+    step0 = any(p.checkpoint is None for points in curves.points.values() for p in points)
+    about_step0 = []
+    if step0:
+        about_step0.append(
+            "Step 0 of the residual run is the hand-tuned CPG on the same seeds: the run was trained with "
+            "zero_init_action_mean, so its initial deterministic action is exactly the zero residual."
+        )
+    if DIRECT in curves.points:
+        about_step0.append("PPO from scratch's initial policy was not saved, so it has no step-0 point.")
+    lines = [
+        "## Deterministic learning curve (checkpoints)",
+        "",
+        " ".join(
+            [
+                f"Each saved step checkpoint evaluated like the comparison table (deterministic actions, the "
+                f"run's own env settings) on {len(curves.seeds)} seeds ({_seed_text(curves.seeds)}) × "
+                f"{curves.episode_s:g} s; checkpoint_curve.csv holds the figures. Cells are speed (m/s) "
+                "mean ± std over seeds, and falls.",
+                *about_step0,
+                "A steps-to-speed figure is resolved only to the spacing of the checkpoints.",
+            ]
+        ),
+        "",
+        checkpoint_curve_table(curves),
+    ]
+    return "\n".join(lines)
+
+
+def comparison_markdown(result: ComparisonResult, checkpoints: CheckpointCurves | None = None) -> str:
+    """The comparison as a markdown report: the table, the target lines, the residual sizes, the checkpoints."""
     runs = f"Residual run: `{result.residual_run.resolve().name}` (trained on {result.trained_on[RESIDUAL]})"
     if result.direct_run is not None:
         runs += f"; PPO from scratch: `{result.direct_run.resolve().name}` (trained on {result.trained_on[DIRECT]})"
@@ -522,6 +808,7 @@ def comparison_markdown(result: ComparisonResult) -> str:
         "## Targets",
         "",
         *(f"- {check.line}" for check in result.checks),
+        *([f"- {deterministic_steps_line(checkpoints)}"] if checkpoints is not None else []),
         "",
         "## Residual sizes",
         "",
@@ -531,12 +818,15 @@ def comparison_markdown(result: ComparisonResult) -> str:
         "",
         residual_size_table(result.residual_sizes),
     ]
-    if result.curves:
+    if result.curves or checkpoints is not None:
         lines += [
             "",
             "Learning curves (learning_curves.png) show the mean forward speed of recent training episodes "
-            "(stochastic actions), against the hand-tuned CPG's evaluation speed.",
+            "(stochastic actions), against the hand-tuned CPG's evaluation speed"
+            + ("; markers are the deterministic checkpoint evaluations below." if checkpoints else "."),
         ]
+    if checkpoints is not None:
+        lines += ["", checkpoint_curve_markdown(checkpoints)]
     return "\n".join(lines) + "\n"
 
 
@@ -544,23 +834,45 @@ def comparison_markdown(result: ComparisonResult) -> str:
 
 
 def learning_curve_figure(
-    curves: Mapping[str, Curve], cpg_speed_m_s: float, steps: Mapping[str, int | None] | None = None
+    curves: Mapping[str, Curve],
+    cpg_speed_m_s: float,
+    steps: Mapping[str, int | None] | None = None,
+    checkpoints: CheckpointCurves | None = None,
 ) -> Figure:
-    """Training speed and episode reward of each run against env steps, with the CPG's speed as a line."""
+    """Training speed and reward of each run against env steps, the CPG's speed, and checkpoint markers."""
     fig = Figure(figsize=(11, 4.2), layout="constrained")
     ax_speed, ax_reward = fig.subplots(1, 2, sharex=True)
-    for i, (name, curve) in enumerate(curves.items()):
-        color = f"C{i}"
-        ax_speed.plot(curve["timesteps"], curve[SPEED_COLUMN], color=color, label=name)
+    deterministic = checkpoints.points if checkpoints is not None else {}
+    names = list(dict.fromkeys([*curves, *deterministic]))
+    for name, curve in curves.items():
+        color = f"C{names.index(name)}"
+        ax_speed.plot(
+            curve["timesteps"],
+            curve[SPEED_COLUMN],
+            color=color,
+            label=f"{name}: stochastic training episodes",
+        )
         ax_reward.plot(curve["timesteps"], curve["ep_reward_mean"], color=color, label=name)
         reached = (steps or {}).get(name)
         if reached is not None:
             ax_speed.plot([reached], [cpg_speed_m_s], "o", color=color, ms=6)
+    for name, points in deterministic.items():
+        ax_speed.errorbar(
+            [p.env_steps for p in points],
+            [p.speed_mean_m_s for p in points],
+            yerr=[p.speed_std_m_s for p in points],
+            fmt="D",
+            ms=6,
+            mfc="white",
+            color=f"C{names.index(name)}",
+            capsize=3,
+            label=f"{name}: deterministic, checkpoints ({len(checkpoints.seeds)} seeds)",
+        )
     ax_speed.axhline(
         cpg_speed_m_s, color="black", ls="--", lw=1, label=f"hand-tuned CPG ({cpg_speed_m_s:.3f} m/s)"
     )
     ax_speed.set_ylabel("forward speed (m/s)")
-    ax_speed.set_title("training-episode speed (dot: reaches the CPG's)")
+    ax_speed.set_title("forward speed (dot: stochastic curve reaches the CPG's)")
     ax_reward.set_ylabel("episode reward")
     ax_reward.set_title("training-episode reward")
     for ax in (ax_speed, ax_reward):
@@ -605,8 +917,13 @@ def residual_size_figure(sizes: Sequence[ResidualSize]) -> Figure:
     return fig
 
 
-def write_outputs(result: ComparisonResult, out: str | Path, plots: bool = True) -> dict[str, Path]:
-    """Write comparison.md, comparison.csv, residuals.csv and (with ``plots``) the two figures."""
+def write_outputs(
+    result: ComparisonResult,
+    out: str | Path,
+    plots: bool = True,
+    checkpoints: CheckpointCurves | None = None,
+) -> dict[str, Path]:
+    """Write comparison.md, comparison.csv, residuals.csv, checkpoint_curve.csv and (``plots``) the figures."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = {
@@ -628,11 +945,13 @@ def write_outputs(result: ComparisonResult, out: str | Path, plots: bool = True)
             out / "residuals.csv",
         ),
     }
-    paths["markdown"].write_text(comparison_markdown(result))
+    if checkpoints is not None:
+        paths["checkpoint_curve"] = write_csv(checkpoints.rows, out / "checkpoint_curve.csv")
+    paths["markdown"].write_text(comparison_markdown(result, checkpoints))
     if plots:
         cpg_speed = result.mean(CPG, "mean_speed_m_s")
         paths["learning_curves"] = save_figure(
-            learning_curve_figure(result.curves, cpg_speed, result.steps_to_cpg_speed),
+            learning_curve_figure(result.curves, cpg_speed, result.steps_to_cpg_speed, checkpoints),
             out / "learning_curves.png",
         )
         paths["residuals"] = save_figure(residual_size_figure(result.residual_sizes), out / "residuals.png")
@@ -641,16 +960,24 @@ def write_outputs(result: ComparisonResult, out: str | Path, plots: bool = True)
 
 __all__ = [
     "CPG",
+    "DEFAULT_CHECKPOINT_SEEDS",
     "DIRECT",
     "RESIDUAL",
     "SINE",
     "ActionRecorder",
     "Check",
+    "CheckpointCurves",
     "ComparisonResult",
+    "CurvePoint",
     "ResidualSize",
     "Targets",
+    "checkpoint_curve",
+    "checkpoint_curve_markdown",
+    "checkpoint_curve_table",
+    "checkpoint_curves",
     "compare",
     "comparison_markdown",
+    "deterministic_steps_line",
     "learning_curve_figure",
     "learning_curves",
     "percent_change",
@@ -658,6 +985,8 @@ __all__ = [
     "residual_size_figure",
     "residual_sizes",
     "run_folder",
+    "step_checkpoints",
     "steps_to_reach",
+    "steps_to_reach_deterministic",
     "write_outputs",
 ]

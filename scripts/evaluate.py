@@ -3,10 +3,14 @@
     python scripts/evaluate.py runs/CPGQuad-v0__ppo_residual_trot__0__<time>
     python scripts/evaluate.py runs/<residual run> --direct runs/<direct run> --install-pretrained
     python scripts/evaluate.py agents/pretrained/trot --seeds 3 --episode-s 8
+    python scripts/evaluate.py runs/<residual run> --direct runs/<direct run> --checkpoint-curve
 
 Evaluates every agent on the same gait and seeds (100, 101, ...) and writes into --out (default
 results/evaluate/<run name>/): comparison.md (the table and the target lines, also printed),
 comparison.csv (one row per episode), residuals.csv, learning_curves.png and residuals.png.
+--checkpoint-curve also evaluates every saved step checkpoint of the runs, deterministically on the
+first --checkpoint-seeds seeds, into checkpoint_curve.csv, a comparison.md section and markers on
+learning_curves.png (progress.csv's curve is of stochastic training episodes).
 --install-pretrained then copies the run, with its comparison.md, to agents/pretrained/<gait>/.
 """
 
@@ -15,7 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 if __package__ in (None, ""):
@@ -24,7 +28,15 @@ if __package__ in (None, ""):
 
 from tqdm import tqdm
 
-from agents.comparison import DEFAULT_SEEDS, compare, comparison_markdown, write_outputs
+from agents.comparison import (
+    DEFAULT_CHECKPOINT_SEEDS,
+    DEFAULT_SEEDS,
+    checkpoint_curves,
+    compare,
+    comparison_markdown,
+    step_checkpoints,
+    write_outputs,
+)
 from agents.config import ConfigError
 from agents.pretrained import PRETRAINED_DIR, install_pretrained
 from cpg_env.gaits import gait_names
@@ -57,12 +69,33 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         "--pretrained-dir", type=Path, default=PRETRAINED_DIR, help="where --install-pretrained copies to"
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    p.add_argument(
+        "--checkpoint-curve",
+        action="store_true",
+        help="also evaluate each saved step checkpoint deterministically (learning curve by checkpoint)",
+    )
+    p.add_argument(
+        "--checkpoint-seeds",
+        type=int,
+        default=DEFAULT_CHECKPOINT_SEEDS,
+        help="seeds per checkpoint for --checkpoint-curve (--first-seed, --first-seed + 1, ...)",
+    )
     args = p.parse_args(argv)
-    if args.seeds < 1 or args.episode_s <= 0:
-        p.error("--seeds must be >= 1 and --episode-s > 0")
+    if args.seeds < 1 or args.episode_s <= 0 or args.checkpoint_seeds < 1:
+        p.error("--seeds and --checkpoint-seeds must be >= 1 and --episode-s > 0")
     if args.out is None:
         args.out = REPO_ROOT / "results" / "evaluate" / args.run_dir.resolve().name
     return args
+
+
+def ticker(bar: tqdm) -> Callable[[dict], None]:
+    """An on_episode callback that advances ``bar`` and names the episode just done."""
+
+    def tick(row: dict) -> None:
+        bar.set_postfix_str(f"{row['agent']} seed {row['seed']}")
+        bar.update()
+
+    return tick
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -71,25 +104,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     started = time.perf_counter()
     n_agents = 3 + (args.direct is not None)
     try:
+        # Count the checkpoints first: a run without any fails before the comparison, not after.
+        runs = [run for run in (args.run_dir, args.direct) if run is not None]
+        n_checkpoints = sum(len(step_checkpoints(run)) for run in runs) if args.checkpoint_curve else 0
         with tqdm(total=n_agents * args.seeds, desc="evaluate", unit="ep") as bar:
-
-            def tick(row: dict) -> None:
-                bar.set_postfix_str(f"{row['agent']} seed {row['seed']}")
-                bar.update()
-
             result = compare(
                 args.run_dir,
                 direct_run=args.direct,
                 gait=args.gait,
                 seeds=range(args.first_seed, args.first_seed + args.seeds),
                 episode_s=args.episode_s,
-                on_episode=tick,
+                on_episode=ticker(bar),
             )
+        checkpoints = None
+        if args.checkpoint_curve:
+            with tqdm(total=n_checkpoints * args.checkpoint_seeds, desc="checkpoints", unit="ep") as bar:
+                checkpoints = checkpoint_curves(result, args.checkpoint_seeds, on_episode=ticker(bar))
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    paths = write_outputs(result, args.out, plots=not args.no_plots)
-    print(comparison_markdown(result))
+    paths = write_outputs(result, args.out, plots=not args.no_plots, checkpoints=checkpoints)
+    print(comparison_markdown(result, checkpoints))
     if args.install_pretrained:
         try:
             # --gait unset installs under the run's own gait (a multi-gait run needed --gait above).

@@ -1,6 +1,7 @@
 """Residual PPO vs the baselines: compare(), residual sizes, learning curves, shipped policies, evaluate.py.
 
-Two tiny runs (256 env steps, 2 s episodes) stand in for the real residual and direct trainings.
+Two tiny runs (256 env steps, 2 s episodes, checkpoints at 128 and 256) stand in for the real
+residual and direct trainings.
 """
 
 from __future__ import annotations
@@ -11,20 +12,29 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from stable_baselines3 import PPO
 
-from agents.callbacks import PROGRESS_COLUMNS
+from agents.baselines import CPGBaseline
+from agents.callbacks import PROGRESS_COLUMNS, load_vec_normalize
 from agents.comparison import (
     CPG,
     DIRECT,
     RESIDUAL,
     SINE,
+    CheckpointCurves,
+    CurvePoint,
+    checkpoint_curve,
+    checkpoint_curves,
     compare,
+    comparison_markdown,
+    deterministic_steps_line,
     learning_curves,
     percent_change,
     residual_sizes,
     steps_to_reach,
+    steps_to_reach_deterministic,
 )
-from agents.config import resolve_config
+from agents.config import load_config, resolve_config
 from agents.pretrained import (
     PretrainedNotFoundError,
     install_pretrained,
@@ -32,11 +42,14 @@ from agents.pretrained import (
     load_pretrained,
 )
 from agents.residual_ppo import ResidualPolicyAgent, train
+from cpg_env.evaluation import AGENT_FIXED_KEYS, NamedAgent, evaluate
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "configs" / "ppo_residual.yaml"
 TOTAL_STEPS = 256
+CHECKPOINT_STEPS = (128, 256)
 EVAL_SEEDS = (100, 101)
+CURVE_EPISODE_S = 1.0
 
 
 def tiny_run(root: Path, action_mode: str) -> Path:
@@ -46,7 +59,7 @@ def tiny_run(root: Path, action_mode: str) -> Path:
         "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 2},
         "train": {
             "total_timesteps": TOTAL_STEPS,
-            "checkpoint_every_steps": TOTAL_STEPS,
+            "checkpoint_every_steps": CHECKPOINT_STEPS[0],
             "log_every_steps": TOTAL_STEPS,
             "progress_bar": False,
             "tensorboard": False,
@@ -242,3 +255,128 @@ def test_evaluate_script_writes_the_report_and_installs_the_run(tmp_path, residu
         == 0
     )
     assert module.main([str(tmp_path / "nowhere"), "--out", str(out / "x")]) == 2
+
+
+def _evaluate_on_its_own(zip_path: Path, seeds: tuple[int, ...]) -> list[dict]:
+    """A checkpoint loaded from its two files and its run's config, evaluated as compare() would."""
+    config = load_config(zip_path.parent.parent / "config.yaml")
+    vecnorm = zip_path.with_name(zip_path.stem + "_vecnormalize.pkl")
+    agent = ResidualPolicyAgent(PPO.load(zip_path, device="cpu"), load_vec_normalize(vecnorm), config)
+    episode = {"gait": "trot", "time_limit_s": CURVE_EPISODE_S}
+    named = NamedAgent(agent, "alone", config.env.env_kwargs())
+    return evaluate(named, episode, len(seeds), seeds, warmup_s=CURVE_EPISODE_S / 4).rows
+
+
+def test_checkpoint_curve_evaluates_each_checkpoint_deterministically(residual_run, direct_run):
+    seeds = EVAL_SEEDS
+    points = checkpoint_curve(residual_run, seeds=seeds, episode_s=CURVE_EPISODE_S)
+    assert [p.env_steps for p in points] == [0, *CHECKPOINT_STEPS]
+    assert [p.checkpoint.name for p in points[1:]] == ["step_000000128.zip", "step_000000256.zip"]
+    assert {p.agent for p in points} == {RESIDUAL} and {p.episodes for p in points} == {len(seeds)}
+
+    # Step 0 is the hand-tuned CPG in the run's env settings (the run has zero_init_action_mean).
+    env = load_config(residual_run / "config.yaml").env
+    shared = {k: v for k, v in env.env_kwargs().items() if k not in AGENT_FIXED_KEYS}
+    episode = {"gait": "trot", "time_limit_s": CURVE_EPISODE_S}
+    cpg = evaluate(CPGBaseline(), shared | episode, len(seeds), seeds, warmup_s=CURVE_EPISODE_S / 4).rows
+    assert points[0].checkpoint is None and points[0].source == "hand-tuned CPG (zero residual)"
+    assert points[0].speed_mean_m_s == np.mean([r["mean_speed_m_s"] for r in cpg])
+
+    for point in points[1:]:
+        rows = _evaluate_on_its_own(point.checkpoint, seeds)
+        speeds = [r["mean_speed_m_s"] for r in rows]
+        assert point.speed_mean_m_s == np.mean(speeds) and point.speed_std_m_s == np.std(speeds)
+        assert point.falls == sum(int(r["fell"]) for r in rows)
+
+    # PPO from scratch starts from a random policy that was never saved: no step-0 point.
+    direct = checkpoint_curve(direct_run, seeds=seeds[:1], episode_s=CURVE_EPISODE_S)
+    assert [(p.agent, p.env_steps) for p in direct] == [(DIRECT, s) for s in CHECKPOINT_STEPS]
+    rows = _evaluate_on_its_own(direct[-1].checkpoint, seeds[:1])
+    assert direct[-1].speed_mean_m_s == rows[0]["mean_speed_m_s"]
+
+
+def test_checkpoint_curves_reuse_the_comparisons_cpg_and_add_a_report_section(comparison):
+    curves = checkpoint_curves(comparison, n_seeds=1)
+    assert curves.seeds == (EVAL_SEEDS[0],) and curves.episode_s == comparison.episode_s
+    assert list(curves.points) == [RESIDUAL, DIRECT]
+    cpg_row = next(r for r in comparison.rows if r["agent"] == CPG and r["seed"] == EVAL_SEEDS[0])
+    assert curves.cpg_speed_m_s == cpg_row["mean_speed_m_s"]
+    assert curves.points[RESIDUAL][0].speed_mean_m_s == cpg_row["mean_speed_m_s"]
+    assert curves.steps_to_cpg_speed[RESIDUAL] == 0
+    assert [r["env_steps"] for r in curves.rows] == [0, *CHECKPOINT_STEPS, *CHECKPOINT_STEPS]
+
+    report = comparison_markdown(comparison, curves)
+    assert report.startswith(comparison_markdown(comparison).split("## Residual sizes")[0].rstrip("\n"))
+    assert "## Deterministic learning curve (checkpoints)" in report
+    assert "| env steps | residual_ppo | direct_ppo |" in report
+    assert "| 0 | " in report and " (CPG) | – |" in report
+    for steps in CHECKPOINT_STEPS:
+        assert f"| {steps} | " in report
+    assert f"- {deterministic_steps_line(curves)}" in report
+    assert "training speed (stochastic training episodes, progress.csv)" in report
+    assert "Deterministic learning curve" not in comparison_markdown(comparison)
+
+
+def _point(
+    agent: str, env_steps: int, speed: float, from_checkpoint: bool = True, falls: int = 0
+) -> CurvePoint:
+    checkpoint = Path(f"step_{env_steps:09d}.zip") if from_checkpoint else None
+    return CurvePoint(agent, env_steps, speed, 0.01, falls, 3, checkpoint)
+
+
+def test_deterministic_steps_are_the_first_checkpoint_at_or_above_the_cpg():
+    residual = (_point(RESIDUAL, 0, 0.45, False), _point(RESIDUAL, 100, 0.40), _point(RESIDUAL, 200, 0.5))
+    direct = (_point(DIRECT, 100, 0.2), _point(DIRECT, 200, 0.3, falls=2))
+    assert steps_to_reach_deterministic(residual, 0.45) == 0
+    assert steps_to_reach_deterministic(residual[1:], 0.45) == 200
+    assert steps_to_reach_deterministic(direct, 0.3) == 200
+    assert steps_to_reach_deterministic(direct, 0.31) is None
+    curves = CheckpointCurves(
+        points={RESIDUAL: residual, DIRECT: direct},
+        seeds=(100, 101, 102),
+        episode_s=20.0,
+        cpg_speed_m_s=0.45,
+        steps_to_cpg_speed={RESIDUAL: 0, DIRECT: None},
+    )
+    assert deterministic_steps_line(curves) == (
+        "env steps until the deterministic policy (saved checkpoints) reached the hand-tuned CPG's "
+        "0.450 m/s on seeds 100–102: residual_ppo 0 (step 0 is the hand-tuned CPG itself; first "
+        "checkpoint at or above it: 200); direct_ppo not reached within 200 steps"
+    )
+    slower = CheckpointCurves(
+        points={DIRECT: direct},
+        seeds=(100,),
+        episode_s=20.0,
+        cpg_speed_m_s=0.25,
+        steps_to_cpg_speed={DIRECT: 200},
+    )
+    assert deterministic_steps_line(slower).endswith("on seeds 100: direct_ppo 200 (falls 2/3 there)")
+
+
+def test_evaluate_script_checkpoint_curve(tmp_path, residual_run, direct_run):
+    spec = importlib.util.spec_from_file_location("evaluate_script", REPO / "scripts" / "evaluate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = tmp_path / "out"
+    # Two curve seeds against a one-seed comparison: the CPG's step 0 needs its own evaluation.
+    argv = [str(residual_run), "--direct", str(direct_run), "--seeds", "1", "--episode-s", "1.0"]
+    argv += ["--out", str(out), "--checkpoint-curve", "--checkpoint-seeds", "2"]
+    assert module.main(argv) == 0
+
+    lines = (out / "checkpoint_curve.csv").read_text().splitlines()
+    assert lines[0].split(",")[:2] == ["agent", "env_steps"]
+    assert [line.split(",")[:2] for line in lines[1:]] == [
+        [RESIDUAL, "0"],
+        *([RESIDUAL, str(s)] for s in CHECKPOINT_STEPS),
+        *([DIRECT, str(s)] for s in CHECKPOINT_STEPS),
+    ]
+    report = (out / "comparison.md").read_text()
+    assert "## Deterministic learning curve (checkpoints)" in report
+    assert "env steps until the deterministic policy (saved checkpoints) reached" in report
+    assert "on 2 seeds (100, 101) × 1 s" in report
+    assert (out / "learning_curves.png").stat().st_size > 5_000
+
+    # A shipped policy folder has no step checkpoints: an error before any evaluation.
+    shipped = install_pretrained(residual_run, dest=tmp_path / "pretrained")
+    assert module.main([str(shipped), "--checkpoint-curve", "--out", str(out / "x")]) == 2
+    assert not (out / "x").exists()
