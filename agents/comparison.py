@@ -39,6 +39,7 @@ from cpg_env.evaluation import (
     DEFAULT_WARMUP_S,
     Column,
     NamedAgent,
+    Recorder,
     evaluate,
     markdown_table,
     write_csv,
@@ -399,11 +400,13 @@ def compare(
     targets: Targets | None = None,
     on_episode: Callable[[dict[str, Any]], None] | None = None,
     device: str = "cpu",
+    recorder: Recorder | None = None,
 ) -> ComparisonResult:
     """Evaluate the residual policy, the hand-tuned CPG, the sine gait and PPO from scratch, and check targets.
 
     ``residual_run`` / ``direct_run``: run folders, checkpoint .zips or shipped policy folders.
     ``gait`` defaults to the residual run's gait; ``warmup_s`` to min(2 s, episode_s / 4).
+    ``recorder`` (e.g. a Rerun logger) sees each agent's first-seed episode.
     """
     targets = targets or Targets()
     residual_run = Path(residual_run)
@@ -420,9 +423,9 @@ def compare(
     episode = {"gait": gait, "time_limit_s": float(episode_s)}
     shared = _baseline_env_kwargs(residual_env)
 
-    recorder = ActionRecorder()
+    actions = ActionRecorder()
     runs: list[tuple[Any, dict[str, Any], ActionRecorder | None]] = [
-        (NamedAgent(residual, RESIDUAL, residual_env.env_kwargs()), episode, recorder),
+        (NamedAgent(residual, RESIDUAL, residual_env.env_kwargs()), episode, actions),
         (CPGBaseline(), shared | episode, None),
         (SineBaseline(), shared | episode, None),
     ]
@@ -443,10 +446,14 @@ def compare(
         )
         rows.extend(result.rows)
         summary[result.rows[0]["agent"]] = result.summary
+        if recorder is not None:
+            # One more run of the first seed: every agent acts deterministically, so it is the
+            # table's episode, and the action recorder above keeps seeing only its own.
+            evaluate(agent, env_kwargs, 1, seeds[:1], warmup_s=warmup, recorder=recorder)
 
     falls = {name: int(sum(float(r["fell"]) for r in rows if r["agent"] == name)) for name in summary}
     sizes = residual_sizes(
-        recorder.array(2 * len(LEGS)), residual_env.max_offset_rad, residual_env.max_scale_frac
+        actions.array(2 * len(LEGS)), residual_env.max_offset_rad, residual_env.max_scale_frac
     )
     curves = learning_curves(
         {name: path for name, path in trained.items() if (run_folder(path) / PROGRESS_FILE).is_file()}

@@ -12,6 +12,7 @@ comparison.csv (one row per episode), residuals.csv, learning_curves.png and res
 first --checkpoint-seeds seeds, into checkpoint_curve.csv, a comparison.md section and markers on
 learning_curves.png (progress.csv's curve is of stochastic training episodes).
 --install-pretrained then copies the run, with its comparison.md, to agents/pretrained/<gait>/.
+--rerun FILE.rrd logs every agent's first-seed episode to a Rerun recording.
 """
 
 from __future__ import annotations
@@ -80,6 +81,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         default=DEFAULT_CHECKPOINT_SEEDS,
         help="seeds per checkpoint for --checkpoint-curve (--first-seed, --first-seed + 1, ...)",
     )
+    p.add_argument(
+        "--rerun", type=Path, metavar="FILE.rrd", help="log each agent's first-seed episode to a Rerun file"
+    )
     args = p.parse_args(argv)
     if args.seeds < 1 or args.episode_s <= 0 or args.checkpoint_seeds < 1:
         p.error("--seeds and --checkpoint-seeds must be >= 1 and --episode-s > 0")
@@ -107,6 +111,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Count the checkpoints first: a run without any fails before the comparison, not after.
         runs = [run for run in (args.run_dir, args.direct) if run is not None]
         n_checkpoints = sum(len(step_checkpoints(run)) for run in runs) if args.checkpoint_curve else 0
+        recorder = None
+        if args.rerun is not None:
+            from cpg_env.rerun_log import RerunRecorder
+
+            recorder = RerunRecorder(args.rerun)
         with tqdm(total=n_agents * args.seeds, desc="evaluate", unit="ep") as bar:
             result = compare(
                 args.run_dir,
@@ -115,7 +124,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 seeds=range(args.first_seed, args.first_seed + args.seeds),
                 episode_s=args.episode_s,
                 on_episode=ticker(bar),
+                recorder=recorder,
             )
+        if recorder is not None:
+            recorder.close()
+            print(f"wrote {args.rerun} ({len(recorder.episodes)} episodes)", file=sys.stderr)
         checkpoints = None
         if args.checkpoint_curve:
             with tqdm(total=n_checkpoints * args.checkpoint_seeds, desc="checkpoints", unit="ep") as bar:

@@ -380,3 +380,19 @@ def test_evaluate_script_checkpoint_curve(tmp_path, residual_run, direct_run):
     shipped = install_pretrained(residual_run, dest=tmp_path / "pretrained")
     assert module.main([str(shipped), "--checkpoint-curve", "--out", str(out / "x")]) == 2
     assert not (out / "x").exists()
+
+
+def test_evaluate_script_logs_each_agents_first_episode_to_rerun(tmp_path, residual_run):
+    from cpg_env.rerun_log import read_rrd
+
+    spec = importlib.util.spec_from_file_location("evaluate_script", REPO / "scripts" / "evaluate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rrd = tmp_path / "eval.rrd"
+    argv = [str(residual_run), "--seeds", "2", "--first-seed", "7", "--episode-s", "0.5"]
+    assert module.main([*argv, "--out", str(tmp_path / "out"), "--no-plots", "--rerun", str(rrd)]) == 0
+    entities = read_rrd(rrd)
+    for agent in (RESIDUAL, CPG, SINE):
+        times = entities[f"/{agent}/trot/seed7/reward/total"]["sim_time"]
+        assert times[-1] == pytest.approx(0.5)  # the whole episode, against simulated time
+    assert not any("seed8" in entity for entity in entities)  # first seed only
