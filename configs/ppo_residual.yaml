@@ -4,9 +4,9 @@
 # multi-gait runs), then `direct` when env.action_mode is "direct", then the command line.
 # Unknown keys at any level are errors. A run's resolved config.yaml is a valid --config too.
 #
-# Budget: sized for ~30 min on 2 shared CPU cores. Measured on the 2-core dev machine: 4 envs in
-# one process (vec_env: dummy) train at ~1,600 env steps/s including the PPO updates, so 1M steps
-# take ~11 min alone and stay under 30 min with the other core busy.
+# Budget: 500k env steps, the budget of the shipped policies (agents/pretrained/). Measured on the
+# 2-core dev machine, 4 envs in one process (vec_env: dummy) including the PPO updates: 680 env
+# steps/s per run with four runs sharing the two cores (12.3 min for 500k), faster alone.
 
 defaults:
   env:
@@ -39,7 +39,7 @@ defaults:
     zero_init_action_mean: true   # step-0 mean action is exactly the hand-tuned gait
   train:
     exp_name: ppo_residual
-    total_timesteps: 1000000
+    total_timesteps: 500000
     seed: 0
     checkpoint_every_steps: 100000
     log_every_steps: 20000
@@ -53,7 +53,7 @@ gaits:
   bound: {}
 
 # PPO from scratch on the four hip targets: no hand-tuned gait to stay near, so it explores
-# widely from the start and gets a larger budget.
+# widely from the start. Same budget as the residual runs, so their learning curves compare.
 direct:
   env:
     action_mode: direct
@@ -62,4 +62,3 @@ direct:
     zero_init_action_mean: false  # SB3's ortho init (gain 0.01) is near zero anyway
   train:
     exp_name: ppo_direct
-    total_timesteps: 1500000
