@@ -54,7 +54,7 @@ ppo:
 train:
   exp_name: ppo_residual
   total_timesteps: 500000
-  seed: 0
+  seed: 1
   checkpoint_every_steps: 100000
   log_every_steps: 20000
   run_root: runs
