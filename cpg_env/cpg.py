@@ -415,12 +415,25 @@ class CPG:
         self.params = replace(self.params, **changes)  # type: ignore[arg-type]
         self._x = _split(y, self.params.r0)  # the limit-cycle part has radius r0
 
+    _step_operators: tuple | None = None
+    """(params, duration, n_substeps, L, Phi^n) of the last exact step: a control loop asks for
+    the same step every time, and an identity check is cheaper than checking the arguments and
+    hashing the params for the operator cache."""
+
     def advance(self, duration: float, n_substeps: int = 1) -> np.ndarray:
         """Advance by ``duration`` s; return the (n_substeps, 4) leg outputs at each substep's end."""
-        dt = self._check_step(duration, n_substeps)
-        if self.method == "rk45":
-            return self.legs(self._advance_rk45(dt, n_substeps))
-        legs_op, phi_n = _leg_operators(self.params, dt, n_substeps)
+        last = self._step_operators
+        if (
+            last is not None and last[0] is self.params and last[1] is duration
+            and last[2] is n_substeps and self.method == "exact"
+        ):  # fmt: skip
+            legs_op, phi_n = last[3], last[4]  # the very same (immutable) arguments passed the checks
+        else:
+            dt = self._check_step(duration, n_substeps)
+            if self.method == "rk45":
+                return self.legs(self._advance_rk45(dt, n_substeps))
+            legs_op, phi_n = _leg_operators(self.params, dt, n_substeps)
+            self._step_operators = (self.params, duration, n_substeps, legs_op, phi_n)
         legs = (legs_op @ self._x).reshape(n_substeps, 4)
         self._x = phi_n @ self._x
         self.t += duration

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import operator
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -29,6 +30,11 @@ _DIVERGENCE_WARNINGS = [
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
     int(mujoco.mjtWarning.mjWARN_BADQACC),
 ]
+_divergence_counts = operator.itemgetter(*_DIVERGENCE_WARNINGS)
+_FLOAT64 = np.dtype(np.float64)
+REWARD_NAMES: tuple[str, ...] = tuple(
+    f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw")
+)
 
 
 @dataclass(frozen=True)
@@ -266,8 +272,12 @@ class CPGQuadEnv(gym.Env):
         self._schedule: tuple[ScheduleEntry, ...] = ()
         self._obs = np.zeros(n_obs, np.float32)
         """The last finite observation, rewritten in place by :meth:`_get_obs`; only copies go out."""
+        self._observer = _ObservationSources(self.robot)
         self._encoded_gait: Gait | None = None
+        self._obs_gait: Gait | None = None
+        """The gait whose encoding obs[38:46] holds (it is only rewritten when the gait changes)."""
         self._warning_counts = self.data.warning.number  # a view into data
+        self._action_shape = self.action_space.shape
 
     # --- episode --------------------------------------------------------------------------
 
@@ -296,6 +306,13 @@ class CPGQuadEnv(gym.Env):
 
         self.generator.reset(gait, frequency)
         self._offsets, self._scales = self.mapping.offsets(), self.mapping.scales()
+        # the residual as three 8-vector operations, (a * gain + base) * factor: offsets + a_i *
+        # max_offset_rad (times 1.0, exact) and scales * (1 + a_i * max_scale_frac)
+        self._residual_gain = np.repeat([self.max_offset_rad, self.max_scale_frac], 4)
+        self._residual_base = np.concatenate([self._offsets, np.ones(4)])
+        self._residual_factor = np.concatenate([np.ones(4), self._scales])
+        self._residual = np.empty((2, 4))
+        self._residual_views()
         self._mapping_info = asdict(self.mapping)
         self.robot.reset_to_stand()
         self._add_reset_noise()
@@ -303,23 +320,27 @@ class CPGQuadEnv(gym.Env):
         self.t = 0.0
         self._prev_action = np.zeros(self.action_space.shape[0])
         self._last_hip_targets = self._hip_targets_now()
-        self._get_obs()
+        self._legs_now = self.generator.leg_outputs
+        self._obs_gait = None  # a new obs buffer content: write the gait encoding afresh
+        _, _, height, _, heading = self.robot.torso_pose()
+        self._get_obs(self.robot.foot_contacts(), height, heading, self.generator.oscillator_phase)
         return self._obs.copy(), self._info()
 
     def step(self, action):
         """Hold the residual for one control step while the generator drives every substep."""
         action = self._check_action(action)
         self._apply_schedule()
-        x_before, y_before = self.robot.body_xy()
+        robot = self.robot
+        x_before, y_before = robot.body_xy()
         energy_j, hip_targets = self._simulate_control_step(action)
         self.t += self.control_dt
-        x_after, y_after = self.robot.body_xy()
+        x_after, y_after, height, upright, heading = robot.torso_pose()
 
-        if not self.robot.state_is_finite() or self._physics_diverged():
+        if not robot.state_is_finite() or self._physics_diverged():
             # Never hand out NaNs: end the episode on the last finite observation.
-            info = self._info() | {"termination_reason": "non_finite"}
-            info |= dict.fromkeys(self._reward_names(), 0.0)
-            self.robot.reset_to_stand()
+            info = self._info(x_after, y_after) | {"termination_reason": "non_finite"}
+            info |= dict.fromkeys(REWARD_NAMES, 0.0)
+            robot.reset_to_stand()
             self._warnings_at_reset = self._divergence_warnings()
             return self._obs.copy(), 0.0, True, False, info
 
@@ -327,24 +348,23 @@ class CPGQuadEnv(gym.Env):
         x_velocity = (x_after - x_before) / self.control_dt
         y_velocity = (y_after - y_before) / self.control_dt
         power_w = energy_j / self.control_dt
-        reason = self._fall_reason()
-        terms = self._reward_terms(x_velocity, y_velocity, power_w, action, healthy=reason is None)
+        reason = self._fall_reason(upright, height)
+        terms = self._reward_terms(x_velocity, y_velocity, power_w, action, reason is None, heading)
         reward = sum(terms.values())
         self._prev_action = action
         self._last_hip_targets = hip_targets
-        foot_contacts = self.robot.foot_contacts()  # for both the observation and info
-        self._get_obs(foot_contacts)
+        foot_contacts = robot.foot_contacts()  # for both the observation and info
+        phase = self.generator.oscillator_phase
+        self._get_obs(foot_contacts, height, heading, phase)
         terminated = reason is not None and self.terminate_when_unhealthy
         truncated = self.t >= self.time_limit_s - 1e-9 and not terminated
-        info = self._info(foot_contacts)
+        info = self._info(x_after, y_after, foot_contacts, phase)
         info |= terms
-        info |= {
-            "x_velocity": x_velocity,
-            "y_velocity": y_velocity,
-            "mechanical_power_w": power_w,
-            "termination_reason": reason if terminated else None,
-            "fallen": reason is not None,
-        }  # fmt: skip
+        info["x_velocity"] = x_velocity
+        info["y_velocity"] = y_velocity
+        info["mechanical_power_w"] = power_w
+        info["termination_reason"] = reason if terminated else None
+        info["fallen"] = reason is not None
         if self.render_mode == "human":
             self.render()
         return self._obs.copy(), float(reward), terminated, truncated, info
@@ -352,19 +372,32 @@ class CPGQuadEnv(gym.Env):
     # --- the parts ------------------------------------------------------------------------
 
     def _check_action(self, action) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
+        # (an ndarray of float64 is what asarray would return as it is; skip its argument parsing)
+        fast = type(action) is np.ndarray and action.dtype is _FLOAT64
+        a = action if fast else np.asarray(action, np.float64)
+        if a.shape != self._action_shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
         # one sum is cheaper than an elementwise test, and any NaN or inf makes it non-finite
         if not math.isfinite(np.add.reduce(a)) and not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a.tolist()}")
-        return np.minimum(np.maximum(a, -1.0), 1.0)
+        # a fresh array (it is kept as the previous action); the clip ufunc, not np.minimum of
+        # np.maximum, which slow the physics that follows (see robot._Substeps.run)
+        return a.clip(-1.0, 1.0)
 
     def _residual_mapping(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Offsets and scales with the residual applied (a zero action leaves them untouched)."""
-        offsets = self._offsets + action[:4] * self.max_offset_rad
-        scales = self._scales * (1.0 + action[4:] * self.max_scale_frac)
-        return offsets, scales
+        # the same IEEE operations as offsets + a * max_offset_rad and
+        # scales * (1.0 + a * max_scale_frac), on one 8-vector (the factor 1.0 is exact)
+        # into the env's own (2, 4) buffer, whose rows are the offsets and the scales (read them
+        # before the next call)
+        mapped = self._residual_flat
+        np.multiply(action, self._residual_gain, out=mapped)
+        np.add(mapped, self._residual_base, out=mapped)
+        np.multiply(mapped, self._residual_factor, out=mapped)
+        return self._residual_rows
+
+    def _residual_views(self) -> None:
+        self._residual_flat, self._residual_rows = self._residual.reshape(8), tuple(self._residual)
 
     def _simulate_control_step(self, action: np.ndarray) -> tuple[float, np.ndarray]:
         """Run the physics substeps; return the mechanical energy (J) and the last hip targets."""
@@ -372,7 +405,12 @@ class CPGQuadEnv(gym.Env):
             targets = np.broadcast_to(action * HIP_RANGE_RAD[1], (self.n_substeps, 4))
         else:
             offsets, scales = self._residual_mapping(action)
-            targets = offsets + scales * self.generator.advance(self.control_dt, self.n_substeps)
+            legs = self.generator.advance(self.control_dt, self.n_substeps)
+            # the legs at the step's end, for the observation (the generator's own leg_outputs
+            # to rounding, without recomputing them)
+            self._legs_now = legs[-1]
+            targets = np.multiply(legs, scales)  # offsets + scales * legs, the second op in place
+            np.add(targets, offsets, out=targets)
         # the last row is only read (info copies it), so a view of this step's fresh targets will do
         return self.robot.step_hip_targets(targets), targets[-1]
 
@@ -395,30 +433,36 @@ class CPGQuadEnv(gym.Env):
         return self._divergence_warnings() > self._warnings_at_reset
 
     def _divergence_warnings(self) -> int:
-        counts = self._warning_counts
-        return sum(int(counts[warning]) for warning in _DIVERGENCE_WARNINGS)
+        return sum(_divergence_counts(self._warning_counts.tolist()))
 
-    def _fall_reason(self) -> str | None:
-        if self.robot.torso_upright() < self.limits.min_upright:
+    def _fall_reason(self, upright: float, height: float) -> str | None:
+        """Why the robot counts as fallen, or None; ``upright`` and ``height`` are the torso's
+        (:meth:`GhostDog.torso_upright`, :meth:`GhostDog.body_height`), read once per step."""
+        if upright < self.limits.min_upright:
             return "upright"
-        if self.robot.body_height() < self.limits.min_body_height_m:
+        if height < self.limits.min_body_height_m:
             return "body_height"
         if self.robot.body_touches_floor():
             return "body_contact"
         return None
 
     def _reward_names(self) -> tuple[str, ...]:
-        return tuple(f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw"))
+        return REWARD_NAMES
 
     def _reward_terms(
-        self, x_velocity: float, y_velocity: float, power_w: float, action: np.ndarray, healthy: bool
+        self,
+        x_velocity: float,
+        y_velocity: float,
+        power_w: float,
+        action: np.ndarray,
+        healthy: bool,
+        heading: float,
     ) -> dict[str, float]:
         w = self.weights
         if self.target_speed is None:
             forward = w.forward * x_velocity
         else:
             forward = w.forward * math.exp(-(((x_velocity - self.target_speed) / w.tracking_sigma_m_s) ** 2))
-        heading = self.robot.heading()
         return {
             "reward_forward": forward,
             "reward_healthy": w.healthy if healthy else 0.0,
@@ -438,22 +482,20 @@ class CPGQuadEnv(gym.Env):
         self.data.qvel[6:] += self.np_random.uniform(-s, s, self.model.nv - 6)
         mujoco.mj_forward(self.model, self.data)
 
-    def _get_obs(self, foot_contacts: np.ndarray | None = None) -> np.ndarray:
+    def _get_obs(self, foot_contacts: np.ndarray, height: float, heading: float, phase: float) -> np.ndarray:
         """Write the observation into ``self._obs`` and return it (the env's own array: hand out
-        copies); ``foot_contacts`` if the caller has them already."""
-        robot, generator, obs = self.robot, self.generator, self._obs
-        phase, heading = generator.oscillator_phase, robot.heading()
-        obs[0:3] = robot.gravity_in_body()
-        obs[3:6] = robot.body_linear_velocity()
-        obs[6:9] = robot.body_angular_velocity()
-        # heading is penalised by the reward, and gravity alone cannot see it
-        obs[9:12] = robot.body_height(), math.cos(heading), math.sin(heading)
-        obs[12:20] = robot.joint_angles()
-        obs[20:28] = robot.joint_velocities()
-        obs[28:32] = robot.foot_contacts() if foot_contacts is None else foot_contacts
-        obs[32:34] = math.cos(phase), math.sin(phase)
-        obs[34:38] = generator.leg_outputs / self.r0
-        obs[38:46] = self._gait_encoding()
+        copies), from the step's foot contacts, torso height and heading, and oscillator phase.
+
+        Rows 0-37 are gathered from :class:`_ObservationSources` in one go: each small numpy
+        call costs about as much as the data it moves, so fewer calls is faster.
+        """
+        obs, generator = self._obs, self.generator
+        obs[:38] = self._observer.read(
+            self.robot, height, heading, foot_contacts, phase, self._legs_now, self.r0
+        )
+        if self._obs_gait is not generator.gait:  # the encoding changes only at gait switches
+            obs[38:46] = self._gait_encoding()
+            self._obs_gait = generator.gait
         obs[46:] = self._prev_action
         return obs
 
@@ -467,17 +509,25 @@ class CPGQuadEnv(gym.Env):
             self._encoded_gait = gait
         return self._gait_code
 
-    def _info(self, foot_contacts: np.ndarray | None = None) -> dict[str, Any]:
-        """The per-step info (fresh containers); ``foot_contacts`` if the caller has them already."""
+    def _info(
+        self,
+        x: float | None = None,
+        y: float | None = None,
+        foot_contacts: np.ndarray | None = None,
+        phase: float | None = None,
+    ) -> dict[str, Any]:
+        """The per-step info (fresh containers); the torso's x, y, the foot contacts and the
+        oscillator phase if the caller has them already."""
         generator = self.generator
         self._gait_encoding()  # refreshes the cached gait table too
-        x, y = self.robot.body_xy()
+        if x is None or y is None:
+            x, y = self.robot.body_xy()
         return {
             "t_s": self.t,
             "gait": generator.gait.name,
             "gait_table": self._gait_table.copy(),
             "frequency_hz": generator.frequency_hz,
-            "oscillator_phase": generator.oscillator_phase,
+            "oscillator_phase": generator.oscillator_phase if phase is None else phase,
             "x_position": x,
             "y_position": y,
             "foot_contacts": self.robot.foot_contacts() if foot_contacts is None else foot_contacts,
@@ -533,6 +583,87 @@ class CPGQuadEnv(gym.Env):
         state["_renderer"] = None
         state["_viewer"] = None
         return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if hasattr(self, "_residual"):  # pickling turned the views of the residual buffer into copies
+            self._residual_views()
+
+
+class _ObservationSources:
+    """Observation rows 0-37 (see :class:`CPGQuadEnv`), from as few numpy calls as possible.
+
+    One float64 buffer holds (0, 0, -1), qpos and qvel (one ``mj_getState``), and slots for the
+    rest; the rows are one gather from it. A strided view pairs (0, 0, -1) with the torso's world
+    linear velocity as the rows of a (2, 3) matrix F, so that F R, R the torso rotation, is the
+    gravity direction and the linear velocity in the torso frame in one product:
+    (-e_z)^T R = -(third row of R) = R^T (0, 0, -1) and v^T R = (R^T v)^T.
+    """
+
+    def __init__(self, robot: GhostDog) -> None:
+        self._robot = robot
+        nq, nv = robot.model.nq, robot.model.nv
+        qpos, qvel = 3, 3 + nq
+        end = qvel + nv
+        # slots after qpos and qvel: F R (6), height, cos, sin of the heading, contacts (4), cos,
+        # sin of the oscillator phase, leg outputs / r0 (4)
+        frame, height, contacts, phase, legs = end, end + 6, end + 9, end + 13, end + 15
+        self._buffer = np.zeros(legs + 4)
+        self._buffer[2] = -1.0  # the world's down direction, never overwritten
+        self._qpos_qvel = self._buffer[qpos:end]
+        lin_vel, ang_vel = qvel + robot.root_dof, qvel + robot.root_dof + 3
+        step = self._buffer.strides[0]
+        self._frames = np.lib.stride_tricks.as_strided(self._buffer, (2, 3), (lin_vel * step, step))
+        self._rotation = robot.torso_rotation_view()
+        self._frame = self._buffer[frame : frame + 6].reshape(2, 3)  # a view
+        self._height = height
+        self._contacts = self._buffer[contacts : contacts + 4]
+        self._phase = phase
+        self._legs = self._buffer[legs : legs + 4]
+        rows = [
+            range(frame, frame + 6),  # 0-5 gravity direction, linear velocity (torso frame)
+            range(ang_vel, ang_vel + 3),  # 6-8 angular velocity (torso frame)
+            range(height, height + 3),  # 9-11 height, cos, sin of the heading
+            qpos + robot.joint_qpos_ids,  # 12-19 hip and knee angles
+            qvel + robot.joint_dof_ids,  # 20-27 hip and knee velocities
+            range(contacts, contacts + 4),  # 28-31 foot contacts
+            range(phase, phase + 2),  # 32-33 cos, sin of the oscillator phase
+            range(legs, legs + 4),  # 34-37 leg outputs / r0
+        ]
+        self._gather = np.concatenate([np.asarray(r) for r in rows]).astype(np.intp)
+
+    def __getstate__(self) -> dict:
+        # views into data and into the buffer: rebuild them (pickling would turn them into copies)
+        return {"robot": self._robot}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["robot"])
+
+    def read(
+        self,
+        robot: GhostDog,
+        height: float,
+        heading: float,
+        foot_contacts: np.ndarray,
+        phase: float,
+        legs: np.ndarray,
+        r0: float,
+    ) -> np.ndarray:
+        """Rows 0-37 now, (38,) float64; the arguments are what the caller has already."""
+        buffer = self._buffer
+        robot.read_qpos_qvel(self._qpos_qvel)
+        np.matmul(self._frames, self._rotation, out=self._frame)
+        buffer[self._height] = height
+        buffer[self._height + 1] = math.cos(heading)
+        buffer[self._height + 2] = math.sin(heading)
+        self._contacts[...] = foot_contacts
+        buffer[self._phase] = math.cos(phase)
+        buffer[self._phase + 1] = math.sin(phase)
+        if r0 == 1.0:  # x / 1.0 is x
+            self._legs[...] = legs
+        else:
+            np.divide(legs, r0, out=self._legs)
+        return buffer[self._gather]
 
 
 def _check_choice(name: str, value: object, valid: tuple[str, ...]) -> None:

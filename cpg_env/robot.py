@@ -111,8 +111,9 @@ class GhostDog:
         self._hip_dof = model.jnt_dofadr[hips].copy()
         self._knee_qpos = model.jnt_qposadr[knees].copy()
         self._knee_dof = model.jnt_dofadr[knees].copy()
-        self._joint_qpos = np.concatenate([self._hip_qpos, self._knee_qpos])
-        self._joint_dof = np.concatenate([self._hip_dof, self._knee_dof])
+        # intp: a fancy index of any other integer type is converted on every use (twice the cost)
+        self._joint_qpos = np.concatenate([self._hip_qpos, self._knee_qpos]).astype(np.intp)
+        self._joint_dof = np.concatenate([self._hip_dof, self._knee_dof]).astype(np.intp)
 
         self._hip_act = np.array([_id(model, act, f"{leg}_hip") for leg in LEGS])
         self._spine_act = _id(model, act, SPINE)
@@ -149,12 +150,14 @@ class GhostDog:
         # call costs more than the read). Slices where the addresses are consecutive.
         self._qpos, self._qvel, self._qacc = data.qpos, data.qvel, data.qacc
         self._xpos = data.xpos[self._torso]
+        self._xy = self._xpos[:2]
         self._xmat = data.xmat[self._torso]
         self._rotation_t = self._xmat.reshape(3, 3).T
+        self._up_row = self._xmat[6:9]
         self._lin_vel = data.qvel[self._root_dof : self._root_dof + 3]
         self._ang_vel = data.qvel[self._root_dof + 3 : self._root_dof + 6]
         self._foot_touch = data.sensordata[_as_slice(self._touch_adr)]
-        self._body_touch = [int(adr) for adr in self._body_touch_adr]
+        self._body_touch = _as_slice(self._body_touch_adr)
         self._sensordata = data.sensordata
 
     def __getstate__(self) -> dict:
@@ -179,6 +182,35 @@ class GhostDog:
     def timestep_s(self) -> float:
         """The physics timestep."""
         return float(self.model.opt.timestep)
+
+    # Layout of the state, for readers that gather many quantities in one go (the observation).
+
+    QPOS_QVEL = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
+    """mj_getState spec of :meth:`read_qpos_qvel`: qpos, then qvel."""
+
+    @property
+    def root_dof(self) -> int:
+        """Address of the torso free joint in qvel: linear velocity (world frame) then angular
+        velocity (torso frame), 3 each."""
+        return self._root_dof
+
+    @property
+    def joint_qpos_ids(self) -> np.ndarray:
+        """qpos addresses of the hips then the knees, as :meth:`joint_angles` reads them."""
+        return self._joint_qpos.copy()
+
+    @property
+    def joint_dof_ids(self) -> np.ndarray:
+        """qvel addresses of the hips then the knees, as :meth:`joint_velocities` reads them."""
+        return self._joint_dof.copy()
+
+    def torso_rotation_view(self) -> np.ndarray:
+        """The torso's rotation matrix R (world from torso, (3, 3)) as a live view into data."""
+        return self._torso_rotation()
+
+    def read_qpos_qvel(self, out: np.ndarray) -> None:
+        """Copy qpos then qvel into ``out`` (nq + nv,), in one call."""
+        mujoco.mj_getState(self.model, self.data, out, self.QPOS_QVEL)
 
     # Commands.
 
@@ -239,7 +271,7 @@ class GhostDog:
     def gravity_in_body(self) -> np.ndarray:
         """Unit gravity direction in the torso frame, (3,)."""
         # R^T (0, 0, -1) is minus the third row of R.
-        return -self._xmat[6:9]
+        return -self._up_row
 
     def body_position(self) -> np.ndarray:
         """Torso origin in the world, (3,)."""
@@ -256,7 +288,8 @@ class GhostDog:
 
     def body_xy(self) -> tuple[float, float]:
         """World x and y of the torso origin (the first two of :meth:`body_position`)."""
-        return float(self._xpos[0]), float(self._xpos[1])
+        x, y = self._xy.tolist()
+        return x, y
 
     def body_linear_velocity(self) -> np.ndarray:
         """Torso origin's linear velocity in the torso frame, (3,)."""
@@ -282,6 +315,13 @@ class GhostDog:
         """Torso yaw away from +x, radians (the yaw of :meth:`roll_pitch_yaw`, cheaper)."""
         r = self._xmat
         return math.atan2(r[3], r[0])
+
+    def torso_pose(self) -> tuple[float, float, float, float, float]:
+        """World x, y, height, upright and heading of the torso: :meth:`body_xy`,
+        :meth:`body_height`, :meth:`torso_upright` and :meth:`heading`, in two reads."""
+        x, y, z = self._xpos.tolist()
+        r = self._xmat.tolist()
+        return x, y, z, r[8], math.atan2(r[3], r[0])
 
     # Joints and actuators.
 
@@ -330,8 +370,8 @@ class GhostDog:
         Read from touch sensors around the torso, head and pelvis (robot geoms collide only
         with the floor, and the leg links not at all).
         """
-        sensordata = self._sensordata
-        return any(sensordata[adr] > 0.0 for adr in self._body_touch)
+        # as Python floats: 0.0 < v is v > 0.0 (False for NaN), without a generator's frames
+        return any(map((0.0).__lt__, self._sensordata[self._body_touch].tolist()))
 
     def body_touches_floor_by_contacts(self) -> bool:
         """The same question answered from the contact list (slower; a cross-check for tests)."""
@@ -385,7 +425,7 @@ class _Substeps:
         speed: slice,
     ) -> None:
         self.model, self.data = model, data
-        self._hips, self._hip_range = _as_slice(hip_act), hip_range
+        self._hip_act, self._hips, self._hip_range = hip_act, _as_slice(hip_act), hip_range
         self._torque, self._speed = torque, speed
         self._models, self._datas = [model], [data]  # rollout takes a batch: here, of one
         n_state, n_inputs = mujoco.mj_stateSize(model, self._STATE), mujoco.mj_stateSize(model, self._INPUTS)
@@ -398,48 +438,59 @@ class _Substeps:
         self._inputs0 = self._snapshot[n_state + model.nv :]
         self._one_read = mujoco.mj_stateSize(model, self._LEADING) == n_state
         self._warnings = data.warning.number  # a view into data
-        self._buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._buffers: dict[int, tuple] = {}
         self._rollout = rollout.Rollout(nthread=0)  # no thread pool: it runs on this thread
+        self._rollout_c = self._rollout.rollout_.rollout
+        self._timestep = float(model.opt.timestep)
 
     def run(self, targets: np.ndarray) -> float | None:
         """Step once per row of hip targets (clipped to the hip range); return the energy
         sum |tau * qdot| * dt (J), or None after a MuJoCo warning, with ``data`` back at the start."""
-        model, data = self.model, self.data
-        inputs, sensors, products = self._buffers.get(len(targets)) or self._allocate(len(targets))
+        buffers = self._buffers.get(len(targets)) or self._allocate(len(targets))
+        inputs, clipped, hip_rows, sensors, torque, speed, products, flat = buffers
         if self._one_read:
-            mujoco.mj_getState(model, data, self._snapshot, self._SNAPSHOT)
+            mujoco.mj_getState(self.model, self.data, self._snapshot, self._SNAPSHOT)
         else:
-            mujoco.mj_getState(model, data, self._state0[0], self._STATE)
-            np.copyto(self._warmstart0[0], data.qacc_warmstart)
-            mujoco.mj_getState(model, data, self._inputs0, self._INPUTS)
+            mujoco.mj_getState(self.model, self.data, self._state0[0], self._STATE)
+            np.copyto(self._warmstart0[0], self.data.qacc_warmstart)
+            mujoco.mj_getState(self.model, self.data, self._inputs0, self._INPUTS)
         warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
         inputs[0] = self._inputs0
-        # an input row starts with ctrl (mjtState order); np.minimum(np.maximum()) is np.clip
-        low, high = self._hip_range
-        if isinstance(self._hips, slice):  # clip straight into the rows
-            hips = inputs[0, :, self._hips]
-            np.minimum(np.maximum(targets, low, out=hips), high, out=hips)
-        else:
-            inputs[0, :, self._hips] = np.minimum(np.maximum(targets, low), high)
-        self._rollout.rollout(
-            self._models, self._datas, self._state0, inputs, control_spec=self._INPUTS, skip_checks=True,
-            nstep=len(targets), initial_warmstart=self._warmstart0, sensordata=sensors, chunk_size=1,
+        # an input row starts with ctrl (mjtState order). Clipped in a contiguous scratch, then
+        # copied into the rows: a ufunc writing to the strided rows costs twice as much. The
+        # clip ufunc (the ndarray method; np.clip adds a Python layer) rather than np.minimum
+        # of np.maximum: the same values, and numpy's maximum/minimum kernels leave the CPU in
+        # a state that slows MuJoCo's next ~100 us of stepping by 1-2 us each (measured).
+        targets.clip(*self._hip_range, out=clipped)
+        hip_rows[...] = clipped
+        # the C entry point that Rollout.rollout(..., skip_checks=True) calls, minus the wrapper
+        self._rollout_c(
+            self._models, self._datas, len(targets), self._INPUTS, self._state0, self._warmstart0,
+            inputs, None, sensors, 1,
         )  # fmt: skip
         if any(self._warnings.tolist()):
             self._restore_start(warnings0)
             return None
         if any(warnings0):  # else the counters rollout zeroed are as they were
             self._warnings[:] = warnings0
-        # summed as the loop sums them: its products[:, acts] is Fortran-ordered, actuator-major
-        np.multiply(sensors[0, :, self._torque], sensors[0, :, self._speed], out=products)
-        return float(np.add.reduce(np.abs(products, out=products), axis=None)) * model.opt.timestep
+        # summed as the loop sums them: its products[:, acts] is Fortran-ordered, actuator-major,
+        # and a sum over all of it runs over memory order, as the 1-D view ``flat`` does
+        np.multiply(torque, speed, out=products)
+        return float(np.add.reduce(np.abs(flat, out=flat))) * self._timestep
 
-    def _allocate(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _allocate(self, n: int) -> tuple:
+        """Input and sensor rows for n steps, a scratch for the clipped targets, and views into
+        the sensor rows for the energy (cached: the buffers never move)."""
+        inputs, sensors = np.empty((1, n, len(self._inputs0))), np.empty((1, n, self.model.nsensordata))
+        if isinstance(self._hips, slice):
+            hip_rows = inputs[0, :, self._hips]
+        else:  # a fancy index writes through __setitem__, so hand that a writer
+            hip_rows = _FancyRows(inputs[0], self._hips)
+        products = np.empty((n, len(POWER_ACTUATORS)), order="F")  # .T.reshape(-1): a 1-D view
         self._buffers[n] = (
-            np.empty((1, n, len(self._inputs0))),
-            np.empty((1, n, self.model.nsensordata)),
-            np.empty((n, len(POWER_ACTUATORS)), order="F"),
-        )
+            inputs, np.empty((n, len(self._hip_act))), hip_rows, sensors, sensors[0, :, self._torque],
+            sensors[0, :, self._speed], products, products.T.reshape(-1),
+        )  # fmt: skip
         return self._buffers[n]
 
     def _restore_start(self, warnings0: list[int]) -> None:
@@ -448,6 +499,16 @@ class _Substeps:
         mujoco.mj_setState(model, data, self._inputs0, self._INPUTS)
         np.copyto(data.qacc_warmstart, self._warmstart0[0])
         self._warnings[:] = warnings0
+
+
+class _FancyRows:
+    """``rows[...] = values`` for columns that are no slice (``array[:, columns] = values``)."""
+
+    def __init__(self, array: np.ndarray, columns: np.ndarray) -> None:
+        self._array, self._columns = array, columns
+
+    def __setitem__(self, key: object, values: np.ndarray) -> None:
+        self._array[:, self._columns] = values
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
