@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             f"\nzero_lag={mode!r}: one {args.control_dt * 1e3:g} ms control step, outputs every {args.substep * 1e3:g} ms, {args.seconds:g} s from a cold start"
         )
         print(
-            f"{'gait':18s} {'exact us/step':>13s} {'RK45 us/step':>13s} {'speedup':>9s} {'exact err':>10s} {'RK45 err':>10s} {'bulk/stepper':>13s}"
+            f"{'gait':18s} {'exact us/step':>13s} {'RK45 us/step':>13s} {'speedup':>9s} {'exact err':>10s} {'RK45 err':>10s} {'stepper/bulk':>13s}"
         )
         for gait in args.gaits:
             row = bench_gait(gait, args.seconds, mode, args.control_dt, args.substep, args.repeats) | {
@@ -114,7 +114,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     print(
         f"\nslowest speedup: {worst['speedup']:.0f}x ({worst['gait']}, zero_lag={worst['zero_lag']}); "
         f"largest exact error: {max(r['exact_err'] for r in rows):.1e}; "
-        f"bulk simulate() vs stepper per simulated second: at least {min(r['bulk_vs_stepper'] for r in rows):.1f}x faster"
+        "stepper time / bulk simulate() time for the same job: "
+        f"{min(r['bulk_vs_stepper'] for r in rows):.1f}x to {max(r['bulk_vs_stepper'] for r in rows):.1f}x"
+        " (above 1: bulk is faster)"
     )
     return rows
 
