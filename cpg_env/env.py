@@ -173,6 +173,8 @@ class CPGQuadEnv(gym.Env):
     configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``, ``mapping`` (a
     :class:`HipMapping`, or None for configs/mapping.yaml), ``generator`` ("cpg" | "sine"),
     ``cpg_start`` ("settled" | "cold": the seed's start, whose transient is where g acts),
+    ``switch_ramp_cycles`` (0: a schedule's gait switch changes the chain lags at once, as in the
+    seed; > 0: they move there linearly over that many cycles; CPG only),
     ``action_mode`` ("residual" | "direct"), ``max_offset_rad``, ``max_scale_frac``,
     ``control_dt``, ``reward_weights``, ``target_speed``, ``terminate_when_unhealthy``,
     ``health_limits``, ``reset_noise_scale``, ``spine_target_rad``, ``time_limit_s``,
@@ -199,6 +201,7 @@ class CPGQuadEnv(gym.Env):
         mapping: HipMapping | None = None,
         generator: Literal["cpg", "sine"] = "cpg",
         cpg_start: Literal["settled", "cold"] = "settled",
+        switch_ramp_cycles: float = 0.0,
         action_mode: Literal["residual", "direct"] = "residual",
         max_offset_rad: float = 0.15,
         max_scale_frac: float = 0.25,
@@ -257,7 +260,14 @@ class CPGQuadEnv(gym.Env):
             )
 
         self.generator = make_generator(
-            generator, self._default_gait, 1.0, self.g, self.r0, zero_lag, cpg_start
+            generator,
+            self._default_gait,
+            1.0,
+            self.g,
+            self.r0,
+            zero_lag,
+            cpg_start,
+            _non_negative("switch_ramp_cycles", switch_ramp_cycles),
         )
         n_actions = 8 if action_mode == "residual" else 4
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)

@@ -612,10 +612,12 @@ def switch_report(
         to_hz = switch.frequency_hz if switch.frequency_hz is not None else prev_hz
         reached = bool(trace.t_s[-1] >= switch.time_s - 1e-9)
         jump = float(steps[mask].max()) if np.any(mask) else math.nan
+        later = plan.switches[i + 1].time_s if i + 1 < len(plan.switches) else plan.duration_s
         rows.append(
             {
                 "switch": i + 1,
                 "time_s": switch.time_s,
+                "next_time_s": later,
                 "from": f"{prev_gait} {prev_hz:g} Hz",
                 "to": f"{switch.gait} {to_hz:g} Hz",
                 "max_hip_step_at_switch_rad": jump,
@@ -656,14 +658,87 @@ def transition_comparison(
         env = make_env(agent, kwargs)
         try:
             trace, extras = rollout(
-                env, agent, seed, plan.reset_options(), recorder, label=f"transitions/{name}"
+                env, agent, seed, plan.reset_options(), recorder, label=f"transitions/{name}/seed{seed}"
             )
         finally:
             env.close()
         episodes[name] = (trace, extras)
         for row in switch_report(trace, extras, plan, switch_window_s, speed_window_s):
-            rows.append({"agent": name, "generator": extras.generator} | row)
+            rows.append({"agent": name, "generator": extras.generator, "seed": seed} | row)
     return TransitionResult(rows=rows, episodes=episodes, plan=plan)
+
+
+def transitions_over_seeds(
+    agents: Sequence[Agent], plan: TransitionPlan | None = None, seeds: Sequence[int] = (0,), **kwargs: Any
+) -> tuple[list[dict[str, Any]], TransitionResult]:
+    """:func:`transition_comparison` on each seed: all rows, and the first seed's result (for plots).
+
+    One episode per agent says little: a switch can tip a gait over on one seed and not the next.
+    """
+    if not seeds:
+        raise ValueError("transitions_over_seeds needs at least one seed")
+    results = [transition_comparison(agents, plan, seed, **kwargs) for seed in seeds]
+    return [row for result in results for row in result.rows], results[0]
+
+
+def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per (agent, switch), over seeds: mean largest steps, falls, and speed before and after."""
+    groups: dict[tuple[str, int], list[Mapping[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault((row["agent"], row["switch"]), []).append(row)
+    summary = []
+    for (agent, switch), group in groups.items():
+
+        def mean_std(key: str, group: list[Mapping[str, Any]] = group) -> tuple[float, float]:
+            values = np.array([float(r[key]) for r in group])
+            values = values[np.isfinite(values)]
+            return (float(values.mean()), float(values.std())) if values.size else (math.nan, math.nan)
+
+        # a fall counts against the switch it follows: after this switch, before the next one
+        fell_here = [
+            bool(r["fell"])
+            and r["fell_at_s"] > r["time_s"]
+            and r["fell_at_s"] <= r.get("next_time_s", math.inf)
+            for r in group
+        ]
+        summary.append(
+            {
+                "agent": agent,
+                "switch": switch,
+                "from": group[0]["from"],
+                "to": group[0]["to"],
+                "time_s": group[0]["time_s"],
+                "episodes": len(group),
+                "reached": sum(bool(r["reached"]) for r in group),
+                "fell_after": sum(fell_here),
+                "max_hip_step_at_switch_rad": mean_std("max_hip_step_at_switch_rad"),
+                "max_hip_step_ordinary_rad": mean_std("max_hip_step_ordinary_rad"),
+                "speed_before_m_s": mean_std("speed_before_m_s"),
+                "speed_after_m_s": mean_std("speed_after_m_s"),
+            }
+        )
+    return summary
+
+
+def transitions_summary_markdown(summary: Sequence[Mapping[str, Any]]) -> str:
+    """:func:`transitions_summary` as a markdown table (cells mean ± std over seeds)."""
+
+    def cell(pair: tuple[float, float]) -> str:
+        mean, std = pair
+        return "–" if math.isnan(mean) else f"{mean:.3f} ± {std:.3f}"
+
+    lines = [
+        "| agent | switch | from → to | max hip step at switch (rad) | max ordinary step (rad) | "
+        "falls after the switch | speed 1 s before (m/s) | speed 1 s after (m/s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for s in summary:
+        lines.append(
+            f"| {s['agent']} | {s['switch']} | {s['from']} → {s['to']} at {s['time_s']:g} s | "
+            f"{cell(s['max_hip_step_at_switch_rad'])} | {cell(s['max_hip_step_ordinary_rad'])} | "
+            f"{s['fell_after']}/{s['reached']} | {cell(s['speed_before_m_s'])} | {cell(s['speed_after_m_s'])} |"
+        )
+    return "\n".join(lines)
 
 
 def _fmt(value: Any, decimals: int = 3) -> str:

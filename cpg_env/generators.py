@@ -9,6 +9,7 @@ state the two give the same hip targets and any difference comes from start-up a
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -52,11 +53,63 @@ CPG_STARTS: tuple[str, ...] = ("settled", "cold")
 """How :class:`CPGGenerator` starts each episode (see :func:`cpg_env.cpg.start_state`)."""
 
 
+@dataclass(frozen=True)
+class _RampGait(Gait):
+    """A gait part-way along a lag ramp: its chain lags are given, not derived from the phases.
+
+    Rebuilding them from the phases with the wrap rule could turn a lag just above 0 into one just
+    below 1 cycle by rounding, and a chain's time constant tan(phi / 4) / omega diverges there.
+    """
+
+    lags: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def chain_lags(self) -> tuple[float, float, float]:
+        """The ramp's lags as they are."""
+        return self.lags
+
+
+@dataclass
+class _LagRamp:
+    """Chain lags moving linearly from ``start`` to ``target``'s over ``duration_s``.
+
+    Linear within [0, 1) cycle, never across the wrap: a lag going from 0.9 to 0.1 sweeps down
+    through 0.5 rather than through the singular full-cycle lag.
+    """
+
+    start: tuple[float, float, float]
+    target: Gait
+    duration_s: float
+    elapsed_s: float = 0.0
+
+    def advance(self, duration_s: float) -> Gait:
+        """The gait to run the next ``duration_s`` with: the lags at the end of that interval."""
+        self.elapsed_s += duration_s
+        s = min(self.elapsed_s / self.duration_s, 1.0)
+        if s >= 1.0:
+            return self.target
+        lags = tuple((1.0 - s) * a + s * b for a, b in zip(self.start, self.target.chain_lags, strict=True))
+        lh = lags[0]
+        rh = (lh + lags[1]) % 1.0
+        rf = (rh + lags[2]) % 1.0
+        return _RampGait(self.target.name, (0.0, lh, rh, rf), lags)  # type: ignore[arg-type]
+
+    @property
+    def done(self) -> bool:
+        """Whether the lags have reached the target's."""
+        return self.elapsed_s >= self.duration_s
+
+
 class CPGGenerator:
     """The seed's CPG network (:class:`cpg_env.cpg.CPG`), started settled (default) or cold.
 
     ``start="cold"`` is the seed's start (y0 = 0.1, every other neuron 0): the legs grow to full
     amplitude at the oscillator's rate g, which is the only way g shows in an open-loop episode.
+
+    ``switch_ramp_cycles`` > 0 moves the chain lags to a new gait's linearly over that many cycles
+    (updated once per control step) instead of at once. The seed's network switches at once and
+    its chains then overshoot while they settle; a ramp keeps them near their limit cycle. It is
+    not in the seed, so the default is 0.
     """
 
     name = "cpg"
@@ -69,10 +122,16 @@ class CPGGenerator:
         r0: float,
         zero_lag: ZeroLagMode = "exact",
         start: str = "settled",
+        switch_ramp_cycles: float = 0.0,
     ) -> None:
         if start not in CPG_STARTS:
             raise ValueError(f"cpg start must be one of {CPG_STARTS}, got {start!r}")
+        ramp = float(switch_ramp_cycles)
+        if not (math.isfinite(ramp) and ramp >= 0.0):
+            raise ValueError(f"switch_ramp_cycles must be a finite number >= 0, got {switch_ramp_cycles!r}")
         self.start = start
+        self.switch_ramp_cycles = ramp
+        self._ramp: _LagRamp | None = None
         self.network = CPG(gait, frequency_hz=frequency_hz, g=g, r0=r0, zero_lag=zero_lag)
 
     gait = property(lambda self: self.network.gait)
@@ -81,20 +140,33 @@ class CPGGenerator:
 
     def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
         """Settle every neuron on the new gait's limit cycle, LF = r0 sin(2 pi f t) (or start cold)."""
+        self._ramp = None
         self.network.set_gait(gait)
         self.network.set_params(frequency_hz=frequency_hz)
         self.network.reset(self.start, phase_rad=SINE_ALIGNED_PHASE_RAD)
 
     def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
         """Leg outputs at each substep (the CPG's exact discretisation)."""
+        if self._ramp is not None:
+            self.network.set_gait(self._ramp.advance(duration_s))
+            if self._ramp.done:
+                self._ramp = None
         return self.network.advance(duration_s, n_substeps)
 
     def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
-        """New lags or frequency; the neurons carry on and move there on their own dynamics."""
-        if gait is not None:
-            self.network.set_gait(gait)
+        """New lags or frequency; the neurons carry on and move there on their own dynamics
+        (through a lag ramp, with ``switch_ramp_cycles`` > 0)."""
         if frequency_hz is not None:
             self.network.set_params(frequency_hz=frequency_hz)
+        if gait is None:
+            return
+        target = resolve_gait(gait)
+        if self.switch_ramp_cycles > 0.0:
+            # from where the lags are now, which is part-way along a ramp if one is running
+            start = self.network.gait.chain_lags
+            self._ramp = _LagRamp(start, target, self.switch_ramp_cycles / self.frequency_hz)
+        else:
+            self.network.set_gait(target)
 
     @property
     def oscillator_phase(self) -> float:
@@ -173,12 +245,18 @@ def make_generator(
     r0: float,
     zero_lag: ZeroLagMode = "exact",
     cpg_start: str = "settled",
+    switch_ramp_cycles: float = 0.0,
 ) -> CPGGenerator | SineGenerator:
-    """Build the generator named ``kind`` ("cpg" or "sine"); ``cpg_start`` is the CPG's start."""
+    """Build the generator named ``kind`` ("cpg" or "sine"); ``cpg_start`` and
+    ``switch_ramp_cycles`` are the CPG's (see :class:`CPGGenerator`)."""
     if kind == "cpg":
-        return CPGGenerator(gait, frequency_hz, g, r0, zero_lag, cpg_start)
+        return CPGGenerator(gait, frequency_hz, g, r0, zero_lag, cpg_start, switch_ramp_cycles)
     if cpg_start != "settled":
         raise ValueError(f"cpg_start={cpg_start!r} needs generator='cpg'; the sine gait has no transient")
+    if switch_ramp_cycles != 0.0:
+        raise ValueError(
+            f"switch_ramp_cycles={switch_ramp_cycles!r} needs generator='cpg'; a sine table jumps by design"
+        )
     if kind == "sine":
         return SineGenerator(gait, frequency_hz, r0)
     raise ValueError(f"generator must be one of {GENERATORS}, got {kind!r}")

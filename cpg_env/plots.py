@@ -177,7 +177,7 @@ def cost_of_transport_bars(rows: Sequence[Mapping[str, Any]], **kwargs: Any) -> 
     return grouped_bars(rows, "cost_of_transport", ylabel="cost of transport", log_scale=True, **kwargs)
 
 
-def transition_figure(result: TransitionResult, *, around_s: float = 0.6) -> Figure:
+def transition_figure(result: TransitionResult, *, around_s: float = 1.5) -> Figure:
     """Hip targets around each switch, one row per agent and one column per switch."""
     names = list(result.episodes)
     switches = result.plan.switches

@@ -35,8 +35,9 @@ from cpg_env.evaluation import (
     markdown_table,
     record_video,
     run_benchmark,
-    transition_comparison,
-    transitions_markdown,
+    transitions_over_seeds,
+    transitions_summary,
+    transitions_summary_markdown,
     write_csv,
 )
 from cpg_env.gaits import gait_names
@@ -92,6 +93,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         p.error("--seeds must be >= 1 and --episode-s > 0")
     args.warmup_s = args.warmup_s if args.warmup_s is not None else min(2.0, args.episode_s / 4)
     return args
+
+
+RAMPED_CPG = "cpg_ramp"
+RAMP_CYCLES = 2.0
+"""The transitions' ramped CPG: lags moved over two cycles (at 1.85 Hz, about 1.1 s)."""
 
 
 def load_ppo(run_dir: Path) -> NamedAgent:
@@ -212,8 +218,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.transitions:
         plan = TransitionPlan()
         baselines = [a for a in agents if isinstance(a, SineBaseline | CPGBaseline)]
-        transitions = transition_comparison(baselines, plan, recorder=recorder)
-        write_csv(transitions.rows, out / "transitions.csv")
+        # the seed's CPG switches its lags at once; the ramped one moves them over a few cycles
+        baselines.append(
+            NamedAgent(CPGBaseline(), RAMPED_CPG, {"generator": "cpg", "switch_ramp_cycles": RAMP_CYCLES})
+        )
+        rows, first = transitions_over_seeds(baselines, plan, range(args.seeds), recorder=recorder)
+        write_csv(rows, out / "transitions.csv")
         schedule = " → ".join(
             [f"{plan.start_gait} {plan.start_frequency_hz:g} Hz"]
             + [f"{s.gait} {s.frequency_hz:g} Hz at {s.time_s:g} s" for s in plan.switches]
@@ -222,13 +232,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             "",
             "## Gait transitions",
             "",
-            f"Schedule: {schedule}, {plan.duration_s:g} s. 'max hip step' is the largest change of any hip "
-            "target between consecutive control steps (rad per 20 ms), in the 0.2 s after a switch and elsewhere.",
+            f"Schedule: {schedule}, {plan.duration_s:g} s, on seeds 0–{args.seeds - 1} (the shared mapping). "
+            f"'{RAMPED_CPG}' is the CPG with its chain lags ramped over {RAMP_CYCLES:g} cycles at a switch "
+            "(switch_ramp_cycles). 'max hip step' is the largest change of any hip target between consecutive "
+            "control steps (rad per 20 ms), in the 0.2 s after a switch and elsewhere. Cells are mean ± std "
+            "over seeds; falls count episodes that fell after that switch and before the next, of those that "
+            "reached it.",
             "",
-            transitions_markdown(transitions.rows),
+            transitions_summary_markdown(transitions_summary(rows)),
         ]
         if not args.no_plots:
-            save_figure(transition_figure(transitions), out / "transitions.png")
+            save_figure(transition_figure(first), out / "transitions.png")
     if recorder is not None:
         recorder.close()
 

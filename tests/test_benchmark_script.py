@@ -119,3 +119,21 @@ def test_pretrained_flag_names_the_shipped_gaits_when_one_is_missing(tmp_path, b
     argv = ["--gaits", "trot", "bound", "--seeds", "1", "--episode-s", "0.2", "--out", str(tmp_path)]
     with pytest.raises(SystemExit, match=r"'bound'.*available gaits: trot"):
         benchmark_main([*argv, "--pretrained", "bound", "--pretrained-dir", str(shipped_trot)])
+
+
+def test_transitions_compare_sine_cpg_and_ramped_cpg_over_seeds(tmp_path, benchmark_main):
+    out = tmp_path / "results"
+    argv = ["--gaits", "trot", "--seeds", "2", "--episode-s", "0.5", "--out", str(out), "--transitions"]
+    assert benchmark_main(argv) == 0
+    with (out / "transitions.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    # 3 generators x 2 seeds x 2 switches, each a row
+    assert sorted({(r["agent"], r["seed"]) for r in rows}) == [
+        (agent, seed) for agent in ("cpg", "cpg_ramp", "sine") for seed in ("0", "1")
+    ]
+    assert len(rows) == 12
+    first = {r["agent"]: float(r["max_hip_step_at_switch_rad"]) for r in rows if r["switch"] == "2"}
+    assert first["sine"] > 3 * first["cpg_ramp"]  # trot -> gallop: the table jumps, the ramp glides
+    report = (out / "benchmark.md").read_text()
+    assert "## Gait transitions" in report and "| cpg_ramp | 2 |" in report
+    assert (out / "transitions.png").stat().st_size > 5_000

@@ -23,6 +23,8 @@ from cpg_env.evaluation import (
     run_benchmark,
     transition_comparison,
     transitions_markdown,
+    transitions_summary,
+    transitions_summary_markdown,
     write_csv,
 )
 from cpg_env.metrics import LEGS
@@ -229,3 +231,27 @@ def test_record_video_writes_an_mp4(tmp_path):
         CPGBaseline(), {"gait": "trot", "time_limit_s": 0.4}, tmp_path / "v.mp4", width=96, height=64
     )
     assert path.stat().st_size > 1_000
+
+
+def test_transitions_summary_counts_a_fall_against_the_switch_before_it():
+    def row(seed, switch, time_s, next_s, fell_at_s, after):
+        fell = not math.isnan(fell_at_s)
+        return {
+            "agent": "sine", "seed": seed, "switch": switch, "time_s": time_s, "next_time_s": next_s,
+            "from": "a", "to": "b", "reached": not fell or fell_at_s >= time_s, "fell": fell,
+            "fell_at_s": fell_at_s, "max_hip_step_at_switch_rad": 0.5 + seed, "max_hip_step_ordinary_rad": 0.1,
+            "speed_before_m_s": 0.4, "speed_after_m_s": after,
+        }  # fmt: skip
+
+    nan = math.nan
+    rows = [
+        row(0, 1, 5.0, 10.0, nan, 0.3), row(0, 2, 10.0, 15.0, nan, 0.2),
+        row(1, 1, 5.0, 10.0, 12.0, 0.1), row(1, 2, 10.0, 15.0, 12.0, nan),  # fell 2 s after switch 2
+    ]  # fmt: skip
+    first, second = transitions_summary(rows)
+    assert (first["fell_after"], first["reached"], second["fell_after"], second["reached"]) == (0, 2, 1, 2)
+    assert first["max_hip_step_at_switch_rad"] == pytest.approx((1.0, 0.5))
+    assert first["speed_after_m_s"] == pytest.approx((0.2, 0.1))
+    assert second["speed_after_m_s"] == pytest.approx((0.2, 0.0))  # the nan one is left out
+    table = transitions_summary_markdown([first, second])
+    assert "| sine | 2 | a → b at 10 s |" in table and "| 1/2 |" in table
