@@ -169,7 +169,7 @@ class TrainConfig:
 
     exp_name: str = "ppo_residual"
     """Experiment name, the second part of the run folder name."""
-    total_timesteps: int = 1_000_000
+    total_timesteps: int = 500_000
     """Environment steps of the whole run (a resumed run trains up to this count)."""
     seed: int = 0
     """Seed of the policy and of env i (seed + i)."""
