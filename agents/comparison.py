@@ -290,6 +290,15 @@ def _baseline_env_kwargs(env_cfg: EnvConfig) -> dict[str, Any]:
     return {k: v for k, v in env_cfg.env_kwargs().items() if k not in AGENT_FIXED_KEYS}
 
 
+def _cpg_rows(
+    env_cfg: EnvConfig, episode: Mapping[str, Any], seeds: Sequence[int], warmup_s: float
+) -> list[dict[str, Any]]:
+    """The hand-tuned CPG's evaluation rows in a residual run's env settings."""
+    return evaluate(
+        CPGBaseline(), _baseline_env_kwargs(env_cfg) | dict(episode), len(seeds), seeds, warmup_s=warmup_s
+    ).rows
+
+
 def _trained_label(agent: ResidualPolicyAgent) -> str:
     env_cfg = agent.config.env if agent.config is not None else None
     if env_cfg is None:
@@ -577,9 +586,7 @@ def checkpoint_curve(
     # direct run (or one without zero_init_action_mean) has no known step 0 and gets none.
     if mode == "residual" and config.ppo.zero_init_action_mean:
         if cpg_rows is None:
-            cpg_rows = evaluate(
-                CPGBaseline(), _baseline_env_kwargs(config.env) | episode, len(seeds), seeds, warmup_s=warmup
-            ).rows
+            cpg_rows = _cpg_rows(config.env, episode, seeds, warmup)
         if sorted(int(r["seed"]) for r in cpg_rows) != sorted(seeds):
             raise ValueError(f"cpg_rows cover seeds {[r['seed'] for r in cpg_rows]}, not {list(seeds)}")
         points.append(_curve_point(name, 0, cpg_rows, None))
@@ -636,13 +643,7 @@ def checkpoint_curves(
         # More curve seeds than the comparison ran: evaluate the CPG on all of them.
         residual_env = load_config(run_folder(result.residual_run) / CONFIG_FILE).env
         episode = {"gait": result.gait, "time_limit_s": result.episode_s}
-        cpg_rows = evaluate(
-            CPGBaseline(),
-            _baseline_env_kwargs(residual_env) | episode,
-            len(seeds),
-            seeds,
-            warmup_s=result.warmup_s,
-        ).rows
+        cpg_rows = _cpg_rows(residual_env, episode, seeds, result.warmup_s)
     runs = {RESIDUAL: result.residual_run, DIRECT: result.direct_run}
     points = {
         name: tuple(

@@ -456,9 +456,6 @@ class CPGQuadEnv(gym.Env):
             return "body_contact"
         return None
 
-    def _reward_names(self) -> tuple[str, ...]:
-        return REWARD_NAMES
-
     def _reward_terms(
         self,
         x_velocity: float,

@@ -81,14 +81,14 @@ def load_mapping(gait_name: str | None = None, path: Path = MAPPING_FILE) -> Tun
     The file is read on every call, so an edit is picked up at once, but each distinct text is
     parsed only once: parsing mapping.yaml takes ~20 ms, and the env loads it on every reset.
     """
-    return _tuned_gait(Path(path).read_text(), gait_name)
-
-
-@functools.lru_cache(maxsize=32)
-def _tuned_gait(text: str, gait_name: str | None) -> TunedGait:
-    # TunedGait and HipMapping are frozen, so every caller can share the cached one.
-    raw = yaml.safe_load(text)
+    raw = _parsed(Path(path).read_text())
     entry = raw.get("gaits", {}).get(gait_name) if gait_name else None
     if entry is None:
         return TunedGait(HipMapping.from_config(raw["shared"]), raw["shared"].get("frequency_hz"))
     return TunedGait(HipMapping.from_config(entry), entry.get("frequency_hz"))
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed(text: str) -> dict:
+    # shared by every caller: only read, never changed
+    return yaml.safe_load(text)

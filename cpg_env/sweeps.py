@@ -28,9 +28,8 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from cpg_env.env import CPGQuadEnv
-from cpg_env.metrics import cost_of_transport
-from cpg_env.tuning import check_gaits
+from cpg_env.evaluation import DEFAULT_WARMUP_S, evaluate
+from cpg_env.tuning import OpenLoop, check_gaits
 
 SWEEP_PARAMS: tuple[str, ...] = ("frequency_hz", "r0", "g")
 PARAM_NOTES: dict[str, str] = {
@@ -85,40 +84,25 @@ def check_sweep(param: str, values: Sequence[float]) -> tuple[float, ...]:
 def sweep_episode(
     task: tuple[str, float, int], param: str, episode_s: float, env_kwargs: Mapping[str, Any]
 ) -> dict[str, Any]:
-    """One zero-residual episode of (gait, value, seed) with ``param`` set to value."""
+    """One zero-residual episode of (gait, value, seed) with ``param`` set to value, scored by
+    :func:`cpg_env.evaluation.evaluate` (the benchmark's speed, energy and cost of transport)."""
     gait, value, seed = task
-    env = CPGQuadEnv(gait=gait, time_limit_s=episode_s, **(dict(env_kwargs) | {param: value}))
-    _, info = env.reset(seed=seed)
-    x0, action = info["x_position"], np.zeros(env.action_space.shape)
-    energy_j, reason = 0.0, None
-    x_end, duration_s = x0, env.control_dt
-    while True:
-        _, _, terminated, truncated, info = env.step(action)
-        reason = info["termination_reason"]
-        if reason == "non_finite":
-            break  # the env restood the robot; the episode ends where the last finite step left it
-        energy_j += info["mechanical_power_w"] * env.control_dt
-        x_end, duration_s = info["x_position"], info["t_s"]
-        if terminated or truncated:
-            break
-    distance_m = x_end - x0
-    mass_kg = env.robot.total_mass_kg
-    row = {
+    kwargs = dict(env_kwargs) | {"gait": gait, "time_limit_s": episode_s, param: value}
+    (row,) = evaluate(OpenLoop(), kwargs, 1, [seed], warmup_s=min(DEFAULT_WARMUP_S, episode_s / 4)).rows
+    return {
         "gait": gait,
         "param": param,
         "value": value,
         "seed": seed,
-        "frequency_hz": env.generator.frequency_hz,
-        "speed_m_s": distance_m / duration_s,
-        "distance_m": distance_m,
-        "duration_s": duration_s,
-        "fell": reason is not None,
-        "termination_reason": reason or "",
-        "energy_j": energy_j,
-        "cost_of_transport": cost_of_transport(energy_j, mass_kg, distance_m),
+        "frequency_hz": row["frequency_hz"],
+        "speed_m_s": row["mean_speed_m_s"],
+        "distance_m": row["distance_m"],
+        "duration_s": row["duration_s"],
+        "fell": bool(row["fell"]),
+        "termination_reason": row["termination_reason"],
+        "energy_j": row["energy_j"],
+        "cost_of_transport": row["cost_of_transport"],
     }
-    env.close()
-    return row
 
 
 def sweep(

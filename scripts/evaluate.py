@@ -116,18 +116,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             from cpg_env.rerun_log import RerunRecorder
 
             recorder = RerunRecorder(args.rerun)
-        with tqdm(total=n_agents * args.seeds, desc="evaluate", unit="ep") as bar:
-            result = compare(
-                args.run_dir,
-                direct_run=args.direct,
-                gait=args.gait,
-                seeds=range(args.first_seed, args.first_seed + args.seeds),
-                episode_s=args.episode_s,
-                on_episode=ticker(bar),
-                recorder=recorder,
-            )
+        try:
+            with tqdm(total=n_agents * args.seeds, desc="evaluate", unit="ep") as bar:
+                result = compare(
+                    args.run_dir,
+                    direct_run=args.direct,
+                    gait=args.gait,
+                    seeds=range(args.first_seed, args.first_seed + args.seeds),
+                    episode_s=args.episode_s,
+                    on_episode=ticker(bar),
+                    recorder=recorder,
+                )
+        finally:
+            if recorder is not None:  # a failed comparison still leaves a readable .rrd
+                recorder.close()
         if recorder is not None:
-            recorder.close()
             print(f"wrote {args.rerun} ({len(recorder.episodes)} episodes)", file=sys.stderr)
         checkpoints = None
         if args.checkpoint_curve:
