@@ -210,10 +210,13 @@ def _output_operators(params: CPGParams, dt: float, n_steps: int) -> tuple[np.nd
 
 
 @functools.lru_cache(maxsize=64)
-def _leg_operators(params: CPGParams, dt: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """(L, Phi^n): rows of L, (n_steps * 4, 16), give the legs at each step; one matmul per step."""
+def _step_operator(params: CPGParams, dt: float, n_steps: int) -> np.ndarray:
+    """[L; Phi^n], (n_steps * 4 + 16, 16): the first rows give the legs at each step, the last 16
+    the state after the n steps, so one matrix-vector product per control step does both (half
+    the cost of two; each row is its own dot product either way)."""
     outputs, phi_n = _output_operators(params, dt, n_steps)
-    return np.ascontiguousarray(outputs[:, LEG_NEURONS, :].reshape(n_steps * 4, _N_LINEAR)), phi_n
+    legs = outputs[:, LEG_NEURONS, :].reshape(n_steps * 4, _N_LINEAR)
+    return np.ascontiguousarray(np.vstack([legs, phi_n]))
 
 
 def _split(y: np.ndarray, r0: float) -> np.ndarray:
@@ -416,7 +419,7 @@ class CPG:
         self._x = _split(y, self.params.r0)  # the limit-cycle part has radius r0
 
     _step_operators: tuple | None = None
-    """(params, duration, n_substeps, L, Phi^n) of the last exact step: a control loop asks for
+    """(params, duration, n_substeps, [L; Phi^n]) of the last exact step: a control loop asks for
     the same step every time, and an identity check is cheaper than checking the arguments and
     hashing the params for the operator cache."""
 
@@ -427,17 +430,18 @@ class CPG:
             last is not None and last[0] is self.params and last[1] is duration
             and last[2] is n_substeps and self.method == "exact"
         ):  # fmt: skip
-            legs_op, phi_n = last[3], last[4]  # the very same (immutable) arguments passed the checks
+            operator = last[3]  # the very same (immutable) arguments passed the checks
         else:
             dt = self._check_step(duration, n_substeps)
             if self.method == "rk45":
                 return self.legs(self._advance_rk45(dt, n_substeps))
-            legs_op, phi_n = _leg_operators(self.params, dt, n_substeps)
-            self._step_operators = (self.params, duration, n_substeps, legs_op, phi_n)
-        legs = (legs_op @ self._x).reshape(n_substeps, 4)
-        self._x = phi_n @ self._x
+            operator = _step_operator(self.params, dt, n_substeps)
+            self._step_operators = (self.params, duration, n_substeps, operator)
+        legs_and_state = operator @ self._x
+        n_legs = 4 * n_substeps
+        self._x = legs_and_state[n_legs:]
         self.t += duration
-        return legs
+        return legs_and_state[:n_legs].reshape(n_substeps, 4)
 
     def advance_states(self, duration: float, n_substeps: int = 1) -> np.ndarray:
         """Like :meth:`advance`, but return all 14 neurons at each substep, (n_substeps, 14)."""

@@ -346,7 +346,7 @@ class CPGQuadEnv(gym.Env):
         self.t += self.control_dt
         x_after, y_after, height, upright, heading = robot.torso_pose()
 
-        if not robot.state_is_finite() or self._physics_diverged():
+        if not robot.state_is_finite() or (robot.last_step_warned and self._physics_diverged()):
             # Never hand out NaNs: end the episode on the last finite observation.
             info = self._info(x_after, y_after) | {"termination_reason": "non_finite"}
             info |= dict.fromkeys(REWARD_NAMES, 0.0)
@@ -387,12 +387,16 @@ class CPGQuadEnv(gym.Env):
         a = action if fast else np.asarray(action, np.float64)
         if a.shape != self._action_shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
-        # one sum is cheaper than an elementwise test, and any NaN or inf makes it non-finite
-        if not math.isfinite(np.add.reduce(a)) and not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        # a fresh array (it is kept as the previous action); the clip ufunc, not np.minimum of
-        # np.maximum, which slow the physics that follows (see robot._Substeps.run)
-        return a.clip(-1.0, 1.0)
+        # On Python floats, for a handful of numbers, this is cheaper than numpy's reductions.
+        # A sum is non-finite if any term is (or if it overflows: then ask numpy).
+        values = a.tolist()
+        if not math.isfinite(sum(values)) and not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {values}")
+        if min(values) < -1.0 or max(values) > 1.0:
+            # the clip ufunc (the ndarray method), not np.minimum of np.maximum, which slow the
+            # physics that follows (see robot._Substeps.run)
+            return a.clip(-1.0, 1.0)
+        return a.copy()  # a fresh array: it is kept as the previous action
 
     def _residual_mapping(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Offsets and scales with the residual applied (a zero action leaves them untouched)."""
@@ -600,41 +604,39 @@ class CPGQuadEnv(gym.Env):
 class _ObservationSources:
     """Observation rows 0-37 (see :class:`CPGQuadEnv`), from as few numpy calls as possible.
 
-    One float64 buffer holds (0, 0, -1), qpos and qvel (one ``mj_getState``), and slots for the
-    rest; the rows are one gather from it. A strided view pairs (0, 0, -1) with the torso's world
-    linear velocity as the rows of a (2, 3) matrix F, so that F R, R the torso rotation, is the
-    gravity direction and the linear velocity in the torso frame in one product:
-    (-e_z)^T R = -(third row of R) = R^T (0, 0, -1) and v^T R = (R^T v)^T.
+    One float64 buffer holds qpos and qvel (one ``mj_getState``), the step's scalars and the
+    contacts and leg outputs; the rows are one gather from it. The torso-frame vectors are worked
+    out on Python floats: the gravity direction is R^T (0, 0, -1) = -(third row of R), and the
+    linear velocity is R^T v, R the torso rotation. Not with ``matmul``: numpy hands even a 2 x 3
+    product to OpenBLAS, whose AVX-512 kernels slow the MuJoCo step that follows by about 5 us
+    (measured: 5% of a control step).
     """
 
     def __init__(self, robot: GhostDog) -> None:
         self._robot = robot
         nq, nv = robot.model.nq, robot.model.nv
-        qpos, qvel = 3, 3 + nq
-        end = qvel + nv
-        # slots after qpos and qvel: F R (6), height, cos, sin of the heading, contacts (4), cos,
-        # sin of the oscillator phase, leg outputs / r0 (4)
-        frame, height, contacts, phase, legs = end, end + 6, end + 9, end + 13, end + 15
+        qpos, qvel = 0, nq
+        # after qpos and qvel: 11 scalars (gravity direction and linear velocity in the torso
+        # frame, height, cos, sin of the heading, cos, sin of the oscillator phase), contacts (4),
+        # leg outputs / r0 (4)
+        scalars = nq + nv
+        contacts, legs = scalars + 11, scalars + 15
         self._buffer = np.zeros(legs + 4)
-        self._buffer[2] = -1.0  # the world's down direction, never overwritten
-        self._qpos_qvel = self._buffer[qpos:end]
+        self._qpos_qvel = self._buffer[qpos:scalars]
         lin_vel, ang_vel = qvel + robot.root_dof, qvel + robot.root_dof + 3
-        step = self._buffer.strides[0]
-        self._frames = np.lib.stride_tricks.as_strided(self._buffer, (2, 3), (lin_vel * step, step))
-        self._rotation = robot.torso_rotation_view()
-        self._frame = self._buffer[frame : frame + 6].reshape(2, 3)  # a view
-        self._height = height
+        self._lin_vel = self._buffer[lin_vel : lin_vel + 3]
+        self._rotation = robot.torso_rotation_view().reshape(9)  # a live view, row-major
+        self._scalars = self._buffer[scalars : scalars + 11]
         self._contacts = self._buffer[contacts : contacts + 4]
-        self._phase = phase
         self._legs = self._buffer[legs : legs + 4]
         rows = [
-            range(frame, frame + 6),  # 0-5 gravity direction, linear velocity (torso frame)
+            range(scalars, scalars + 6),  # 0-5 gravity direction, linear velocity (torso frame)
             range(ang_vel, ang_vel + 3),  # 6-8 angular velocity (torso frame)
-            range(height, height + 3),  # 9-11 height, cos, sin of the heading
+            range(scalars + 6, scalars + 9),  # 9-11 height, cos, sin of the heading
             qpos + robot.joint_qpos_ids,  # 12-19 hip and knee angles
             qvel + robot.joint_dof_ids,  # 20-27 hip and knee velocities
             range(contacts, contacts + 4),  # 28-31 foot contacts
-            range(phase, phase + 2),  # 32-33 cos, sin of the oscillator phase
+            range(scalars + 9, scalars + 11),  # 32-33 cos, sin of the oscillator phase
             range(legs, legs + 4),  # 34-37 leg outputs / r0
         ]
         self._gather = np.concatenate([np.asarray(r) for r in rows]).astype(np.intp)
@@ -657,20 +659,22 @@ class _ObservationSources:
         r0: float,
     ) -> np.ndarray:
         """Rows 0-37 now, (38,) float64; the arguments are what the caller has already."""
-        buffer = self._buffer
         robot.read_qpos_qvel(self._qpos_qvel)
-        np.matmul(self._frames, self._rotation, out=self._frame)
-        buffer[self._height] = height
-        buffer[self._height + 1] = math.cos(heading)
-        buffer[self._height + 2] = math.sin(heading)
+        r = self._rotation.tolist()
+        vx, vy, vz = self._lin_vel.tolist()
+        self._scalars[:] = (
+            -r[6], -r[7], -r[8],  # gravity direction: -(third row of R)
+            r[0] * vx + r[3] * vy + r[6] * vz,  # R^T v, a column of R at a time
+            r[1] * vx + r[4] * vy + r[7] * vz,
+            r[2] * vx + r[5] * vy + r[8] * vz,
+            height, math.cos(heading), math.sin(heading), math.cos(phase), math.sin(phase),
+        )  # fmt: skip
         self._contacts[...] = foot_contacts
-        buffer[self._phase] = math.cos(phase)
-        buffer[self._phase + 1] = math.sin(phase)
         if r0 == 1.0:  # x / 1.0 is x
             self._legs[...] = legs
         else:
             np.divide(legs, r0, out=self._legs)
-        return buffer[self._gather]
+        return self._buffer[self._gather]
 
 
 def _check_choice(name: str, value: object, valid: tuple[str, ...]) -> None:

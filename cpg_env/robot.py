@@ -122,10 +122,17 @@ class GhostDog:
         sensor = mujoco.mjtObj.mjOBJ_SENSOR
         self._power_buffers: dict[int, np.ndarray] = {}
         self._hips_are_first = bool(np.array_equal(self._hip_act, np.arange(4)))
+        self._model_clamps_hips = _clamps_within(model, self._hip_act, HIP_RANGE_RAD)
         torque = model.sensor_adr[[_id(model, sensor, f"{name}_torque") for name in POWER_ACTUATORS]]
         speed = model.sensor_adr[[_id(model, sensor, f"{name}_speed") for name in POWER_ACTUATORS]]
         self._substeps = _Substeps(
-            model, data, self._hip_act, HIP_RANGE_RAD, _as_slice(torque), _as_slice(speed)
+            model,
+            data,
+            self._hip_act,
+            HIP_RANGE_RAD,
+            _as_slice(torque),
+            _as_slice(speed),
+            clip=not self._model_clamps_hips,
         )
 
         touch = [_id(model, sensor, f"{leg}_foot_touch") for leg in LEGS]
@@ -143,6 +150,8 @@ class GhostDog:
         self._is_body_geom = robot_bodies[model.geom_bodyid].copy()
         self._is_body_geom[self._foot_geoms] = False
 
+        self.last_step_warned = False
+        """Whether the last :meth:`step_hip_targets` raised a MuJoCo warning."""
         self._stand_key = _id(model, mujoco.mjtObj.mjOBJ_KEY, STAND_KEYFRAME)
         self._spine_target_rad = 0.0
 
@@ -229,11 +238,20 @@ class GhostDog:
     def step_hip_targets(self, targets_rad: np.ndarray) -> float:
         """One physics step per row of ``targets_rad`` (n, 4); return the mechanical energy, J.
 
-        The same, bit for bit, as ``set_hip_targets(row); mj_step`` per row (that loop is
+        The same physics, bit for bit, as ``set_hip_targets(row); mj_step`` per row (that loop is
         :meth:`step_hip_targets_loop`), with the energy summed over hips and spine as
         |tau * qdot| * timestep. This is the hot loop of the env, so the substeps run in C.
+
+        Targets beyond :data:`HIP_RANGE_RAD` act as clipped. When the model's own hip ``ctrlrange``
+        lies within that range (the shipped MJCF's does), MuJoCo's clamp is the clip, so
+        ``data.ctrl`` keeps the targets as given and this skips a redundant clip; otherwise they
+        are clipped here.
+
+        Sets :attr:`last_step_warned`: whether MuJoCo raised any warning during these substeps
+        (only then can its divergence counters have moved).
         """
         energy_j = self._substeps.run(targets_rad)
+        self.last_step_warned = energy_j is None
         if energy_j is None:  # rollout stopped at a warning and put data back at the start
             return self.step_hip_targets_loop(targets_rad)
         return energy_j
@@ -241,7 +259,7 @@ class GhostDog:
     def step_hip_targets_loop(self, targets_rad: np.ndarray) -> float:
         """:meth:`step_hip_targets` as a plain Python loop over ``mj_step`` (the reference)."""
         model, data = self.model, self.data
-        targets = np.clip(targets_rad, *HIP_RANGE_RAD)
+        targets = targets_rad if self._model_clamps_hips else np.clip(targets_rad, *HIP_RANGE_RAD)
         products = self._power_buffers.get(len(targets))
         if products is None:
             products = self._power_buffers[len(targets)] = np.empty((len(targets), model.nu))
@@ -389,9 +407,9 @@ class GhostDog:
 
     def state_is_finite(self) -> bool:
         """Whether qpos, qvel and qacc are all finite."""
-        total = np.add.reduce  # ndarray.sum, without the method's Python-level wrapper
-        # a sum is non-finite if any term is (or if it overflows, which is a divergence too)
-        return math.isfinite(total(self._qpos) + total(self._qvel) + total(self._qacc))
+        # A sum is non-finite if any term is (or if it overflows, which is a divergence too). On
+        # Python floats: for a few dozen numbers, cheaper than numpy's reductions.
+        return math.isfinite(sum(self._qpos.tolist()) + sum(self._qvel.tolist()) + sum(self._qacc.tolist()))
 
 
 class _Substeps:
@@ -423,8 +441,10 @@ class _Substeps:
         hip_range: tuple[float, float],
         torque: slice,
         speed: slice,
+        clip: bool = True,
     ) -> None:
         self.model, self.data = model, data
+        self._clip = clip
         self._hip_act, self._hips, self._hip_range = hip_act, _as_slice(hip_act), hip_range
         self._torque, self._speed = torque, speed
         self._models, self._datas = [model], [data]  # rollout takes a batch: here, of one
@@ -444,7 +464,7 @@ class _Substeps:
         self._timestep = float(model.opt.timestep)
 
     def run(self, targets: np.ndarray) -> float | None:
-        """Step once per row of hip targets (clipped to the hip range); return the energy
+        """Step once per row of hip targets (clipped to the hip range if ``clip``); return the energy
         sum |tau * qdot| * dt (J), or None after a MuJoCo warning, with ``data`` back at the start."""
         buffers = self._buffers.get(len(targets)) or self._allocate(len(targets))
         inputs, clipped, hip_rows, sensors, torque, speed, products, flat = buffers
@@ -456,13 +476,16 @@ class _Substeps:
             mujoco.mj_getState(self.model, self.data, self._inputs0, self._INPUTS)
         warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
         inputs[0] = self._inputs0
-        # an input row starts with ctrl (mjtState order). Clipped in a contiguous scratch, then
-        # copied into the rows: a ufunc writing to the strided rows costs twice as much. The
-        # clip ufunc (the ndarray method; np.clip adds a Python layer) rather than np.minimum
-        # of np.maximum: the same values, and numpy's maximum/minimum kernels leave the CPU in
-        # a state that slows MuJoCo's next ~100 us of stepping by 1-2 us each (measured).
-        targets.clip(*self._hip_range, out=clipped)
-        hip_rows[...] = clipped
+        # An input row starts with ctrl (mjtState order). Where the model does not clamp the hips
+        # itself, clipped in a contiguous scratch, then copied into the rows: a ufunc writing to
+        # the strided rows costs twice as much. The clip ufunc (the ndarray method; np.clip adds
+        # a Python layer) rather than np.minimum of np.maximum: the same values, and measurably
+        # slower MuJoCo steps after them.
+        if self._clip:
+            targets.clip(*self._hip_range, out=clipped)
+            hip_rows[...] = clipped
+        else:
+            hip_rows[...] = targets
         # the C entry point that Rollout.rollout(..., skip_checks=True) calls, minus the wrapper
         self._rollout_c(
             self._models, self._datas, len(targets), self._INPUTS, self._state0, self._warmstart0,
@@ -509,6 +532,16 @@ class _FancyRows:
 
     def __setitem__(self, key: object, values: np.ndarray) -> None:
         self._array[:, self._columns] = values
+
+
+def _clamps_within(model: mujoco.MjModel, actuators: np.ndarray, bounds: tuple[float, float]) -> bool:
+    """Whether MuJoCo clamps these actuators' ctrl to a range within ``bounds``: then clipping
+    to ``bounds`` first changes nothing MuJoCo computes (clamp(clip(x)) is clamp(x)). Decided
+    once, from the model as built (clamping is on unless ``disableflags`` turns it off)."""
+    lo, hi = model.actuator_ctrlrange[actuators].T
+    clamping = not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL
+    limited = np.all(model.actuator_ctrllimited[actuators])
+    return bool(clamping and limited and np.all(lo >= bounds[0]) and np.all(hi <= bounds[1]))
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:

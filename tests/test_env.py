@@ -62,6 +62,30 @@ def test_spaces_and_observation_layout():
     assert direct.action_space.shape == (4,) and direct.reset(seed=0)[0].shape == (50,)
 
 
+@pytest.mark.parametrize("r0", [1.0, 0.9])
+def test_every_observation_row_is_what_its_accessor_reads(r0):
+    # the observation is gathered in one go from a buffer; check each row against the named
+    # accessor it stands for, mid-gait, with a residual and a non-unit r0
+    env = CPGQuadEnv(gait="trot", r0=r0)
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        action = rng.uniform(-1.5, 1.5, 8)  # beyond the box too: the observation has the clipped one
+        obs, _, terminated, _, _ = env.step(action)
+        assert not terminated
+    robot, generator = env.robot, env.generator
+    heading, phase = robot.heading(), generator.oscillator_phase
+    expected = np.concatenate([
+        robot.gravity_in_body(), robot.body_linear_velocity(), robot.body_angular_velocity(),
+        [robot.body_height(), np.cos(heading), np.sin(heading)],
+        robot.joint_angles(), robot.joint_velocities(), robot.foot_contacts(),
+        [np.cos(phase), np.sin(phase)], generator.leg_outputs / r0,
+    ])  # fmt: skip
+    assert np.abs(robot.body_linear_velocity()).max() > 0.05  # a moving torso: the rotation shows
+    np.testing.assert_allclose(obs[:38], expected, rtol=1e-6, atol=1e-6)
+    np.testing.assert_array_equal(obs[46:], np.clip(action, -1, 1).astype(np.float32))
+
+
 def test_zero_action_is_the_open_loop_gait_bit_for_bit():
     """A zero residual rollout equals driving the hips from the generator with no agent at all."""
     env = CPGQuadEnv(gait="transverse_gallop", frequency_hz=1.4)

@@ -270,6 +270,31 @@ def test_step_hip_targets_equals_the_python_mj_step_loop_bit_for_bit(model: mujo
         assert fast.data.warning.number.any()
 
 
+@pytest.mark.parametrize("model_clamps", [True, False])
+def test_out_of_range_hip_targets_act_as_clipped(model_clamps: bool) -> None:
+    # The shipped hips have a ctrlrange inside HIP_RANGE_RAD, so MuJoCo's own clamp does the
+    # clipping; a model without one gets its targets clipped by step_hip_targets instead.
+    model = load_model()
+    hips = [model.actuator(f"{leg}_hip").id for leg in LEGS]
+    if not model_clamps:
+        model.actuator_ctrllimited[hips] = 0
+    wild, tame = (GhostDog(model, mujoco.MjData(model)) for _ in range(2))
+    assert wild._model_clamps_hips is model_clamps
+    for dog in (wild, tame):
+        dog.reset_to_stand()
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        targets = rng.uniform(-3.0, 3.0, (10, 4))
+        energy_wild = wild.step_hip_targets(targets)
+        energy_tame = tame.step_hip_targets(np.clip(targets, *HIP_RANGE_RAD))
+        assert energy_wild == energy_tame
+        np.testing.assert_array_equal(wild.data.qpos, tame.data.qpos)
+        np.testing.assert_array_equal(wild.data.qvel, tame.data.qvel)
+        np.testing.assert_array_equal(wild.data.actuator_force, tame.data.actuator_force)
+    # data.ctrl keeps the raw targets only where MuJoCo clamps them itself
+    assert bool(np.any(np.abs(wild.data.ctrl[hips]) > math.pi / 2)) is model_clamps
+
+
 def test_robot_unpickles_with_views_into_its_own_data(robot: GhostDog) -> None:
     robot.step_hip_targets(np.full((10, 4), 0.3))
     clone, twin = (pickle.loads(pickle.dumps(robot)) for _ in range(2))
