@@ -501,9 +501,7 @@ class CPGQuadEnv(gym.Env):
         call costs about as much as the data it moves, so fewer calls is faster.
         """
         obs, generator = self._obs, self.generator
-        obs[:38] = self._observer.read(
-            self.robot, height, heading, foot_contacts, phase, self._legs_now, self.r0
-        )
+        obs[:38] = self._observer.read(height, heading, foot_contacts, phase, self._legs_now, self.r0)
         if self._obs_gait is not generator.gait:  # the encoding changes only at gait switches
             obs[38:46] = self._gait_encoding()
             self._obs_gait = generator.gait
@@ -605,11 +603,7 @@ class _ObservationSources:
     """Observation rows 0-37 (see :class:`CPGQuadEnv`), from as few numpy calls as possible.
 
     One float64 buffer holds qpos and qvel (one ``mj_getState``), the step's scalars and the
-    contacts and leg outputs; the rows are one gather from it. The torso-frame vectors are worked
-    out on Python floats: the gravity direction is R^T (0, 0, -1) = -(third row of R), and the
-    linear velocity is R^T v, R the torso rotation. Not with ``matmul``: numpy hands even a 2 x 3
-    product to OpenBLAS, whose AVX-512 kernels slow the MuJoCo step that follows by about 5 us
-    (measured: 5% of a control step).
+    contacts and leg outputs; the rows are one gather from it.
     """
 
     def __init__(self, robot: GhostDog) -> None:
@@ -623,12 +617,10 @@ class _ObservationSources:
         contacts, legs = scalars + 11, scalars + 15
         self._buffer = np.zeros(legs + 4)
         self._qpos_qvel = self._buffer[qpos:scalars]
-        lin_vel, ang_vel = qvel + robot.root_dof, qvel + robot.root_dof + 3
-        self._lin_vel = self._buffer[lin_vel : lin_vel + 3]
-        self._rotation = robot.torso_rotation_view().reshape(9)  # a live view, row-major
         self._scalars = self._buffer[scalars : scalars + 11]
         self._contacts = self._buffer[contacts : contacts + 4]
         self._legs = self._buffer[legs : legs + 4]
+        ang_vel = qvel + robot.root_dof + 3
         rows = [
             range(scalars, scalars + 6),  # 0-5 gravity direction, linear velocity (torso frame)
             range(ang_vel, ang_vel + 3),  # 6-8 angular velocity (torso frame)
@@ -650,7 +642,6 @@ class _ObservationSources:
 
     def read(
         self,
-        robot: GhostDog,
         height: float,
         heading: float,
         foot_contacts: np.ndarray,
@@ -659,18 +650,14 @@ class _ObservationSources:
         r0: float,
     ) -> np.ndarray:
         """Rows 0-37 now, (38,) float64; the arguments are what the caller has already."""
+        robot = self._robot
         robot.read_qpos_qvel(self._qpos_qvel)
-        r = self._rotation.tolist()
-        vx, vy, vz = self._lin_vel.tolist()
         self._scalars[:] = (
-            -r[6], -r[7], -r[8],  # gravity direction: -(third row of R)
-            r[0] * vx + r[3] * vy + r[6] * vz,  # R^T v, a column of R at a time
-            r[1] * vx + r[4] * vy + r[7] * vz,
-            r[2] * vx + r[5] * vy + r[8] * vz,
+            *robot.gravity_and_velocity_in_body(),
             height, math.cos(heading), math.sin(heading), math.cos(phase), math.sin(phase),
         )  # fmt: skip
         self._contacts[...] = foot_contacts
-        if r0 == 1.0:  # x / 1.0 is x
+        if r0 == 1.0:  # x / 1.0 is x, and a copy is cheaper
             self._legs[...] = legs
         else:
             np.divide(legs, r0, out=self._legs)

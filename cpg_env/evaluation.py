@@ -509,13 +509,17 @@ def markdown_table(
     return "\n".join(lines)
 
 
-def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    """Write rows as CSV, columns in first-seen order (a key missing from a row is left empty)."""
+def write_csv(
+    rows: Sequence[Mapping[str, Any]], path: str | Path, columns: Sequence[str] | None = None
+) -> Path:
+    """Write rows as CSV: ``columns`` (a row with any other key is an error), else every key in
+    first-seen order. A column missing from a row is left empty."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fields: dict[str, None] = {}
-    for row in rows:
-        fields.update(dict.fromkeys(row))
+    fields: dict[str, None] = dict.fromkeys(columns or ())
+    if columns is None:
+        for row in rows:
+            fields.update(dict.fromkeys(row))
     with path.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(fields))
         writer.writeheader()
@@ -683,11 +687,8 @@ def transitions_over_seeds(
 
 def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per (agent, switch), over seeds: mean largest steps, falls, and speed before and after."""
-    groups: dict[tuple[str, int], list[Mapping[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault((row["agent"], row["switch"]), []).append(row)
     summary = []
-    for (agent, switch), group in groups.items():
+    for (agent, switch), group in group_rows(rows, ("agent", "switch")).items():
 
         def mean_std(key: str, group: list[Mapping[str, Any]] = group) -> tuple[float, float]:
             values = np.array([float(r[key]) for r in group])
@@ -696,9 +697,7 @@ def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any
 
         # a fall counts against the switch it follows: after this switch, before the next one
         fell_here = [
-            bool(r["fell"])
-            and r["fell_at_s"] > r["time_s"]
-            and r["fell_at_s"] <= r.get("next_time_s", math.inf)
+            bool(r["fell"]) and r["fell_at_s"] > r["time_s"] and r["fell_at_s"] <= r["next_time_s"]
             for r in group
         ]
         summary.append(

@@ -121,19 +121,12 @@ class GhostDog:
 
         sensor = mujoco.mjtObj.mjOBJ_SENSOR
         self._power_buffers: dict[int, np.ndarray] = {}
-        self._hips_are_first = bool(np.array_equal(self._hip_act, np.arange(4)))
+        self._hip_ctrl = _as_slice(self._hip_act)
+        """Where the hips are in ctrl: a slice if they are consecutive (a cheaper write)."""
         self._model_clamps_hips = _clamps_within(model, self._hip_act, HIP_RANGE_RAD)
         torque = model.sensor_adr[[_id(model, sensor, f"{name}_torque") for name in POWER_ACTUATORS]]
         speed = model.sensor_adr[[_id(model, sensor, f"{name}_speed") for name in POWER_ACTUATORS]]
-        self._substeps = _Substeps(
-            model,
-            data,
-            self._hip_act,
-            HIP_RANGE_RAD,
-            _as_slice(torque),
-            _as_slice(speed),
-            clip=not self._model_clamps_hips,
-        )
+        self._substeps = _Substeps(model, data, self._hip_ctrl, _as_slice(torque), _as_slice(speed))
 
         touch = [_id(model, sensor, f"{leg}_foot_touch") for leg in LEGS]
         body_touch = [_id(model, sensor, f"{name}_touch") for name in BODY_TOUCH_SENSORS]
@@ -161,7 +154,6 @@ class GhostDog:
         self._xpos = data.xpos[self._torso]
         self._xy = self._xpos[:2]
         self._xmat = data.xmat[self._torso]
-        self._rotation_t = self._xmat.reshape(3, 3).T
         self._up_row = self._xmat[6:9]
         self._lin_vel = data.qvel[self._root_dof : self._root_dof + 3]
         self._ang_vel = data.qvel[self._root_dof + 3 : self._root_dof + 6]
@@ -213,10 +205,6 @@ class GhostDog:
         """qvel addresses of the hips then the knees, as :meth:`joint_velocities` reads them."""
         return self._joint_dof.copy()
 
-    def torso_rotation_view(self) -> np.ndarray:
-        """The torso's rotation matrix R (world from torso, (3, 3)) as a live view into data."""
-        return self._torso_rotation()
-
     def read_qpos_qvel(self, out: np.ndarray) -> None:
         """Copy qpos then qvel into ``out`` (nq + nv,), in one call."""
         mujoco.mj_getState(self.model, self.data, out, self.QPOS_QVEL)
@@ -250,21 +238,29 @@ class GhostDog:
         Sets :attr:`last_step_warned`: whether MuJoCo raised any warning during these substeps
         (only then can its divergence counters have moved).
         """
-        energy_j = self._substeps.run(targets_rad)
+        targets = self._hip_ctrl_targets(targets_rad)
+        energy_j = self._substeps.run(targets)
         self.last_step_warned = energy_j is None
         if energy_j is None:  # rollout stopped at a warning and put data back at the start
-            return self.step_hip_targets_loop(targets_rad)
+            return self._step_loop(targets)
         return energy_j
 
     def step_hip_targets_loop(self, targets_rad: np.ndarray) -> float:
         """:meth:`step_hip_targets` as a plain Python loop over ``mj_step`` (the reference)."""
+        return self._step_loop(self._hip_ctrl_targets(targets_rad))
+
+    def _hip_ctrl_targets(self, targets_rad: np.ndarray) -> np.ndarray:
+        """The targets to write into ctrl: as given where MuJoCo clamps the hips within
+        :data:`HIP_RANGE_RAD` itself, clipped to it otherwise."""
+        return targets_rad if self._model_clamps_hips else np.clip(targets_rad, *HIP_RANGE_RAD)
+
+    def _step_loop(self, targets: np.ndarray) -> float:
         model, data = self.model, self.data
-        targets = targets_rad if self._model_clamps_hips else np.clip(targets_rad, *HIP_RANGE_RAD)
         products = self._power_buffers.get(len(targets))
         if products is None:
             products = self._power_buffers[len(targets)] = np.empty((len(targets), model.nu))
         ctrl, force, velocity = data.ctrl, data.actuator_force, data.actuator_velocity
-        hips = slice(0, 4) if self._hips_are_first else self._hip_act
+        hips = self._hip_ctrl
         step = mujoco.mj_step
         for row, product in zip(targets, products, strict=True):
             ctrl[hips] = row
@@ -311,7 +307,23 @@ class GhostDog:
 
     def body_linear_velocity(self) -> np.ndarray:
         """Torso origin's linear velocity in the torso frame, (3,)."""
-        return self._rotation_t @ self._lin_vel
+        return np.array(self.gravity_and_velocity_in_body()[3:])
+
+    def gravity_and_velocity_in_body(self) -> tuple[float, float, float, float, float, float]:
+        """:meth:`gravity_in_body` then :meth:`body_linear_velocity`, as six Python floats.
+
+        R^T (0, 0, -1) is minus the third row of R, and R^T v is worked out on floats: numpy would
+        hand even this 3 x 3 product to OpenBLAS, whose AVX-512 kernels slow the MuJoCo step that
+        follows by about 5 us (measured in the env: 5% of a control step).
+        """
+        r = self._xmat.tolist()  # R, row-major (world from torso)
+        vx, vy, vz = self._lin_vel.tolist()
+        return (
+            -r[6], -r[7], -r[8],
+            r[0] * vx + r[3] * vy + r[6] * vz,  # R^T v, a column of R at a time
+            r[1] * vx + r[4] * vy + r[7] * vz,
+            r[2] * vx + r[5] * vy + r[8] * vz,
+        )  # fmt: skip
 
     def body_angular_velocity(self) -> np.ndarray:
         """Torso angular velocity in the torso frame, (3,)."""
@@ -414,7 +426,7 @@ class GhostDog:
 
 class _Substeps:
     """A control step's physics steps, run in C by ``mujoco.rollout``: the same, bit for bit, as
-    ``data.ctrl[hips] = row; mj_step(model, data)`` per row.
+    ``data.ctrl[hips] = row; mj_step(model, data)`` per row (rows written as given).
 
     Rollout restarts from the state it is handed (mj_getState, plus the solver's warm start) and
     leaves ``data`` at the last step. Every other user input (spine ctrl, applied forces, mocap)
@@ -437,16 +449,12 @@ class _Substeps:
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
-        hip_act: np.ndarray,
-        hip_range: tuple[float, float],
+        hips: slice | np.ndarray,
         torque: slice,
         speed: slice,
-        clip: bool = True,
     ) -> None:
         self.model, self.data = model, data
-        self._clip = clip
-        self._hip_act, self._hips, self._hip_range = hip_act, _as_slice(hip_act), hip_range
-        self._torque, self._speed = torque, speed
+        self._hips, self._torque, self._speed = hips, torque, speed
         self._models, self._datas = [model], [data]  # rollout takes a batch: here, of one
         n_state, n_inputs = mujoco.mj_stateSize(model, self._STATE), mujoco.mj_stateSize(model, self._INPUTS)
         # Start state, warm start and inputs, side by side as in the INTEGRATION layout: then one
@@ -464,10 +472,10 @@ class _Substeps:
         self._timestep = float(model.opt.timestep)
 
     def run(self, targets: np.ndarray) -> float | None:
-        """Step once per row of hip targets (clipped to the hip range if ``clip``); return the energy
-        sum |tau * qdot| * dt (J), or None after a MuJoCo warning, with ``data`` back at the start."""
+        """Step once per row of hip targets; return the energy sum |tau * qdot| * dt (J), or None
+        after a MuJoCo warning, with ``data`` back at the start."""
         buffers = self._buffers.get(len(targets)) or self._allocate(len(targets))
-        inputs, clipped, hip_rows, sensors, torque, speed, products, flat = buffers
+        inputs, hip_rows, sensors, torque, speed, products, flat = buffers
         if self._one_read:
             mujoco.mj_getState(self.model, self.data, self._snapshot, self._SNAPSHOT)
         else:
@@ -476,16 +484,7 @@ class _Substeps:
             mujoco.mj_getState(self.model, self.data, self._inputs0, self._INPUTS)
         warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
         inputs[0] = self._inputs0
-        # An input row starts with ctrl (mjtState order). Where the model does not clamp the hips
-        # itself, clipped in a contiguous scratch, then copied into the rows: a ufunc writing to
-        # the strided rows costs twice as much. The clip ufunc (the ndarray method; np.clip adds
-        # a Python layer) rather than np.minimum of np.maximum: the same values, and measurably
-        # slower MuJoCo steps after them.
-        if self._clip:
-            targets.clip(*self._hip_range, out=clipped)
-            hip_rows[...] = clipped
-        else:
-            hip_rows[...] = targets
+        hip_rows[...] = targets  # an input row starts with ctrl (mjtState order)
         # the C entry point that Rollout.rollout(..., skip_checks=True) calls, minus the wrapper
         self._rollout_c(
             self._models, self._datas, len(targets), self._INPUTS, self._state0, self._warmstart0,
@@ -502,8 +501,8 @@ class _Substeps:
         return float(np.add.reduce(np.abs(flat, out=flat))) * self._timestep
 
     def _allocate(self, n: int) -> tuple:
-        """Input and sensor rows for n steps, a scratch for the clipped targets, and views into
-        the sensor rows for the energy (cached: the buffers never move)."""
+        """Input and sensor rows for n steps, and views into them for the hip targets and the
+        energy (cached: the buffers never move)."""
         inputs, sensors = np.empty((1, n, len(self._inputs0))), np.empty((1, n, self.model.nsensordata))
         if isinstance(self._hips, slice):
             hip_rows = inputs[0, :, self._hips]
@@ -511,7 +510,7 @@ class _Substeps:
             hip_rows = _FancyRows(inputs[0], self._hips)
         products = np.empty((n, len(POWER_ACTUATORS)), order="F")  # .T.reshape(-1): a 1-D view
         self._buffers[n] = (
-            inputs, np.empty((n, len(self._hip_act))), hip_rows, sensors, sensors[0, :, self._torque],
+            inputs, hip_rows, sensors, sensors[0, :, self._torque],
             sensors[0, :, self._speed], products, products.T.reshape(-1),
         )  # fmt: skip
         return self._buffers[n]

@@ -16,7 +16,6 @@ What each parameter does in this env (worth saying next to any curve):
 
 from __future__ import annotations
 
-import csv
 import math
 import multiprocessing
 from collections.abc import Mapping, Sequence
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from cpg_env.evaluation import DEFAULT_WARMUP_S, evaluate
+from cpg_env.evaluation import DEFAULT_WARMUP_S, evaluate, group_rows, write_csv
 from cpg_env.tuning import OpenLoop, check_gaits
 
 SWEEP_PARAMS: tuple[str, ...] = ("frequency_hz", "r0", "g")
@@ -150,18 +149,15 @@ class SweepPoint:
 
 def summarize_sweep(rows: Sequence[Mapping[str, Any]]) -> list[SweepPoint]:
     """Mean ± std over seeds per (gait, value), in first-seen order."""
-    groups: dict[tuple[str, float], list[Mapping[str, Any]]] = {}
-    for row in rows:
-        groups.setdefault((row["gait"], float(row["value"])), []).append(row)
     points = []
-    for (gait, value), group in groups.items():
+    for (gait, value), group in group_rows(rows, ("gait", "value")).items():
         speeds = np.array([r["speed_m_s"] for r in group], dtype=float)
         cot = np.array([r["cost_of_transport"] for r in group], dtype=float)
         finite = cot[np.isfinite(cot)]
         points.append(
             SweepPoint(
                 gait,
-                value,
+                float(value),
                 float(speeds.mean()),
                 float(speeds.std()),
                 float(finite.mean()) if finite.size else math.nan,
@@ -246,14 +242,8 @@ def sweep_figure(points: Sequence[SweepPoint], param: str, episode_s: float | No
 
 
 def write_sweep_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
-    """The per-episode rows as CSV."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(CSV_COLUMNS))
-        writer.writeheader()
-        writer.writerows({k: row[k] for k in CSV_COLUMNS} for row in rows)
-    return path
+    """The per-episode rows as CSV (every row must have every column)."""
+    return write_csv([{k: row[k] for k in CSV_COLUMNS} for row in rows], path, CSV_COLUMNS)
 
 
 def sweep_markdown(points: Sequence[SweepPoint], param: str) -> str:

@@ -16,9 +16,11 @@ all are deterministic given ``seed``.
 
 from __future__ import annotations
 
+import csv
 import math
 import multiprocessing
 import os
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -35,6 +37,7 @@ from cpg_env.evaluation import (
     debounce_contacts,
     debounce_samples,
     evaluate,
+    write_csv,
 )
 from cpg_env.gaits import gait_names, resolve_gait
 from cpg_env.mapping import HipMapping
@@ -907,8 +910,6 @@ def run_tuning(
     config: TuningConfig, progress: Callable[[str, int, float], None] | None = None
 ) -> list[TunedSet]:
     """Tune and validate every set the config asks for; ``progress(set, evaluations, best)``."""
-    import time
-
     jobs: list[tuple[str, tuple[str, ...], int, int, int]] = []
     if config.per_gait:
         # a gait's optimiser seed follows its place in gaits.yaml, not on the command line, so
@@ -961,8 +962,6 @@ def write_outputs(
     keep_better: bool = False,
 ) -> dict[str, Path]:
     """summary.csv, summary.md, convergence.csv and command.txt in ``out_dir``; mapping.yaml if asked."""
-    import csv
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = [row for s in sets for row in summary_rows(s.name, s.result, s.validations)]
@@ -972,10 +971,7 @@ def write_outputs(
         "convergence": out / "convergence.csv",
         "command": out / "command.txt",
     }
-    with paths["csv"].open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(SUMMARY_COLUMNS))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_csv(rows, paths["csv"], SUMMARY_COLUMNS)
     lines = [
         "# Tuned hip mappings",
         "",

@@ -20,7 +20,20 @@ from pathlib import Path
 
 from cpg_env.gaits import gait_names
 from cpg_env.mapping import HipMapping
-from cpg_env.tuning import METHODS, SearchSpace, TuningConfig, run_tuning, write_outputs
+from cpg_env.tuning import (
+    ACCEPT_PHASE_ERROR_CYCLES,
+    METHODS,
+    SearchSpace,
+    TuningConfig,
+    run_tuning,
+    write_outputs,
+)
+
+DEFAULTS = TuningConfig(gaits=gait_names())
+"""The library's defaults, which the command line's are."""
+GHOSTDOG = HipMapping()
+FIRST_VALIDATION_SEED = DEFAULTS.validation_seeds[0]
+"""--validation-seeds n validates on seeds FIRST_VALIDATION_SEED, +1, ... (never a search seed)."""
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -29,21 +42,25 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument(
         "--gaits", nargs="+", choices=gait_names(), default=list(gait_names()), help="gaits to tune"
     )
-    p.add_argument("--seeds", type=int, default=3, help="search seeds per candidate (0..n-1)")
-    p.add_argument("--episode-s", type=float, default=10.0, help="search episode length (simulated s)")
-    p.add_argument("--budget", type=int, default=250, help="candidate evaluations per gait")
+    p.add_argument(
+        "--seeds", type=int, default=DEFAULTS.search_seeds, help="search seeds per candidate (0..n-1)"
+    )
+    p.add_argument(
+        "--episode-s", type=float, default=DEFAULTS.episode_s, help="search episode length (simulated s)"
+    )
+    p.add_argument("--budget", type=int, default=DEFAULTS.budget, help="candidate evaluations per gait")
     p.add_argument("--tune-frequency", action="store_true", help="search the CPG frequency too")
     p.add_argument(
         "--frequency-hz",
         type=float,
-        default=1.0,
+        default=DEFAULTS.space.fixed_frequency_hz,
         help="the frequency when not tuned (and the search's starting frequency)",
     )
     p.add_argument(
         "--offset-bounds",
         nargs=2,
         type=float,
-        default=(-0.6, 0.6),
+        default=DEFAULTS.space.offset_rad,
         metavar=("LOW", "HIGH"),
         help="hip offset bounds (rad)",
     )
@@ -51,7 +68,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         "--scale-bounds",
         nargs=2,
         type=float,
-        default=(0.0, 1.0),
+        default=DEFAULTS.space.scale_rad,
         metavar=("LOW", "HIGH"),
         help="hip scale bounds (rad); a low > 0 makes every leg swing",
     )
@@ -59,35 +76,65 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         "--frequency-bounds",
         nargs=2,
         type=float,
-        default=(0.5, 2.5),
+        default=DEFAULTS.space.frequency_hz,
         metavar=("LOW", "HIGH"),
         help="frequency bounds (Hz), with --tune-frequency",
     )
     p.add_argument("--shared", action="store_true", help="also tune one set shared by all --gaits")
     p.add_argument("--shared-only", action="store_true", help="tune only the shared set")
-    p.add_argument("--shared-budget", type=int, default=120, help="candidate evaluations for the shared set")
-    p.add_argument("--shared-seeds", type=int, default=2, help="search seeds per gait for the shared set")
-    p.add_argument("--method", choices=METHODS, default="hybrid", help="optimiser")
-    p.add_argument("--restarts", type=int, default=1, help="independent searches per set, sharing its budget")
-    p.add_argument("--seed", type=int, default=0, help="optimiser seed")
-    p.add_argument("--workers", type=int, default=2, help="processes scoring candidates")
-    p.add_argument("--fall-penalty", type=float, default=0.5, help="m/s taken off a fallen episode's score")
+    p.add_argument(
+        "--shared-budget",
+        type=int,
+        default=DEFAULTS.shared_budget,
+        help="candidate evaluations for the shared set",
+    )
+    p.add_argument(
+        "--shared-seeds",
+        type=int,
+        default=DEFAULTS.shared_search_seeds,
+        help="search seeds per gait for the shared set",
+    )
+    p.add_argument("--method", choices=METHODS, default=DEFAULTS.method, help="optimiser")
+    p.add_argument(
+        "--restarts",
+        type=int,
+        default=DEFAULTS.restarts,
+        help="independent searches per set, sharing its budget",
+    )
+    p.add_argument("--seed", type=int, default=DEFAULTS.seed, help="optimiser seed")
+    p.add_argument("--workers", type=int, default=DEFAULTS.workers, help="processes scoring candidates")
+    p.add_argument(
+        "--fall-penalty",
+        type=float,
+        default=DEFAULTS.fall_penalty_m_s,
+        help="m/s taken off a fallen episode's score",
+    )
     p.add_argument(
         "--phase-weight",
         type=float,
-        default=2.0,
-        help="m/s taken off per cycle of footfall-phase error above 0.1",
+        default=DEFAULTS.phase_weight_m_s_per_cycle,
+        help=f"m/s taken off per cycle of footfall-phase error above {ACCEPT_PHASE_ERROR_CYCLES:g}",
     )
     p.add_argument(
-        "--validation-seeds", type=int, default=5, help="fresh seeds (1000, 1001, ...) to validate on"
+        "--validation-seeds",
+        type=int,
+        default=len(DEFAULTS.validation_seeds),
+        help=f"fresh seeds ({FIRST_VALIDATION_SEED}, {FIRST_VALIDATION_SEED + 1}, ...) to validate on",
     )
-    p.add_argument("--validation-episode-s", type=float, default=20.0, help="validation episode length")
+    p.add_argument(
+        "--validation-episode-s",
+        type=float,
+        default=DEFAULTS.validation_episode_s,
+        help="validation episode length",
+    )
     p.add_argument(
         "--start",
         nargs=4,
         type=float,
         metavar=("FRONT_OFF", "FRONT_SCALE", "HIND_OFF", "HIND_SCALE"),
-        help="the search's start mapping (default GhostDog's: 0.1 0.5 -0.2 0.8)",
+        help="the search's start mapping (default GhostDog's: "
+        f"{GHOSTDOG.front_offset_rad:g} {GHOSTDOG.front_scale_rad:g} "
+        f"{GHOSTDOG.hind_offset_rad:g} {GHOSTDOG.hind_scale_rad:g})",
     )
     p.add_argument("--write", type=Path, metavar="MAPPING_YAML", help="merge the tuned sets into this file")
     p.add_argument(
@@ -127,7 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         restarts=args.restarts,
         seed=args.seed,
         workers=args.workers,
-        validation_seeds=tuple(range(1000, 1000 + args.validation_seeds)),
+        validation_seeds=tuple(range(FIRST_VALIDATION_SEED, FIRST_VALIDATION_SEED + args.validation_seeds)),
         validation_episode_s=args.validation_episode_s,
         start=HipMapping(*args.start) if args.start else None,
     )

@@ -3,21 +3,17 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
 from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "benchmark_gaits.py"
+REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def benchmark_main():
+def benchmark_main(load_script):
     """The script's main(argv), imported from its file."""
-    spec = importlib.util.spec_from_file_location("benchmark_gaits", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.main
+    return load_script("benchmark_gaits").main
 
 
 def test_tiny_benchmark_writes_csv_markdown_plots_and_rerun(tmp_path, benchmark_main):
@@ -93,7 +89,7 @@ def shipped_trot(tmp_path_factory) -> Path:
             "run_root": str(tmp_path_factory.mktemp("runs")),
         },
     }
-    config = resolve_config(SCRIPT.parent.parent / "configs" / "ppo_residual.yaml", "trot", overrides)
+    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", "trot", overrides)
     dest = tmp_path_factory.mktemp("pretrained")
     install_pretrained(train(config, command="pytest"), dest=dest)
     return dest

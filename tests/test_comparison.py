@@ -6,7 +6,6 @@ residual and direct trainings.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -218,10 +217,10 @@ def test_missing_pretrained_gait_lists_the_available_ones(tmp_path, residual_run
         load_pretrained("pace", root=dest)
 
 
-def test_evaluate_script_writes_the_report_and_installs_the_run(tmp_path, residual_run, direct_run, capsys):
-    spec = importlib.util.spec_from_file_location("evaluate_script", REPO / "scripts" / "evaluate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+def test_evaluate_script_writes_the_report_and_installs_the_run(
+    tmp_path, residual_run, direct_run, capsys, load_script
+):
+    module = load_script("evaluate")
     out, dest = tmp_path / "out", tmp_path / "pretrained"
     argv = [str(residual_run), "--direct", str(direct_run), "--seeds", "2", "--episode-s", "1.0"]
     argv += ["--out", str(out), "--install-pretrained", "--pretrained-dir", str(dest)]
@@ -353,10 +352,8 @@ def test_deterministic_steps_are_the_first_checkpoint_at_or_above_the_cpg():
     assert deterministic_steps_line(slower).endswith("on seeds 100: direct_ppo 200 (falls 2/3 there)")
 
 
-def test_evaluate_script_checkpoint_curve(tmp_path, residual_run, direct_run):
-    spec = importlib.util.spec_from_file_location("evaluate_script", REPO / "scripts" / "evaluate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+def test_evaluate_script_checkpoint_curve(tmp_path, residual_run, direct_run, load_script):
+    module = load_script("evaluate")
     out = tmp_path / "out"
     # Two curve seeds against a one-seed comparison: the CPG's step 0 needs its own evaluation.
     argv = [str(residual_run), "--direct", str(direct_run), "--seeds", "1", "--episode-s", "1.0"]
@@ -382,12 +379,10 @@ def test_evaluate_script_checkpoint_curve(tmp_path, residual_run, direct_run):
     assert not (out / "x").exists()
 
 
-def test_evaluate_script_logs_each_agents_first_episode_to_rerun(tmp_path, residual_run):
+def test_evaluate_script_logs_each_agents_first_episode_to_rerun(tmp_path, residual_run, load_script):
     from cpg_env.rerun_log import read_rrd
 
-    spec = importlib.util.spec_from_file_location("evaluate_script", REPO / "scripts" / "evaluate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("evaluate")
     rrd = tmp_path / "eval.rrd"
     argv = [str(residual_run), "--seeds", "2", "--first-seed", "7", "--episode-s", "0.5"]
     assert module.main([*argv, "--out", str(tmp_path / "out"), "--no-plots", "--rerun", str(rrd)]) == 0

@@ -75,8 +75,9 @@ def test_every_observation_row_is_what_its_accessor_reads(r0):
         assert not terminated
     robot, generator = env.robot, env.generator
     heading, phase = robot.heading(), generator.oscillator_phase
+    rotation = env.data.xmat[env.model.body("torso").id].reshape(3, 3)  # a numpy oracle for R^T g, R^T v
     expected = np.concatenate([
-        robot.gravity_in_body(), robot.body_linear_velocity(), robot.body_angular_velocity(),
+        rotation.T @ [0, 0, -1], rotation.T @ robot.world_linear_velocity(), robot.body_angular_velocity(),
         [robot.body_height(), np.cos(heading), np.sin(heading)],
         robot.joint_angles(), robot.joint_velocities(), robot.foot_contacts(),
         [np.cos(phase), np.sin(phase)], generator.leg_outputs / r0,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cpg_env.cpg import CPG, SINE_ALIGNED_PHASE_RAD
 from cpg_env.env import CPGQuadEnv
 from cpg_env.gaits import resolve_gait
 from cpg_env.generators import CPGGenerator, make_generator
@@ -76,15 +77,22 @@ def test_ramp_restarts_from_where_an_unfinished_ramp_got_to():
 
 
 def test_zero_ramp_is_the_seeds_switch_bit_for_bit():
-    plain = CPGGenerator("trot", 1.5, g=5.0, r0=1.0)
-    zero = CPGGenerator("trot", 1.5, g=5.0, r0=1.0, switch_ramp_cycles=0.0)
-    outputs = []
-    for generator in (plain, zero):
+    # the seed's switch: the bare network, its lags set at once
+    network = CPG("trot", frequency_hz=1.5, g=5.0, r0=1.0)
+    network.reset("settled", phase_rad=SINE_ALIGNED_PHASE_RAD)
+    for _ in range(10):
+        network.advance(CONTROL_DT_S, SUBSTEPS)
+    network.set_gait("pace")
+    seed = np.concatenate([network.advance(CONTROL_DT_S, SUBSTEPS) for _ in range(30)])
+    outputs = {}
+    for ramp in (0.0, 0.5):
+        generator = CPGGenerator("trot", 1.5, g=5.0, r0=1.0, switch_ramp_cycles=ramp)
         generator.reset("trot", 1.5)
         run(generator, 10)
         generator.switch("pace")
-        outputs.append(run(generator, 30))
-    np.testing.assert_array_equal(*outputs)
+        outputs[ramp] = run(generator, 30)
+    np.testing.assert_array_equal(outputs[0.0], seed)
+    assert np.abs(outputs[0.5] - seed).max() > 0.01  # a ramp does change the switch
 
 
 def test_bad_ramp_values_raise_naming_the_value():

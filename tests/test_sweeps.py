@@ -1,7 +1,6 @@
 """Parameter sweeps: rows per episode, g only acts in transients, r0 scales the stride, plots and the script."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -134,14 +133,8 @@ def test_figure_and_csv_are_written(tmp_path):
     assert "scale · r0" in sweep_figure(points, "r0").get_suptitle()
 
 
-def test_sweep_script_writes_csv_md_and_png(tmp_path):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "sweep_params", Path(__file__).parents[1] / "scripts" / "sweep_params.py"
-    )
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+def test_sweep_script_writes_csv_md_and_png(tmp_path, load_script):
+    script = load_script("sweep_params")
     before = MAPPING_FILE.read_text()
     argv = [
         "--gaits",

@@ -6,7 +6,6 @@ Budgets are tiny (2 s episodes, 64-step rollouts, a few hundred env steps per ru
 import csv
 import dataclasses
 import hashlib
-import importlib.util
 import inspect
 import re
 import shutil
@@ -389,15 +388,8 @@ def test_env_config_defaults_match_the_env_constructor():
 # --- the command line -------------------------------------------------------------------------
 
 
-def load_train_script():
-    spec = importlib.util.spec_from_file_location("train_script", REPO / "scripts" / "train.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_train_script_runs_and_reports_bad_keys(tmp_path, capsys):
-    script = load_train_script()
+def test_train_script_runs_and_reports_bad_keys(tmp_path, capsys, load_script):
+    script = load_script("train")
     args = script.parse_args(
         ["--gait", "pace", "--multi-gait", "trot", "pace", "--action-mode", "direct", "--n-envs", "3"]
     )

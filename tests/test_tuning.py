@@ -2,7 +2,6 @@
 
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -270,14 +269,8 @@ def test_the_repo_mapping_file_loads_for_every_gait():
         assert isinstance(tuned.mapping, HipMapping)
 
 
-def test_tune_mapping_script_writes_its_outputs(tmp_path):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "tune_mapping", Path(__file__).parents[1] / "scripts" / "tune_mapping.py"
-    )
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+def test_tune_mapping_script_writes_its_outputs(tmp_path, load_script):
+    script = load_script("tune_mapping")
     before = MAPPING_FILE.read_text()
     out, yaml_path = tmp_path / "tuning", tmp_path / "mapping.yaml"
     argv = [
