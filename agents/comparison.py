@@ -684,9 +684,9 @@ COMPARISON_COLUMNS: tuple[Column, ...] = (
     _benchmark_column("speed (m/s)"),
     _benchmark_column("CoT"),
     _benchmark_column("fell", "falls"),
-    _benchmark_column("distance (m)"),
-    _benchmark_column("length (s)"),
-    _benchmark_column("phase err (cyc)"),
+    _benchmark_column("entrained"),
+    _benchmark_column("touchdowns/cycle LF/LH/RH/RF"),
+    _benchmark_column("lag err LH/RH/RF (cyc)"),
 )
 """The comparison table: one line per agent, mean ± std over the evaluation seeds."""
 

@@ -35,6 +35,7 @@ import yaml
 
 from cpg_env.env import HealthLimits, RewardWeights
 from cpg_env.gaits import gait_names
+from cpg_env.mapping import HipMapping
 
 SECTIONS: tuple[str, ...] = ("env", "ppo", "train")
 LAYERS: tuple[str, ...] = ("defaults", "gaits", "direct")
@@ -56,6 +57,10 @@ class EnvConfig:
     """If not empty, each episode's gait is drawn uniformly from these names at reset."""
     frequency_hz: float | None = None
     """Stride frequency; None takes the gait's tuned frequency from configs/mapping.yaml."""
+    mapping: HipMapping | None = None
+    """Hip mapping (offsets, scales, hind footfall delay); None takes the gait's tuned set from
+    configs/mapping.yaml. A policy pins the set it was trained on here, so a later re-tuning of
+    mapping.yaml does not change the gait under it."""
     generator: Literal["cpg", "sine"] = "cpg"
     """Open-loop backbone: the seed's CPG or the procedural sine gait."""
     action_mode: Literal["residual", "direct"] = "residual"

@@ -27,16 +27,21 @@
 #   - Rotary gallop and canter are the least standardised; the values below are representative
 #     tables in the style of Golubitsky 1999. The seed itself is "unsure about pronk and canter".
 #   - Pronk (all legs together) is the limiting gait with every chain lag exactly 0.
+#
+# min_duty: a walk has no flight phase, so every foot must be down at least half the cycle; the
+# tuner holds the walks to it and the benchmark reports it.
 
 gaits:
   walk_lateral:
     phases: {LF: 0.0, LH: 0.75, RH: 0.25, RF: 0.5}
     source: owaki, golubitsky
     speed_class: low
+    min_duty: 0.5
   walk_diagonal:
     phases: {LF: 0.0, LH: 0.25, RH: 0.75, RF: 0.5}
     source: owaki, golubitsky
     speed_class: low
+    min_duty: 0.5
   trot:
     phases: {LF: 0.0, LH: 0.5, RH: 0.0, RF: 0.5}
     source: seed, golubitsky

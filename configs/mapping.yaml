@@ -1,307 +1,346 @@
 # CPG output -> hip angle mapping: hip_i = offset_i + scale_i * y_i (the seed's "scaling/H,
 # offset/H"), set front and hind. Angles in radians; a positive angle swings the foot forward.
+# hind.delay_cycles is how much later in its hip cycle a hind foot lands than a front one; the CPG's
+# chains are given the gait table's lags less it, so that the footfalls follow the table.
 #
 # `shared` is the one set used for every gait without its own entry (and for gait schedules);
 # `gaits` holds per-gait sets with their tuned frequency_hz. Written by scripts/tune_mapping.py:
 # each entry's `figures` are the open-loop gait's validation on seeds the search never saw
-# (speed = distance / time survived, mean ± std over seeds; phase error = the benchmark's mean
-# |touchdown-phase error| of LH, RH, RF in cycles; accepted = >= 4 of 5 seeds run 20 s at
-# >= 0.3 m/s without falling, and for trot/pace/bound the phase error is <= 0.1 cycle).
+# (speed = distance / time survived, mean ± std over seeds; entrained_seeds = seeds on which every
+# leg lands once per CPG cycle, phase-locked, at the table's lag (cpg_env.metrics.footfall_fidelity),
+# without a fall and, in the walks, with every duty >= 0.5; per-leg lists are LF LH RH RF means over
+# seeds; accepted = >= 4 of 5 seeds entrained; fast_seeds = seeds at >= 0.3 m/s for the whole episode).
 # Each entry's figures.command names the run that produced it: with --keep-better, a later run
 # replaces an entry only if its search scored higher under the same objective (search seeds only).
 shared:
-  front: {offset_rad: 0.019, scale_rad: 0.5115}
-  hind: {offset_rad: 0.5931, scale_rad: 0.2958}
-  frequency_hz: 1.8488
+  front: {offset_rad: 0.7352, scale_rad: 0.06}
+  hind: {offset_rad: 0.2097, scale_rad: 0.606, delay_cycles: -0.2384}
+  frequency_hz: 1.0785
   figures:
     search:
       method: hybrid
       seed: 9
       restarts: 2
       evaluations: 240
-      search_seeds: [0, 1]
-      episode_s: 10.0
-      objective: 0.1313
-      start_objective: -0.5201
+      search_seeds: [0]
+      episode_s: 20.0
+      objective_kind: speed subject to entrainment
+      objective: -8.4351
+      start_objective: -17.9933
     validation:
       validation_seeds: [1000, 1001, 1002, 1003, 1004]
       episode_s: 20.0
-      walk_lateral: {speed_m_s_mean: 0.439, speed_m_s_std: 0.002, fell: 0/5, passing_seeds: 5/5, phase_error_cycles: 0.023,
+      walk_lateral: {speed_m_s_mean: -0.221, speed_m_s_std: 0.001, fell: 0/5, entrained_seeds: 0/5, fast_seeds: 0/5,
+        accepted: false}
+      walk_diagonal: {speed_m_s_mean: -0.134, speed_m_s_std: 0.001, fell: 0/5, entrained_seeds: 4/5, fast_seeds: 0/5,
         accepted: true}
-      walk_diagonal: {speed_m_s_mean: 0.129, speed_m_s_std: 0.115, fell: 0/5, passing_seeds: 0/5, phase_error_cycles: 0.24,
+      trot: {speed_m_s_mean: -0.118, speed_m_s_std: 0.002, fell: 0/5, entrained_seeds: 0/5, fast_seeds: 0/5, accepted: false}
+      pace: {speed_m_s_mean: -0.198, speed_m_s_std: 0.007, fell: 0/5, entrained_seeds: 0/5, fast_seeds: 0/5, accepted: false}
+      bound: {speed_m_s_mean: 0.13, speed_m_s_std: 0.003, fell: 0/5, entrained_seeds: 0/5, fast_seeds: 0/5, accepted: false}
+      pronk: {speed_m_s_mean: 0.126, speed_m_s_std: 0.001, fell: 0/5, entrained_seeds: 4/5, fast_seeds: 0/5, accepted: true}
+      transverse_gallop: {speed_m_s_mean: 0.013, speed_m_s_std: 0.002, fell: 0/5, entrained_seeds: 0/5, fast_seeds: 0/5,
         accepted: false}
-      trot: {speed_m_s_mean: 0.505, speed_m_s_std: 0.009, fell: 0/5, passing_seeds: 5/5, phase_error_cycles: 0.154,
+      rotary_gallop: {speed_m_s_mean: -0.029, speed_m_s_std: 0.001, fell: 0/5, entrained_seeds: 0/5, fast_seeds: 0/5,
         accepted: false}
-      pace: {speed_m_s_mean: 0.304, speed_m_s_std: 0.019, fell: 0/5, passing_seeds: 3/5, phase_error_cycles: 0.092,
-        accepted: false}
-      bound: {speed_m_s_mean: 0.338, speed_m_s_std: 0.022, fell: 0/5, passing_seeds: 5/5, phase_error_cycles: 0.159,
-        accepted: false}
-      pronk: {speed_m_s_mean: -0.019, speed_m_s_std: 0.001, fell: 0/5, passing_seeds: 0/5, phase_error_cycles: 0.137,
-        accepted: false}
-      transverse_gallop: {speed_m_s_mean: -0.038, speed_m_s_std: 0.011, fell: 0/5, passing_seeds: 0/5, phase_error_cycles: 0.096,
-        accepted: false}
-      rotary_gallop: {speed_m_s_mean: 0.109, speed_m_s_std: 0.032, fell: 0/5, passing_seeds: 0/5, phase_error_cycles: 0.234,
-        accepted: false}
-      canter: {speed_m_s_mean: 0.07, speed_m_s_std: 0.027, fell: 0/5, passing_seeds: 0/5, phase_error_cycles: 0.121,
-        accepted: false}
-    command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --restarts 2 --shared --seeds
-      3 --episode-s 10 --budget 400 --shared-budget 240 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml
-      --out results/tuning
+      canter: {speed_m_s_mean: -0.16, speed_m_s_std: 0.001, fell: 0/5, entrained_seeds: 0/5, fast_seeds: 0/5, accepted: false}
+    command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+      3 --episode-s 20 --budget 500 --restarts 2 --shared --shared-budget 240 --shared-seeds 1 --workers 2 --write
+      configs/mapping.yaml --out results/tuning
 gaits:
   walk_lateral:
-    front: {offset_rad: 0.4195, scale_rad: 0.8358}
-    hind: {offset_rad: 0.4178, scale_rad: 0.5728}
-    frequency_hz: 1.2735
+    front: {offset_rad: -0.094, scale_rad: 0.5642}
+    hind: {offset_rad: 0.3027, scale_rad: 0.1185, delay_cycles: -0.0282}
+    frequency_hz: 1.1689
     figures:
       search:
         method: hybrid
         seed: 0
-        evaluations: 250
+        restarts: 2
+        evaluations: 500
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.727
-        start_objective: -0.8909
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: 0.4259
+        start_objective: -14.8866
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.835
-        speed_m_s_std: 0.019
-        speeds_m_s: [0.805, 0.856, 0.843, 0.848, 0.822]
+        speed_m_s_mean: 0.426
+        speed_m_s_std: 0.0
+        speeds_m_s: [0.426, 0.426, 0.426, 0.426, 0.426]
         fell: 0/5
-        passing_seeds: 5/5
-        phase_error_cycles: 0.117
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 1.531
+        entrained_seeds: 5/5
+        fast_seeds: 5/5
+        touchdowns_per_cycle: [0.998, 0.998, 0.998, 0.998]
+        locking: [0.999, 0.999, 0.999, 0.999]
+        duty: [0.531, 0.675, 0.667, 0.532]
+        lag_error_cycles: [0.0, -0.053, -0.053, 0.001]
+        cost_of_transport_median: 1.068
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --shared --seeds 3 --episode-s
-        10 --budget 250 --shared-budget 200 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml --out
-        results/tuning
+      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+        3 --episode-s 20 --budget 500 --restarts 2 --shared --shared-budget 240 --shared-seeds 1 --workers 2 --write
+        configs/mapping.yaml --out results/tuning
   walk_diagonal:
-    front: {offset_rad: -0.0608, scale_rad: 0.5682}
-    hind: {offset_rad: 0.2141, scale_rad: 0.6639}
-    frequency_hz: 1.3613
+    front: {offset_rad: -0.2554, scale_rad: 0.311}
+    hind: {offset_rad: -0.239, scale_rad: 0.4699, delay_cycles: -0.2219}
+    frequency_hz: 2.0637
     figures:
       search:
         method: hybrid
         seed: 1
         restarts: 2
-        evaluations: 400
+        evaluations: 500
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.351
-        start_objective: -0.286
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: 0.0822
+        start_objective: -14.9284
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.471
-        speed_m_s_std: 0.005
-        speeds_m_s: [0.462, 0.469, 0.473, 0.474, 0.475]
+        speed_m_s_mean: 0.082
+        speed_m_s_std: 0.002
+        speeds_m_s: [0.08, 0.08, 0.083, 0.083, 0.084]
         fell: 0/5
-        passing_seeds: 5/5
-        phase_error_cycles: 0.15
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 2.239
+        entrained_seeds: 5/5
+        fast_seeds: 0/5
+        touchdowns_per_cycle: [0.996, 0.996, 0.996, 0.996]
+        locking: [0.997, 0.997, 0.997, 0.997]
+        duty: [0.703, 0.564, 0.57, 0.706]
+        lag_error_cycles: [0.0, -0.03, -0.031, -0.0]
+        cost_of_transport_median: 10.238
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --restarts 2 --shared --seeds
-        3 --episode-s 10 --budget 400 --shared-budget 240 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml
-        --out results/tuning
+      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+        3 --episode-s 20 --budget 500 --restarts 2 --shared --shared-budget 240 --shared-seeds 1 --workers 2 --write
+        configs/mapping.yaml --out results/tuning
   trot:
-    front: {offset_rad: 0.3424, scale_rad: 0.7003}
-    hind: {offset_rad: 0.5584, scale_rad: 0.3729}
-    frequency_hz: 1.7956
+    front: {offset_rad: 0.3449, scale_rad: 0.8583}
+    hind: {offset_rad: 0.5025, scale_rad: 0.2894, delay_cycles: -0.2427}
+    frequency_hz: 1.8231
     figures:
       search:
         method: hybrid
-        seed: 2
+        seed: 0
         restarts: 2
         evaluations: 400
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.4573
-        start_objective: -0.2043
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: 0.8039
+        start_objective: -19.1456
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.457
-        speed_m_s_std: 0.013
-        speeds_m_s: [0.45, 0.458, 0.441, 0.48, 0.455]
+        speed_m_s_mean: 0.807
+        speed_m_s_std: 0.01
+        speeds_m_s: [0.789, 0.812, 0.811, 0.815, 0.808]
         fell: 0/5
-        passing_seeds: 5/5
-        phase_error_cycles: 0.078
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 2.897
+        entrained_seeds: 5/5
+        fast_seeds: 5/5
+        touchdowns_per_cycle: [0.975, 1.006, 0.975, 1.006]
+        locking: [0.998, 0.998, 0.997, 0.998]
+        duty: [0.255, 0.561, 0.552, 0.254]
+        lag_error_cycles: [0.0, -0.03, -0.025, 0.003]
+        cost_of_transport_median: 1.798
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --restarts 2 --shared --seeds
-        3 --episode-s 10 --budget 400 --shared-budget 240 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml
-        --out results/tuning
+      command: python scripts/tune_mapping.py --gaits trot --seed -2 --tune-frequency --frequency-hz 1.5 --frequency-bounds
+        0.8 3.0 --seeds 3 --episode-s 20 --budget 400 --restarts 2 --workers 2 --keep-better --write configs/mapping.yaml
+        --out results/tuning_trot_seed0
   pace:
-    front: {offset_rad: -0.1305, scale_rad: 0.4513}
-    hind: {offset_rad: 0.5608, scale_rad: 0.4644}
-    frequency_hz: 1.4919
+    front: {offset_rad: 0.0887, scale_rad: 0.4128}
+    hind: {offset_rad: 0.7443, scale_rad: 0.2406, delay_cycles: -0.0604}
+    frequency_hz: 2.072
     figures:
       search:
         method: hybrid
-        seed: 3
-        evaluations: 250
+        seed: 103
+        restarts: 2
+        evaluations: 400
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.6161
-        start_objective: -0.4856
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: 0.5819
+        start_objective: -10.6181
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.568
-        speed_m_s_std: 0.06
-        speeds_m_s: [0.631, 0.609, 0.558, 0.459, 0.585]
-        fell: 1/5
-        passing_seeds: 4/5
-        phase_error_cycles: 0.075
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 1.506
-        accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --shared --seeds 3 --episode-s
-        10 --budget 250 --shared-budget 200 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml --out
-        results/tuning
-  bound:
-    front: {offset_rad: -0.0281, scale_rad: 0.2057}
-    hind: {offset_rad: 0.0758, scale_rad: 0.7696}
-    frequency_hz: 1.4757
-    figures:
-      search:
-        method: hybrid
-        seed: 4
-        evaluations: 250
-        search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.6244
-        start_objective: -0.6429
-      validation:
-        validation_seeds: [1000, 1001, 1002, 1003, 1004]
-        episode_s: 20.0
-        speed_m_s_mean: 0.657
-        speed_m_s_std: 0.022
-        speeds_m_s: [0.619, 0.664, 0.651, 0.668, 0.684]
+        speed_m_s_mean: 0.579
+        speed_m_s_std: 0.011
+        speeds_m_s: [0.559, 0.589, 0.581, 0.578, 0.59]
         fell: 0/5
-        passing_seeds: 5/5
-        phase_error_cycles: 0.08
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 2.212
+        entrained_seeds: 4/5
+        fast_seeds: 5/5
+        touchdowns_per_cycle: [0.992, 1.019, 0.992, 0.992]
+        locking: [0.997, 0.997, 0.997, 0.997]
+        duty: [0.283, 0.513, 0.492, 0.284]
+        lag_error_cycles: [0.0, -0.098, -0.082, -0.0]
+        cost_of_transport_median: 1.257
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --shared --seeds 3 --episode-s
-        10 --budget 250 --shared-budget 200 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml --out
-        results/tuning
+      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+        3 --episode-s 20 --budget 400 --restarts 2 --seed 100 --workers 2 --keep-better --write configs/mapping.yaml
+        --out results/tuning_seed100
+  bound:
+    front: {offset_rad: 0.0327, scale_rad: 0.7557}
+    hind: {offset_rad: -0.6406, scale_rad: 0.3533, delay_cycles: -0.3812}
+    frequency_hz: 2.8666
+    figures:
+      search:
+        method: hybrid
+        seed: 104
+        restarts: 2
+        evaluations: 400
+        search_seeds: [0, 1, 2]
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: 0.6496
+        start_objective: -27.8137
+      validation:
+        validation_seeds: [1000, 1001, 1002, 1003, 1004]
+        episode_s: 20.0
+        speed_m_s_mean: 0.648
+        speed_m_s_std: 0.002
+        speeds_m_s: [0.65, 0.645, 0.646, 0.647, 0.651]
+        fell: 0/5
+        entrained_seeds: 5/5
+        fast_seeds: 5/5
+        touchdowns_per_cycle: [0.988, 0.954, 0.965, 0.988]
+        locking: [0.993, 0.98, 0.981, 0.993]
+        duty: [0.295, 0.279, 0.283, 0.298]
+        lag_error_cycles: [0.0, -0.046, -0.045, -0.002]
+        cost_of_transport_median: 4.718
+        accepted: true
+      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+        3 --episode-s 20 --budget 400 --restarts 2 --seed 100 --workers 2 --keep-better --write configs/mapping.yaml
+        --out results/tuning_seed100
   pronk:
-    front: {offset_rad: -0.4792, scale_rad: 0.2757}
-    hind: {offset_rad: 0.4294, scale_rad: 0.5182}
-    frequency_hz: 1.5152
+    front: {offset_rad: -0.4817, scale_rad: 0.5257}
+    hind: {offset_rad: -0.3843, scale_rad: 0.3927, delay_cycles: 0.3373}
+    frequency_hz: 2.6843
     figures:
       search:
         method: hybrid
         seed: 5
         restarts: 2
-        evaluations: 400
+        evaluations: 500
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.4956
-        start_objective: -0.3032
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: 0.3496
+        start_objective: -16.3748
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.5
-        speed_m_s_std: 0.007
-        speeds_m_s: [0.505, 0.507, 0.498, 0.488, 0.502]
+        speed_m_s_mean: 0.349
+        speed_m_s_std: 0.002
+        speeds_m_s: [0.352, 0.351, 0.351, 0.345, 0.349]
         fell: 0/5
-        passing_seeds: 5/5
-        phase_error_cycles: 0.053
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 1.735
+        entrained_seeds: 5/5
+        fast_seeds: 5/5
+        touchdowns_per_cycle: [1.014, 1.014, 1.014, 1.014]
+        locking: [0.976, 0.992, 0.993, 0.974]
+        duty: [0.503, 0.465, 0.463, 0.502]
+        lag_error_cycles: [0.0, 0.001, 0.007, 0.004]
+        cost_of_transport_median: 4.587
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --restarts 2 --shared --seeds
-        3 --episode-s 10 --budget 400 --shared-budget 240 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml
-        --out results/tuning
+      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+        3 --episode-s 20 --budget 500 --restarts 2 --shared --shared-budget 240 --shared-seeds 1 --workers 2 --write
+        configs/mapping.yaml --out results/tuning
   transverse_gallop:
-    front: {offset_rad: -0.2009, scale_rad: 0.3433}
-    hind: {offset_rad: 0.2629, scale_rad: 0.4972}
-    frequency_hz: 1.6099
+    front: {offset_rad: 0.6921, scale_rad: 0.4758}
+    hind: {offset_rad: -0.1827, scale_rad: 0.3865, delay_cycles: 0.0908}
+    frequency_hz: 2.8222
     figures:
       search:
         method: hybrid
-        seed: 6
-        evaluations: 250
+        seed: 206
+        restarts: 2
+        evaluations: 400
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.3442
-        start_objective: -0.5739
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: -6.6889
+        start_objective: -24.7654
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.369
-        speed_m_s_std: 0.001
-        speeds_m_s: [0.369, 0.369, 0.372, 0.368, 0.37]
+        speed_m_s_mean: -0.032
+        speed_m_s_std: 0.016
+        speeds_m_s: [-0.062, -0.015, -0.032, -0.034, -0.019]
         fell: 0/5
-        passing_seeds: 5/5
-        phase_error_cycles: 0.071
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 2.839
+        entrained_seeds: 4/5
+        fast_seeds: 0/5
+        touchdowns_per_cycle: [1.004, 1.004, 1.016, 1.004]
+        locking: [0.992, 0.942, 0.95, 0.99]
+        duty: [0.314, 0.384, 0.595, 0.309]
+        lag_error_cycles: [0.0, 0.047, 0.092, -0.093]
+        cost_of_transport_median: null
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --shared --seeds 3 --episode-s
-        10 --budget 250 --shared-budget 200 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml --out
-        results/tuning
+      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+        3 --episode-s 20 --budget 400 --restarts 2 --seed 200 --workers 2 --keep-better --write configs/mapping.yaml
+        --out results/tuning_seed200
   rotary_gallop:
-    front: {offset_rad: -0.1347, scale_rad: 0.4081}
-    hind: {offset_rad: -0.5435, scale_rad: 0.5394}
-    frequency_hz: 2.131
+    front: {offset_rad: 0.1083, scale_rad: 0.7047}
+    hind: {offset_rad: -0.1898, scale_rad: 0.4044, delay_cycles: -0.36}
+    frequency_hz: 2.9261
     figures:
       search:
         method: hybrid
-        seed: 7
+        seed: 107
         restarts: 2
         evaluations: 400
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.2292
-        start_objective: -0.3613
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: 0.002
+        start_objective: -13.4705
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.241
-        speed_m_s_std: 0.003
-        speeds_m_s: [0.239, 0.239, 0.245, 0.239, 0.244]
+        speed_m_s_mean: 0.002
+        speed_m_s_std: 0.007
+        speeds_m_s: [-0.002, 0.003, 0.016, 0.0, -0.005]
         fell: 0/5
-        passing_seeds: 0/5
-        phase_error_cycles: 0.125
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 6.109
-        accepted: false
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --restarts 2 --shared --seeds
-        3 --episode-s 10 --budget 400 --shared-budget 240 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml
-        --out results/tuning
+        entrained_seeds: 5/5
+        fast_seeds: 0/5
+        touchdowns_per_cycle: [0.968, 0.987, 1.002, 1.006]
+        locking: [0.976, 0.984, 0.984, 0.979]
+        duty: [0.27, 0.288, 0.283, 0.348]
+        lag_error_cycles: [0.0, -0.052, -0.088, -0.018]
+        cost_of_transport_median: 14646.909
+        accepted: true
+      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
+        3 --episode-s 20 --budget 400 --restarts 2 --seed 100 --workers 2 --keep-better --write configs/mapping.yaml
+        --out results/tuning_seed100
   canter:
-    front: {offset_rad: 0.1592, scale_rad: 0.8601}
-    hind: {offset_rad: 0.4896, scale_rad: 0.2058}
-    frequency_hz: 1.9425
+    front: {offset_rad: -0.0045, scale_rad: 0.478}
+    hind: {offset_rad: 0.7447, scale_rad: 0.0432, delay_cycles: 0.278}
+    frequency_hz: 1.0585
     figures:
       search:
         method: hybrid
-        seed: 8
+        seed: 308
         restarts: 2
         evaluations: 400
         search_seeds: [0, 1, 2]
-        episode_s: 10.0
-        objective: 0.6163
-        start_objective: -0.803
+        episode_s: 20.0
+        objective_kind: speed subject to entrainment
+        objective: -6.7199
+        start_objective: -12.9057
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.397
-        speed_m_s_std: 0.208
-        speeds_m_s: [0.276, 0.6, 0.558, 0.505, 0.048]
+        speed_m_s_mean: -0.019
+        speed_m_s_std: 0.002
+        speeds_m_s: [-0.021, -0.019, -0.016, -0.02, -0.021]
         fell: 0/5
-        passing_seeds: 3/5
-        phase_error_cycles: 0.061
-        legs_without_touchdown: [0, 0, 0, 0, 0]
-        cost_of_transport_median: 3.653
-        accepted: false
-      command: python scripts/tune_mapping.py --tune-frequency --scale-bounds 0.2 1.0 --restarts 2 --shared --seeds
-        3 --episode-s 10 --budget 400 --shared-budget 240 --shared-seeds 2 --workers 2 --write results/tuning/mapping.yaml
-        --out results/tuning
+        entrained_seeds: 4/5
+        fast_seeds: 0/5
+        touchdowns_per_cycle: [0.997, 0.997, 1.018, 0.997]
+        locking: [0.995, 0.998, 0.928, 0.992]
+        duty: [0.63, 0.574, 0.678, 0.551]
+        lag_error_cycles: [0.0, -0.012, 0.007, 0.071]
+        cost_of_transport_median: null
+        accepted: true
+      command: python scripts/tune_mapping.py --gaits walk_diagonal transverse_gallop rotary_gallop canter --seed
+        300 --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds 3 --episode-s 20 --budget 400
+        --restarts 2 --workers 2 --keep-better --write configs/mapping.yaml --out results/tuning_seed300

@@ -140,7 +140,7 @@ class CPGQuadEnv(gym.Env):
     | 28-31  | foot contacts (1 = touching)                          |             |
     | 32-33  | cos, sin of the oscillator phase                      |             |
     | 34-37  | leg outputs y_i / r0                                  |             |
-    | 38-45  | cos, sin of each leg's gait phase (LF, LH, RH, RF)    |             |
+    | 38-45  | cos, sin of each leg's commanded CPG phase (LF..RF)   |             |
     | 46-    | previous action (8 residual, 4 direct)                |             |
 
     ## Rewards
@@ -179,6 +179,10 @@ class CPGQuadEnv(gym.Env):
     ``control_dt``, ``reward_weights``, ``target_speed``, ``terminate_when_unhealthy``,
     ``health_limits``, ``reset_noise_scale``, ``spine_target_rad``, ``time_limit_s``,
     ``xml_file``, ``render_mode``, ``width``, ``height``, ``camera_name``.
+
+    The commanded phases are the gait table's with the hind legs moved ``hind_delay_cycles``
+    earlier (see :class:`HipMapping`), so that the footfalls, which ``info["gait_table"]`` holds,
+    follow the table; with a zero delay they are the table.
 
     ``reset(options=...)`` accepts ``gait``, ``frequency_hz`` and ``schedule`` (a list of
     ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode). An episode whose
@@ -314,7 +318,9 @@ class CPGQuadEnv(gym.Env):
             frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
         frequency = check_positive_finite("frequency_hz", frequency)
 
-        self.generator.reset(gait, frequency)
+        # the feet should land on the table; the CPG runs it less the hind legs' measured delay
+        self._target_table = gait.as_dict()
+        self.generator.reset(self.mapping.commanded(gait), frequency)
         self._offsets, self._scales = self.mapping.offsets(), self.mapping.scales()
         # the residual as three 8-vector operations, (a * gain + base) * factor: offsets + a_i *
         # max_offset_rad (times 1.0, exact) and scales * (1 + a_i * max_scale_frac)
@@ -439,7 +445,10 @@ class CPGQuadEnv(gym.Env):
             and self.t >= self._schedule[self._next_switch].time_s - 1e-9
         ):
             entry = self._schedule[self._next_switch]
-            self.generator.switch(entry.gait, entry.frequency_hz)
+            if entry.gait is not None:
+                self._target_table = entry.gait.as_dict()
+            commanded = None if entry.gait is None else self.mapping.commanded(entry.gait)
+            self.generator.switch(commanded, entry.frequency_hz)
             self._next_switch += 1
 
     def _physics_diverged(self) -> bool:
@@ -509,12 +518,12 @@ class CPGQuadEnv(gym.Env):
         return obs
 
     def _gait_encoding(self) -> np.ndarray:
-        """cos, sin of each leg's phase, interleaved (cached per gait: it changes only at switches)."""
+        """cos, sin of each leg's commanded phase, interleaved (cached per gait: it changes only at
+        switches)."""
         gait = self.generator.gait
         if self._encoded_gait is not gait:
             phases = 2.0 * np.pi * np.asarray(gait.phases)
             self._gait_code = np.column_stack([np.cos(phases), np.sin(phases)]).ravel()
-            self._gait_table = gait.as_dict()
             self._encoded_gait = gait
         return self._gait_code
 
@@ -528,13 +537,12 @@ class CPGQuadEnv(gym.Env):
         """The per-step info (fresh containers); the torso's x, y, the foot contacts and the
         oscillator phase if the caller has them already."""
         generator = self.generator
-        self._gait_encoding()  # refreshes the cached gait table too
         if x is None or y is None:
             x, y = self.robot.body_xy()
         return {
             "t_s": self.t,
             "gait": generator.gait.name,
-            "gait_table": self._gait_table.copy(),
+            "gait_table": self._target_table.copy(),
             "frequency_hz": generator.frequency_hz,
             "oscillator_phase": generator.oscillator_phase if phase is None else phase,
             "x_position": x,

@@ -21,7 +21,16 @@ import gymnasium as gym
 import numpy as np
 
 from cpg_env import ENV_ID
-from cpg_env.metrics import LEGS, EpisodeTrace, episode_metrics, summarize
+from cpg_env.gaits import gait_min_duty, resolve_gait
+from cpg_env.metrics import (
+    LEGS,
+    EpisodeTrace,
+    cycles_until_entrained,
+    debounce_contacts,
+    debounce_samples,
+    episode_metrics,
+    summarize,
+)
 from cpg_env.robot import LEG_LENGTH_M
 
 DEFAULT_WARMUP_S = 2.0
@@ -169,6 +178,7 @@ def rollout(
     # The reset sample: no work done yet and nothing moved over a previous step.
     t_s, x_m, y_m, power_w, speed = [0.0], [info["x_position"]], [info["y_position"]], [0.0], [0.0]
     contacts, hips, gaits = [info["foot_contacts"]], [info["hip_targets"]], [start_gait]
+    phases = [info["oscillator_phase"]]
     rpy = [robot.roll_pitch_yaw()[:2]]
     episode_reward, fell, reason = 0.0, False, None
 
@@ -191,6 +201,7 @@ def rollout(
         power_w.append(float(info["mechanical_power_w"]))
         speed.append(float(info["x_velocity"]))
         contacts.append(info["foot_contacts"])
+        phases.append(info["oscillator_phase"])
         hips.append(info["hip_targets"])
         gaits.append(str(info["gait"]))
         rpy.append(robot.roll_pitch_yaw()[:2])
@@ -210,6 +221,7 @@ def rollout(
         contacts=np.asarray(contacts, dtype=bool),
         roll_rad=rp[:, 0],
         pitch_rad=rp[:, 1],
+        oscillator_phase_rad=np.asarray(phases, dtype=float),
         fell=fell,
     )
     extras = RolloutExtras(
@@ -225,40 +237,6 @@ def rollout(
         control_dt_s=float(base.control_dt),
     )
     return trace, extras
-
-
-def _flip_short_runs(column: np.ndarray, value: bool, max_len: int) -> np.ndarray:
-    """Flip interior runs of ``value`` no longer than ``max_len`` samples (runs at either end stay)."""
-    out = column.copy()
-    edges = np.flatnonzero(np.diff(column.astype(np.int8))) + 1
-    starts = np.concatenate([[0], edges])
-    ends = np.concatenate([edges, [column.size]])
-    for start, end in zip(starts[1:-1], ends[1:-1], strict=True):
-        if column[start] == value and end - start <= max_len:
-            out[start:end] = not value
-    return out
-
-
-def debounce_contacts(contacts: np.ndarray, max_run_samples: int) -> np.ndarray:
-    """Contacts with chatter removed: gaps, then touches, of <= ``max_run_samples`` are flipped.
-
-    A foot bouncing on landing reads as several touchdowns a few milliseconds apart, which would
-    multiply the measured stride frequency and scramble the touchdown phases; gait analysis treats
-    such runs as one stance (a gap) or as no stance (a brief touch in swing).
-    """
-    c = np.asarray(contacts, dtype=bool)
-    if max_run_samples <= 0:
-        return c.copy()
-    out = np.empty_like(c)
-    for leg in range(c.shape[1]):
-        closed = _flip_short_runs(c[:, leg], False, max_run_samples)
-        out[:, leg] = _flip_short_runs(closed, True, max_run_samples)
-    return out
-
-
-def debounce_samples(control_dt_s: float, debounce_s: float) -> int:
-    """How many control steps ``debounce_s`` spans (0 turns debouncing off)."""
-    return math.floor(debounce_s / control_dt_s + 1e-9) if debounce_s > 0 else 0
 
 
 def score_episode(
@@ -460,29 +438,112 @@ def _fell_count(rows: Sequence[Mapping[str, Any]]) -> str:
     return f"{round(_values(rows, 'fell').sum())}/{len(rows)}"
 
 
-def _duties(rows: Sequence[Mapping[str, Any]]) -> str:
-    cells = []
-    for leg in LEGS:
-        values = _values(rows, f"duty_{leg}")
-        values = values[np.isfinite(values)]
-        cells.append(f"{values.mean():.2f}" if values.size else "–")
-    return "/".join(cells)
+def _per_leg(
+    prefix: str, decimals: int = 2, legs: Sequence[str] = LEGS
+) -> Callable[[Sequence[Mapping[str, Any]]], str]:
+    """Formats the group's mean of ``<prefix>_<leg>`` per leg, joined by slashes."""
+
+    def fmt(rows: Sequence[Mapping[str, Any]]) -> str:
+        cells = []
+        for leg in legs:
+            values = _values(rows, f"{prefix}_{leg}")
+            values = values[np.isfinite(values)]
+            cells.append(f"{values.mean():.{decimals}f}" if values.size else "–")
+        return "/".join(cells)
+
+    return fmt
+
+
+def _entrained_count(rows: Sequence[Mapping[str, Any]]) -> str:
+    return f"{round(_values(rows, 'entrained').sum())}/{len(rows)}"
 
 
 BENCHMARK_COLUMNS: tuple[Column, ...] = (
     Column("speed (m/s)", _mean_std("mean_speed_m_s", 3)),
-    Column("distance (m)", _mean_std("distance_m", 2)),
-    Column("CoT", _mean_std("cost_of_transport", 2)),
     Column("fell", _fell_count),
-    Column("length (s)", _mean_std("duration_s", 1)),
-    Column("duty LF/LH/RH/RF", _duties),
+    Column("entrained", _entrained_count),
+    Column("touchdowns/cycle LF/LH/RH/RF", _per_leg("touchdowns_per_cycle")),
+    Column("locking", _per_leg("locking")),
+    Column("lag err LH/RH/RF (cyc)", _per_leg("lag_error", legs=LEGS[1:])),
+    Column("duty", _per_leg("duty")),
     Column("stride (Hz)", _mean_std("stride_frequency_hz", 2)),
-    Column("phase err (cyc)", _mean_std("phase_error_cycles", 3)),
-    Column("roll RMS (rad)", _mean_std("roll_rms_rad", 3)),
-    Column("pitch RMS (rad)", _mean_std("pitch_rms_rad", 3)),
+    Column("CoT", _mean_std("cost_of_transport", 2)),
+    Column(
+        "roll/pitch RMS (rad)",
+        lambda rows: f"{_mean_std('roll_rms_rad', 3)(rows)} / {_mean_std('pitch_rms_rad', 3)(rows)}",
+    ),
     Column("Froude", _mean_std("froude_number", 3)),
 )
-"""The benchmark table: each cell is mean ± std over seeds."""
+"""The benchmark table: each cell is mean ± std over seeds, per-leg cells are means over seeds,
+and ``entrained`` counts the seeds whose every foot lands once per CPG cycle at the table's lag
+(:func:`cpg_env.metrics.footfall_fidelity`). The stride column is the contacts' own stride
+frequency: beside the CPG's frequency, twice it means feet that step twice a cycle."""
+
+
+ACCEPT_MIN_ENTRAINED_FRACTION = 0.8
+"""A gait counts as reproduced when it is entrained on at least this share of its seeds (4 of 5)."""
+ACCEPT_SPEED_M_S = 0.3
+"""The speed bar of the benchmark's acceptance: this fast over the whole episode, without a fall."""
+
+
+@dataclass(frozen=True)
+class GaitAcceptance:
+    """One (agent, gait)'s acceptance figures over its seeds."""
+
+    agent: str
+    gait: str
+    seeds: int
+    entrained: int
+    """Seeds on which the gait is entrained (and, for a gait with a ``min_duty``, every duty meets it)."""
+    fast: int
+    """Entrained seeds that ran the whole episode at >= ACCEPT_SPEED_M_S without falling."""
+    min_duty: float
+    """The smallest per-leg duty (mean over seeds)."""
+
+    @property
+    def reproduced(self) -> bool:
+        """Entrained on at least 80 % of the seeds."""
+        return self.entrained >= math.ceil(ACCEPT_MIN_ENTRAINED_FRACTION * self.seeds - 1e-9)
+
+    @property
+    def reproduced_fast(self) -> bool:
+        """Reproduced, and fast on as many seeds as it needs to be reproduced."""
+        return self.reproduced and self.fast >= math.ceil(ACCEPT_MIN_ENTRAINED_FRACTION * self.seeds - 1e-9)
+
+
+def gait_acceptance(rows: Sequence[Mapping[str, Any]]) -> list[GaitAcceptance]:
+    """Per (agent, gait), in first-seen order, the acceptance figures of the benchmark rows."""
+    out = []
+    for (agent, gait), group in group_rows(rows, ("agent", "gait")).items():
+        need = gait_min_duty(gait)
+        duties = np.array([[float(r[f"duty_{leg}"]) for leg in LEGS] for r in group])
+        ok = [
+            bool(r["entrained"]) and not r["fell"] and min(d) >= need
+            for r, d in zip(group, duties, strict=True)
+        ]
+        fast = sum(
+            o and float(r["mean_speed_m_s"]) >= ACCEPT_SPEED_M_S for o, r in zip(ok, group, strict=True)
+        )
+        with np.errstate(invalid="ignore"):
+            min_duty = float(np.nanmin(np.nanmean(duties, axis=0))) if np.isfinite(duties).any() else math.nan
+        out.append(GaitAcceptance(agent, gait, len(group), sum(ok), fast, min_duty))
+    return out
+
+
+def acceptance_markdown(acceptance: Sequence[GaitAcceptance]) -> str:
+    """Per agent: how many gaits are reproduced (entrained on >= 80 % of seeds) and how many of
+    those are fast, with the gaits named."""
+    lines = []
+    for agent in dict.fromkeys(a.agent for a in acceptance):
+        mine = [a for a in acceptance if a.agent == agent]
+        reproduced = [a.gait for a in mine if a.reproduced]
+        fast = [a.gait for a in mine if a.reproduced_fast]
+        lines.append(
+            f"- **{agent}**: {len(reproduced)} of {len(mine)} gaits entrained on >= 80 % of their seeds"
+            f" ({', '.join(reproduced) or 'none'}); {len(fast)} of them at >= {ACCEPT_SPEED_M_S:g} m/s without a fall"
+            f" ({', '.join(fast) or 'none'})."
+        )
+    return "\n".join(lines)
 
 
 def group_rows(
@@ -593,8 +654,11 @@ def switch_report(
     plan: TransitionPlan,
     switch_window_s: float = 0.2,
     speed_window_s: float = 1.0,
+    contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
 ) -> list[dict[str, Any]]:
-    """One row per switch: the largest hip-target step just after it vs elsewhere, falls, speeds.
+    """One row per switch: the largest hip-target step just after it vs elsewhere, falls, speeds,
+    and the CPG cycles after it until the feet are entrained on the new gait
+    (:func:`cpg_env.metrics.cycles_until_entrained`, nan if not before the next switch).
 
     A control step belongs to a switch's window if it ends in (time_s, time_s + switch_window_s];
     "ordinary" steps are all the others. The steps are in rad per control step.
@@ -612,6 +676,7 @@ def switch_report(
 
     rows = []
     prev_gait, prev_hz = plan.start_gait, plan.start_frequency_hz
+    debounce = debounce_samples(extras.control_dt_s, contact_debounce_s)
     for i, (switch, mask) in enumerate(zip(plan.switches, windows, strict=True)):
         to_hz = switch.frequency_hz if switch.frequency_hz is not None else prev_hz
         reached = bool(trace.t_s[-1] >= switch.time_s - 1e-9)
@@ -632,6 +697,15 @@ def switch_report(
                 "fell_at_s": fell_at_s,
                 "speed_before_m_s": _mean_speed(trace, switch.time_s - speed_window_s, switch.time_s),
                 "speed_after_m_s": _mean_speed(trace, switch.time_s, switch.time_s + speed_window_s),
+                "cycles_to_entrain": cycles_until_entrained(
+                    trace.t_s,
+                    trace.contacts,
+                    trace.oscillator_phase_rad,
+                    resolve_gait(switch.gait).phases,
+                    switch.time_s,
+                    min(later, float(trace.t_s[-1])),
+                    debounce_samples=debounce,
+                ),
             }
         )
         prev_gait, prev_hz = switch.gait, to_hz
@@ -714,6 +788,8 @@ def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any
                 "max_hip_step_ordinary_rad": mean_std("max_hip_step_ordinary_rad"),
                 "speed_before_m_s": mean_std("speed_before_m_s"),
                 "speed_after_m_s": mean_std("speed_after_m_s"),
+                "entrained_after": sum(math.isfinite(float(r["cycles_to_entrain"])) for r in group),
+                "cycles_to_entrain": mean_std("cycles_to_entrain"),
             }
         )
     return summary
@@ -728,14 +804,16 @@ def transitions_summary_markdown(summary: Sequence[Mapping[str, Any]]) -> str:
 
     lines = [
         "| agent | switch | from → to | max hip step at switch (rad) | max ordinary step (rad) | "
-        "falls after the switch | speed 1 s before (m/s) | speed 1 s after (m/s) |",
-        "|---|---|---|---|---|---|---|---|",
+        "falls after the switch | speed 1 s before (m/s) | speed 1 s after (m/s) | entrained before the next "
+        "switch | cycles until entrained |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summary:
         lines.append(
             f"| {s['agent']} | {s['switch']} | {s['from']} → {s['to']} at {s['time_s']:g} s | "
             f"{cell(s['max_hip_step_at_switch_rad'])} | {cell(s['max_hip_step_ordinary_rad'])} | "
-            f"{s['fell_after']}/{s['reached']} | {cell(s['speed_before_m_s'])} | {cell(s['speed_after_m_s'])} |"
+            f"{s['fell_after']}/{s['reached']} | {cell(s['speed_before_m_s'])} | {cell(s['speed_after_m_s'])} | "
+            f"{s['entrained_after']}/{s['reached']} | {cell(s['cycles_to_entrain'])} |"
         )
     return "\n".join(lines)
 
@@ -761,6 +839,7 @@ TRANSITION_COLUMNS: tuple[tuple[str, str], ...] = (
     ("fell at (s)", "fell_at_s"),
     ("speed 1 s before (m/s)", "speed_before_m_s"),
     ("speed 1 s after (m/s)", "speed_after_m_s"),
+    ("cycles until entrained", "cycles_to_entrain"),
 )
 
 

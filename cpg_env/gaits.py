@@ -54,8 +54,14 @@ def _load_tables(path: Path) -> dict[str, Gait]:
             f"gait table {path} not found; CPGQuad reads its gaits from configs/gaits.yaml in "
             "the source tree (install with `pip install -e .`)"
         )
-    raw = yaml.safe_load(path.read_text())
+    raw = _raw_tables(path)
     return {name: phase_table(entry["phases"], name=name) for name, entry in raw["gaits"].items()}
+
+
+@functools.cache
+def _raw_tables(path: Path) -> dict:
+    # shared by every caller: only read, never changed
+    return yaml.safe_load(path.read_text())
 
 
 def gait_names() -> tuple[str, ...]:
@@ -65,8 +71,16 @@ def gait_names() -> tuple[str, ...]:
 
 def gait_sources() -> dict[str, str]:
     """Each named gait's literature source, as written in ``configs/gaits.yaml``."""
-    raw = yaml.safe_load(GAITS_FILE.read_text())
+    raw = _raw_tables(GAITS_FILE)
     return {name: str(entry.get("source", "")) for name, entry in raw["gaits"].items()}
+
+
+def gait_min_duty(name: str) -> float:
+    """The smallest duty factor a named gait asks of every foot (``min_duty`` in gaits.yaml: 0.5
+    for the walks, which have no flight phase); 0 for a gait without one or for an unnamed table."""
+    raw = _raw_tables(GAITS_FILE)
+    entry = raw["gaits"].get(name)
+    return float(entry.get("min_duty", 0.0)) if entry is not None else 0.0
 
 
 def phase_table(phases: Mapping[str, float], name: str = "custom") -> Gait:

@@ -2,6 +2,13 @@
 
 The seed calls these "scaling/H, offset/H" and tunes them by hand; ``configs/mapping.yaml``
 holds one shared set and optional per-gait overrides (see scripts/tune_mapping.py).
+
+A gait table describes footfalls, but the CPG sets hip phases, and on this body a hind foot lands
+at a different point of its hip's swing than a front foot does (its arc sits elsewhere, its knee
+bends the other way and it carries another load). ``hind_delay_cycles`` is that measured
+difference: how much later in its own hip cycle a hind foot lands than a front one. The chains are
+given the table's lags less this delay (:meth:`HipMapping.commanded`), so the footfalls, not the
+hips, follow the table. 0 is the seed's plain network.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from cpg_env.gaits import CONFIG_DIR, LEGS
+from cpg_env.gaits import CONFIG_DIR, LEGS, Gait, phase_table
 
 MAPPING_FILE = CONFIG_DIR / "mapping.yaml"
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
@@ -24,17 +31,24 @@ FRONT = np.array([leg.endswith("F") for leg in LEGS])
 
 @dataclass(frozen=True)
 class HipMapping:
-    """Offsets (rad) and scales (rad per unit neuron output) for the front and hind hips."""
+    """Offsets (rad) and scales (rad per unit neuron output) for the front and hind hips, and the
+    hind legs' hip-to-footfall delay (cycles) that the chain lags compensate."""
 
     front_offset_rad: float = 0.1
     front_scale_rad: float = 0.5
     hind_offset_rad: float = -0.2
     hind_scale_rad: float = 0.8
+    hind_delay_cycles: float = 0.0
+    """How much later in its hip cycle a hind foot lands than a front foot; in (-0.5, 0.5)."""
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
             if not (isinstance(value, int | float) and math.isfinite(value)):
                 raise ValueError(f"HipMapping.{name} must be a finite number, got {value!r}")
+        if not -0.5 < self.hind_delay_cycles < 0.5:
+            raise ValueError(
+                f"HipMapping.hind_delay_cycles must lie in (-0.5, 0.5) cycle, got {self.hind_delay_cycles!r}"
+            )
 
     def offsets(self) -> np.ndarray:
         """Per-leg offsets (4,), LEGS order."""
@@ -44,17 +58,30 @@ class HipMapping:
         """Per-leg scales (4,), LEGS order."""
         return np.where(FRONT, self.front_scale_rad, self.hind_scale_rad)
 
+    def commanded(self, gait: Gait) -> Gait:
+        """The gait the CPG runs so that the feet land on ``gait``'s table: each hind leg's
+        phase moved ``hind_delay_cycles`` earlier (the same gait when the delay is 0)."""
+        if self.hind_delay_cycles == 0.0:
+            return gait
+        shifted = {
+            leg: phase - (self.hind_delay_cycles if leg.endswith("H") else 0.0)
+            for leg, phase in gait.as_dict().items()
+        }
+        return phase_table(shifted, name=gait.name)
+
     @classmethod
     def from_config(cls, entry: Mapping) -> HipMapping:
-        """From a ``{front: {offset_rad, scale_rad}, hind: {...}}`` entry of mapping.yaml."""
+        """From a ``{front: {offset_rad, scale_rad}, hind: {offset_rad, scale_rad,
+        delay_cycles}}`` entry of mapping.yaml (a missing ``delay_cycles`` is 0)."""
         try:
             return cls(
                 front_offset_rad=float(entry["front"]["offset_rad"]),
                 front_scale_rad=float(entry["front"]["scale_rad"]),
                 hind_offset_rad=float(entry["hind"]["offset_rad"]),
                 hind_scale_rad=float(entry["hind"]["scale_rad"]),
+                hind_delay_cycles=float(entry["hind"].get("delay_cycles", 0.0)),
             )
-        except (KeyError, TypeError) as error:
+        except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(
                 f"mapping entry {entry!r} needs front and hind, each with offset_rad and scale_rad"
             ) from error
@@ -63,7 +90,11 @@ class HipMapping:
         """The inverse of :meth:`from_config`."""
         return {
             "front": {"offset_rad": self.front_offset_rad, "scale_rad": self.front_scale_rad},
-            "hind": {"offset_rad": self.hind_offset_rad, "scale_rad": self.hind_scale_rad},
+            "hind": {
+                "offset_rad": self.hind_offset_rad,
+                "scale_rad": self.hind_scale_rad,
+                "delay_cycles": self.hind_delay_cycles,
+            },
         }
 
 

@@ -1,4 +1,4 @@
-"""Per-episode gait metrics for a quadruped: duty, stride, phase, energy and stability.
+"""Per-episode gait metrics for a quadruped: footfall fidelity, duty, energy and stability.
 
 Everything here is pure numpy and works on what the env records at each control step, so the
 same functions score a simulated episode, a logged hardware run or a synthetic test sequence.
@@ -9,9 +9,12 @@ Conventions
 * A *touchdown* is the first sample at which a foot is in contact after a sample without
   contact. A foot already down at the first sample has no touchdown there, because when it
   landed is unknown.
-* A *touchdown phase* is how far, as a fraction of a stride in [0, 1), a leg's touchdown comes
-  after LF's. This matches gait tables such as trot = {LF: 0, LH: .5, RH: 0, RF: .5}, and a
-  leg in contact while ``((t * f - phase) % 1) < duty`` has touchdown phase ``phase``.
+* Footfalls are counted on the CPG's own cycle, the unwrapped phase of its LF oscillator, never
+  on a stride period estimated from the contacts: a foot that steps twice a cycle then shows as
+  two touchdowns per cycle instead of as a faster stride. A leg's *touchdown phase* is where on
+  that cycle it lands (circular mean, in [0, 1)), and its *lag* is its touchdown phase less LF's.
+  This matches gait tables such as trot = {LF: 0, LH: .5, RH: 0, RF: .5}: a leg in contact while
+  ``((cycle - phase) % 1) < duty`` has lag ``phase``.
 * Phases are compared on the circle: 0.9 and 0.1 are 0.2 cycle apart, not 0.8.
 """
 
@@ -21,6 +24,7 @@ import math
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -48,6 +52,9 @@ class EpisodeTrace:
     """(N,) torso roll."""
     pitch_rad: np.ndarray
     """(N,) torso pitch."""
+    oscillator_phase_rad: np.ndarray
+    """(N,) the rhythm generator's LF oscillator phase (wrapped or not): the cycle footfalls are
+    counted on."""
     fell: bool
     """Whether the episode ended because the robot fell."""
 
@@ -58,7 +65,7 @@ class EpisodeTrace:
         # The dataclass is frozen so callers cannot mutate a trace after it has been checked;
         # object.__setattr__ is the sanctioned way to store the coerced arrays.
         object.__setattr__(self, "t_s", t_s)
-        for name in ("x_m", "y_m", "power_w", "roll_rad", "pitch_rad"):
+        for name in ("x_m", "y_m", "power_w", "roll_rad", "pitch_rad", "oscillator_phase_rad"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
                 raise ValueError(f"EpisodeTrace.{name} has shape {value.shape}, expected ({n},) to match t_s")
@@ -145,13 +152,6 @@ def _wrap_unit(phase: np.ndarray | float) -> np.ndarray:
     return np.where(wrapped >= 1.0, 0.0, wrapped)
 
 
-def _circular_mean_cycles(phases: np.ndarray) -> float:
-    """Circular mean of phases given in cycles, in [0, 1)."""
-    angle = 2.0 * np.pi * np.asarray(phases, dtype=float)
-    mean = math.atan2(float(np.mean(np.sin(angle))), float(np.mean(np.cos(angle))))
-    return float(_wrap_unit(mean / (2.0 * np.pi)))
-
-
 # ---------------------------------------------------------------------------------------------
 # Gait statistics from contact sequences
 # ---------------------------------------------------------------------------------------------
@@ -187,14 +187,9 @@ def _leg_periods_s(touchdowns: list[np.ndarray]) -> np.ndarray:
 
 
 def stride_frequency_hz(t_s: np.ndarray | Sequence[float], contacts: np.ndarray | Sequence) -> float:
-    """Stride frequency: median over stepping legs of 1 / mean touchdown interval; nan if none."""
-    return _measured_stride_frequency_hz(t_s, contacts)
-
-
-def _measured_stride_frequency_hz(
-    t_s: np.ndarray | Sequence[float], contacts: np.ndarray | Sequence
-) -> float:
-    """Body of stride_frequency_hz, named apart so touchdown_phases' argument can't shadow it."""
+    """Stride frequency from the contacts alone: median over stepping legs of 1 / mean
+    touchdown interval; nan if none. A foot that steps twice a cycle doubles it, so set beside
+    the CPG's frequency it shows extra footfalls."""
     periods = _leg_periods_s(touchdown_times(t_s, contacts))
     stepping = periods[np.isfinite(periods)]
     if stepping.size == 0:
@@ -202,44 +197,261 @@ def _measured_stride_frequency_hz(
     return float(1.0 / np.median(stepping))
 
 
-def touchdown_phases(
+# ---------------------------------------------------------------------------------------------
+# Footfall fidelity, measured against the CPG's own cycle
+# ---------------------------------------------------------------------------------------------
+
+ENTRAINED_TOUCHDOWNS_PER_CYCLE: tuple[float, float] = (0.9, 1.1)
+"""A leg entrained to the CPG lands this many times per oscillator cycle."""
+ENTRAINED_MIN_LOCKING = 0.9
+"""Smallest phase locking R of an entrained leg's touchdowns (1: the same phase every cycle)."""
+ENTRAINED_MIN_CLEAN_FRACTION = 0.8
+"""Smallest fraction of an entrained leg's cycles that hold one touchdown near its mean phase."""
+CLEAN_WINDOW_CYCLES = 0.1
+"""How far from its mean phase a clean cycle's single touchdown may be."""
+ENTRAINED_MAX_LAG_ERROR_CYCLES = 0.1
+"""Largest |footfall lag behind LF - the table's| of an entrained gait."""
+
+
+def _flip_short_runs(column: np.ndarray, value: bool, max_len: int) -> np.ndarray:
+    """Flip interior runs of ``value`` no longer than ``max_len`` samples (runs at either end stay)."""
+    out = column.copy()
+    edges = np.flatnonzero(np.diff(column.astype(np.int8))) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges, [column.size]])
+    for start, end in zip(starts[1:-1], ends[1:-1], strict=True):
+        if column[start] == value and end - start <= max_len:
+            out[start:end] = not value
+    return out
+
+
+def debounce_contacts(contacts: np.ndarray | Sequence, max_run_samples: int) -> np.ndarray:
+    """Contacts with chatter removed: gaps, then touches, of <= ``max_run_samples`` are flipped.
+
+    A foot bouncing on landing reads as several touchdowns a few milliseconds apart, which would
+    multiply the touchdowns per cycle; gait analysis treats such runs as one stance (a gap) or as
+    no stance (a brief touch in swing).
+    """
+    c = _validate_contacts(contacts)
+    if max_run_samples <= 0:
+        return c.copy()
+    out = np.empty_like(c)
+    for leg in range(c.shape[1]):
+        closed = _flip_short_runs(c[:, leg], False, max_run_samples)
+        out[:, leg] = _flip_short_runs(closed, True, max_run_samples)
+    return out
+
+
+def debounce_samples(control_dt_s: float, debounce_s: float) -> int:
+    """How many control steps ``debounce_s`` spans (0 turns debouncing off)."""
+    _require_positive(control_dt_s, "control_dt_s")
+    if not (math.isfinite(debounce_s) and debounce_s >= 0):
+        raise ValueError(f"debounce_s must be a finite number >= 0, got {debounce_s!r}")
+    return math.floor(debounce_s / control_dt_s + 1e-9) if debounce_s > 0 else 0
+
+
+@dataclass(frozen=True)
+class FootfallFidelity:
+    """How well each foot follows the CPG: per leg (LEGS order) figures and one verdict.
+
+    Every figure is counted on the oscillator's own cycle (its unwrapped phase), never on a
+    stride period estimated from the contacts, so a foot that steps twice a cycle, lands at a
+    drifting phase or never lands cannot hide.
+    """
+
+    cycles: float
+    """Oscillator cycles in the scored window."""
+    touchdowns_per_cycle: np.ndarray
+    """(4,) touchdowns divided by cycles (1 in an entrained gait)."""
+    locking: np.ndarray
+    """(4,) phase locking R = |mean exp(2 pi i phase)| of the touchdowns (0 with none)."""
+    clean_cycle_fraction: np.ndarray
+    """(4,) fraction of whole cycles, centred on the leg's mean touchdown phase, that hold exactly
+    one touchdown, within ``CLEAN_WINDOW_CYCLES`` of that phase."""
+    duty_factor: np.ndarray
+    """(4,) fraction of the window's samples in contact."""
+    touchdown_phase: np.ndarray
+    """(4,) circular-mean touchdown phase on the oscillator cycle, in [0, 1); nan with none."""
+    lag: np.ndarray
+    """(4,) mean footfall lag behind LF in cycles, in [0, 1) (LF: 0); nan if either never lands."""
+    lag_error: np.ndarray
+    """(4,) lag - table, wrapped to [-0.5, 0.5) (positive: lands late); nan if lag is nan."""
+    leg_entrained: np.ndarray
+    """(4,) bool, the leg meets every per-leg bound (rate, locking, clean cycles, lag)."""
+
+    @property
+    def entrained(self) -> bool:
+        """Every leg lands once a cycle, phase-locked, cleanly and at the table's lag."""
+        return bool(np.all(self.leg_entrained))
+
+    _ROW_FIELDS: ClassVar[tuple[tuple[str, str], ...]] = (
+        ("touchdowns_per_cycle", "touchdowns_per_cycle"),
+        ("locking", "locking"),
+        ("clean_cycles", "clean_cycle_fraction"),
+        ("duty", "duty_factor"),
+        ("touchdown_phase", "touchdown_phase"),
+        ("lag", "lag"),
+        ("lag_error", "lag_error"),
+    )
+
+    @classmethod
+    def row_keys(cls) -> list[str]:
+        """The keys of :meth:`as_row`, in order."""
+        keys = ["cycles", "entrained", "legs_entrained", "max_abs_lag_error_cycles"]
+        return keys + [f"{prefix}_{leg}" for prefix, _ in cls._ROW_FIELDS for leg in LEGS]
+
+    def as_row(self) -> dict[str, float]:
+        """Flat figures for result tables: ``entrained`` (1.0 or 0.0), ``touchdowns_per_cycle_LF``,
+        ``locking_LF``, ``clean_cycles_LF``, ``duty_LF``, ``touchdown_phase_LF``, ``lag_LF``,
+        ``lag_error_LF``, ... (see :meth:`row_keys`)."""
+        lag_errors = np.abs(self.lag_error[1:])
+        row: dict[str, float] = {
+            "cycles": self.cycles,
+            "entrained": float(self.entrained),
+            "legs_entrained": float(np.sum(self.leg_entrained)),
+            # nan if a leg never lands: its lag is unknown, not small
+            "max_abs_lag_error_cycles": float(np.max(lag_errors))
+            if np.all(np.isfinite(lag_errors))
+            else math.nan,
+        }
+        for prefix, field_name in self._ROW_FIELDS:
+            values = getattr(self, field_name)
+            row.update({f"{prefix}_{leg}": float(v) for leg, v in zip(LEGS, values, strict=True)})
+        return row
+
+
+def footfall_fidelity(
     t_s: np.ndarray | Sequence[float],
     contacts: np.ndarray | Sequence,
-    stride_frequency_hz: float | None = None,
-) -> np.ndarray:
-    """(4,) circular-mean touchdown phase of each leg after LF, in cycles in [0, 1).
+    oscillator_phase_rad: np.ndarray | Sequence[float],
+    target_phases: Mapping[str, float] | np.ndarray | Sequence[float],
+    *,
+    warmup_s: float = 0.0,
+    debounce_samples: int = 0,
+) -> FootfallFidelity:
+    """Score each foot's touchdowns against the oscillator's cycle and the gait table.
 
-    For each LF touchdown at t0, each leg's first touchdown in [t0, t0 + T) with T = 1 / f
-    gives phase (t - t0) / T; the leg's phase is the circular mean of those over strides.
-    LF is 0 by definition. A leg is nan if it never lands in such a window (e.g. never touches
-    down), and every leg is nan if LF never touches down or no stride frequency can be found.
-    ``stride_frequency_hz`` defaults to the value measured from the same contacts.
+    ``oscillator_phase_rad`` is the LF oscillator's phase at each sample (wrapped or not: it is
+    unwrapped here, which needs less than half a cycle between samples). Contacts are debounced
+    over the whole episode (runs of at most ``debounce_samples`` are chatter), then only samples
+    with ``t_s >= t_s[0] + warmup_s`` are scored. A touchdown is stamped at its first sample in
+    contact, at that sample's oscillator phase.
     """
     t, c = _validate_times_and_contacts(t_s, contacts)
-    if stride_frequency_hz is None:
-        freq_hz = _measured_stride_frequency_hz(t, c)
-    else:
-        freq_hz = _require_positive(stride_frequency_hz, "stride_frequency_hz")
-    touchdowns = touchdown_times(t, c)
-    phases = np.full(_N_LEGS, np.nan)
-    lf_times = touchdowns[0]
-    if lf_times.size == 0 or not math.isfinite(freq_hz):
-        return phases
-    period_s = 1.0 / freq_hz
-    phases[0] = 0.0
-    for leg in range(1, _N_LEGS):
-        times = touchdowns[leg]
-        if times.size == 0:
+    phase = np.asarray(oscillator_phase_rad, dtype=float)
+    if phase.shape != t.shape:
+        raise ValueError(f"oscillator_phase_rad has shape {phase.shape}, expected {t.shape} to match t_s")
+    if not np.all(np.isfinite(phase)):
+        k = int(np.argmax(~np.isfinite(phase)))
+        raise ValueError(f"oscillator_phase_rad must be finite, got {phase[k]!r} at sample {k}")
+    target = _as_phase_array(target_phases, "target_phases")
+    warmup = float(warmup_s)
+    if not (math.isfinite(warmup) and warmup >= 0):
+        raise ValueError(f"warmup_s must be a finite number >= 0, got {warmup_s!r}")
+    cycle = np.unwrap(phase) / (2.0 * np.pi)
+    if np.any(np.diff(cycle) < 0):
+        raise ValueError("oscillator_phase_rad runs backwards; the CPG's phase only advances")
+    c = debounce_contacts(c, debounce_samples)
+    steady = np.flatnonzero(t >= t[0] + warmup)
+    if steady.size < 2:
+        raise ValueError(f"warmup_s={warmup_s!r} leaves fewer than two samples of {t.shape[0]} to score")
+    first = int(steady[0])
+    c, cycle = c[first:], cycle[first:]
+    n_cycles = float(cycle[-1] - cycle[0])
+    if n_cycles <= 0:
+        raise ValueError("the oscillator did not advance in the scored window; footfalls need its cycle")
+
+    landed = c[1:] & ~c[:-1]
+    rate, locking, clean = np.zeros(_N_LEGS), np.zeros(_N_LEGS), np.zeros(_N_LEGS)
+    mean_phase = np.full(_N_LEGS, np.nan)
+    for leg in range(_N_LEGS):
+        at = cycle[1:][landed[:, leg]]
+        rate[leg] = at.size / n_cycles
+        if at.size == 0:
             continue
-        # First touchdown of this leg at or after each LF touchdown.
-        idx = np.searchsorted(times, lf_times, side="left")
-        has_next = idx < times.size
-        lag_s = times[idx[has_next]] - lf_times[has_next]
-        in_stride = lag_s < period_s
-        if not np.any(in_stride):
-            continue
-        phases[leg] = _circular_mean_cycles(lag_s[in_stride] / period_s)
-    return phases
+        unit = np.exp(2j * np.pi * at)
+        resultant = unit.mean()
+        locking[leg] = abs(resultant)
+        mean_phase[leg] = float(_wrap_unit(np.angle(resultant) / (2.0 * np.pi)))
+        clean[leg] = _clean_cycle_fraction(at, mean_phase[leg], cycle[0], cycle[-1])
+    lag = _wrap_unit(mean_phase - mean_phase[0])  # nan propagates
+    # the table's lags behind LF (every shipped table has LF at 0, a custom one need not)
+    lag_error = _wrap_unit(lag - (target - target[0]) + 0.5) - 0.5
+    low, high = ENTRAINED_TOUCHDOWNS_PER_CYCLE
+    with np.errstate(invalid="ignore"):
+        leg_ok = (
+            (rate >= low)
+            & (rate <= high)
+            & (locking >= ENTRAINED_MIN_LOCKING)
+            & (clean >= ENTRAINED_MIN_CLEAN_FRACTION)
+            & (np.abs(lag_error) <= ENTRAINED_MAX_LAG_ERROR_CYCLES)
+        )
+    return FootfallFidelity(
+        cycles=n_cycles,
+        touchdowns_per_cycle=rate,
+        locking=locking,
+        clean_cycle_fraction=clean,
+        duty_factor=c.mean(axis=0),
+        touchdown_phase=mean_phase,
+        lag=lag,
+        lag_error=lag_error,
+        leg_entrained=leg_ok,
+    )
+
+
+def cycles_until_entrained(
+    t_s: np.ndarray | Sequence[float],
+    contacts: np.ndarray | Sequence,
+    oscillator_phase_rad: np.ndarray | Sequence[float],
+    target_phases: Mapping[str, float] | np.ndarray | Sequence[float],
+    start_s: float,
+    end_s: float,
+    *,
+    window_cycles: int = 3,
+    debounce_samples: int = 0,
+) -> float:
+    """Whole CPG cycles after ``start_s`` (a gait switch) until the feet are entrained on the table.
+
+    A window of ``window_cycles`` cycles slides forward one cycle at a time from ``start_s``; the
+    answer is how many cycles it had moved when :func:`footfall_fidelity` first calls the window
+    entrained (0: entrained from the switch on). nan if no window that ends by ``end_s`` is.
+    """
+    t, c = _validate_times_and_contacts(t_s, contacts)
+    cycle = np.unwrap(np.asarray(oscillator_phase_rad, dtype=float)) / (2.0 * np.pi)
+    if cycle.shape != t.shape:
+        raise ValueError(f"oscillator_phase_rad has shape {cycle.shape}, expected {t.shape} to match t_s")
+    if not (isinstance(window_cycles, int) and window_cycles >= 1):
+        raise ValueError(f"window_cycles must be an int >= 1, got {window_cycles!r}")
+    c = debounce_contacts(c, debounce_samples)  # over the whole episode, as footfall_fidelity would
+    inside = (t >= start_s - 1e-9) & (t <= end_s + 1e-9)
+    if np.count_nonzero(inside) < 2:
+        return math.nan
+    first, last = cycle[inside][0], cycle[inside][-1]
+    shift = 0
+    while first + shift + window_cycles <= last + 1e-9:
+        window = inside & (cycle >= first + shift) & (cycle <= first + shift + window_cycles)
+        if np.count_nonzero(window) >= 2:
+            fidelity = footfall_fidelity(t[window], c[window], cycle[window] * 2.0 * np.pi, target_phases)
+            if fidelity.entrained:
+                return float(shift)
+        shift += 1
+    return math.nan
+
+
+def _clean_cycle_fraction(touchdowns: np.ndarray, mean_phase: float, start: float, end: float) -> float:
+    """Fraction of the whole cycles [mean + j - 1/2, mean + j + 1/2) inside [start, end] that hold
+    exactly one of ``touchdowns`` (unwrapped cycles), and that one within the clean window."""
+    first = math.ceil(start - mean_phase + 0.5)
+    last = math.floor(end - mean_phase - 0.5)  # the last j whose cycle ends by ``end``
+    if last < first:
+        return 0.0
+    centres = mean_phase + np.arange(first, last + 1)
+    index = np.floor(touchdowns - mean_phase + 0.5).astype(int) - first
+    inside = (index >= 0) & (index < centres.size)
+    counts = np.bincount(index[inside], minlength=centres.size)
+    near = np.abs(touchdowns[inside] - centres[index[inside]]) <= CLEAN_WINDOW_CYCLES + 1e-12
+    near_counts = np.bincount(index[inside][near], minlength=centres.size)
+    return float(np.mean((counts == 1) & (near_counts == 1)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -256,19 +468,6 @@ def phase_errors(
     g = _as_phase_array(target, "target")
     # Positive means the leg lands later in the stride than the table asks for.
     return _wrap_unit(m - g + 0.5) - 0.5
-
-
-def circular_mean_abs_error(
-    measured: Mapping[str, float] | np.ndarray | Sequence[float],
-    target: Mapping[str, float] | np.ndarray | Sequence[float],
-) -> float:
-    """Mean |phase error| in cycles over LH, RH, RF, skipping nan legs; nan if none remain."""
-    # LF is the reference (phase 0 by definition), so including it would only dilute the mean.
-    errors = np.abs(phase_errors(measured, target))[1:]
-    errors = errors[np.isfinite(errors)]
-    if errors.size == 0:
-        return math.nan
-    return float(np.mean(errors))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -328,10 +527,12 @@ def episode_metrics(
 ) -> dict[str, float]:
     """All per-episode metrics as a flat dict of floats, ready for summarize() and tables.
 
-    ``warmup_s`` is measured from the first sample: duty factors, stride frequency and
-    phases use only samples with ``t_s >= t_s[0] + warmup_s``, so start-up transients do not
-    bias them (they are nan if no samples remain). Distance, speed, energy, cost of transport,
-    roll/pitch RMS and drift use the whole episode.
+    The gait figures are :func:`footfall_fidelity`'s (its :meth:`FootfallFidelity.as_row`),
+    scored on samples with ``t_s >= t_s[0] + warmup_s`` (nan, and not entrained, if fewer than
+    two remain), as is the contacts' own stride frequency. ``phase_error_cycles`` is the mean
+    |lag error| of LH, RH and RF, a leg that never lands counting 0.5 cycle. Distance, speed,
+    energy, cost of transport, roll/pitch RMS and drift use the whole episode. Contacts are taken
+    as they are: debounce them first (:func:`debounce_contacts`).
     """
     if not isinstance(trace, EpisodeTrace):
         raise ValueError(f"trace must be an EpisodeTrace, got {type(trace).__name__}")
@@ -350,15 +551,17 @@ def episode_metrics(
     energy_j = float(np.sum(0.5 * (trace.power_w[1:] + trace.power_w[:-1]) * np.diff(t)))
 
     steady = t >= t[0] + warmup
-    if np.any(steady):
-        t_gait, c_gait = t[steady], trace.contacts[steady]
-        duty = duty_factors(c_gait)
-        freq_hz = stride_frequency_hz(t_gait, c_gait)
-        phases = touchdown_phases(t_gait, c_gait)
+    if np.count_nonzero(steady) >= 2 and np.ptp(np.unwrap(trace.oscillator_phase_rad[steady])) > 0:
+        fidelity = footfall_fidelity(t, trace.contacts, trace.oscillator_phase_rad, target, warmup_s=warmup)
+        gait = fidelity.as_row()
+        freq_hz = stride_frequency_hz(t[steady], trace.contacts[steady])
     else:
-        duty = np.full(_N_LEGS, np.nan)
+        # nothing to score: no leg is entrained, and every figure is unknown
+        gait = dict.fromkeys(FootfallFidelity.row_keys(), math.nan) | {
+            "entrained": 0.0,
+            "legs_entrained": 0.0,
+        }
         freq_hz = math.nan
-        phases = np.full(_N_LEGS, np.nan)
 
     metrics: dict[str, float] = {
         "duration_s": duration_s,
@@ -368,10 +571,13 @@ def episode_metrics(
         "cost_of_transport": cost_of_transport(energy_j, mass, distance_m),
         "energy_j": energy_j,
     }
-    metrics.update({f"duty_{leg}": float(d) for leg, d in zip(LEGS, duty, strict=True)})
+    metrics |= gait
     metrics["stride_frequency_hz"] = freq_hz
-    metrics.update({f"phase_{leg}": float(p) for leg, p in zip(LEGS, phases, strict=True)})
-    metrics["phase_error_cycles"] = circular_mean_abs_error(phases, target)
+    if math.isfinite(gait["cycles"]):
+        errors = np.abs(np.array([gait[f"lag_error_{leg}"] for leg in LEGS[1:]]))
+        metrics["phase_error_cycles"] = float(np.mean(np.where(np.isfinite(errors), errors, 0.5)))
+    else:
+        metrics["phase_error_cycles"] = math.nan
     metrics["roll_rms_rad"] = _rms(trace.roll_rad)
     metrics["pitch_rms_rad"] = _rms(trace.pitch_rad)
     metrics["froude_number"] = (

@@ -14,14 +14,15 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from cpg_env.evaluation import (
-    DEFAULT_CONTACT_DEBOUNCE_S,
-    RolloutExtras,
-    TransitionResult,
+from cpg_env.evaluation import DEFAULT_CONTACT_DEBOUNCE_S, RolloutExtras, TransitionResult
+from cpg_env.metrics import (
+    LEGS,
+    EpisodeTrace,
+    FootfallFidelity,
     debounce_contacts,
     debounce_samples,
+    footfall_fidelity,
 )
-from cpg_env.metrics import LEGS, EpisodeTrace, touchdown_phases
 
 Episode = tuple[EpisodeTrace, RolloutExtras]
 
@@ -41,10 +42,26 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2], strict=True))
 
 
-def _phase_text(phases: Sequence[float] | np.ndarray) -> str:
-    return "  ".join(
-        f"{leg} {'–' if not math.isfinite(p) else f'{p:.2f}'}" for leg, p in zip(LEGS, phases, strict=True)
-    )
+def _fidelity_text(fidelity: FootfallFidelity | None, target: Sequence[float]) -> str:
+    """The legend beside a footfall diagram: per leg touchdowns per cycle, locking and lag."""
+    if fidelity is None:
+        return "too short to score"
+    lines = ["leg  td/cyc  lock  lag (table)"]
+    for i, leg in enumerate(LEGS):
+        lag = "  –  " if not math.isfinite(fidelity.lag[i]) else f"{fidelity.lag[i]:.2f}"
+        mark = "" if fidelity.leg_entrained[i] else "  ✗"
+        lines.append(
+            f"{leg}   {fidelity.touchdowns_per_cycle[i]:5.2f}  {fidelity.locking[i]:4.2f}  {lag} ({target[i]:.2f}){mark}"
+        )
+    lines.append("entrained" if fidelity.entrained else "NOT entrained")
+    return "\n".join(lines)
+
+
+def _cycle_starts(t: np.ndarray, phase_rad: np.ndarray) -> np.ndarray:
+    """Times at which the unwrapped oscillator phase passes a whole cycle (linear in between)."""
+    cycles = np.unwrap(phase_rad) / (2.0 * np.pi)
+    whole = np.arange(math.ceil(cycles[0]), math.floor(cycles[-1]) + 1)
+    return np.interp(whole, cycles, t) if np.all(np.diff(cycles) > 0) else np.empty(0)
 
 
 def gait_diagram(
@@ -58,13 +75,16 @@ def gait_diagram(
     """Footfall diagram of one gait, one panel per agent: a row per leg, black while in contact.
 
     Light grey under the black bars is the raw touch-sensor signal (its flicker is what the
-    debouncing removes). Beside each panel: the gait's target phase table and the measured
-    touchdown phases (circular means over the window, debounced contacts), in cycles after LF.
+    debouncing removes). Dotted lines mark the CPG's cycles (the oscillator passing phase 0), and a
+    red tick on each leg's row where the table puts its footfall, one cycle after another, counted
+    from LF's mean touchdown phase: in an entrained gait every black bar starts at a tick. Beside
+    each panel: the footfall fidelity from ``start_s`` to the episode's end (touchdowns per CPG
+    cycle, phase locking, lag behind LF against the table, ✗ on a leg that is not entrained).
     """
     names = list(episodes)
     if not names:
         raise ValueError("episodes is empty; nothing to draw")
-    fig = Figure(figsize=(11, 1.0 + 1.25 * len(names)), layout="constrained")
+    fig = Figure(figsize=(12, 1.0 + 1.4 * len(names)), layout="constrained")
     axes = fig.subplots(len(names), 1, squeeze=False, sharex=True)[:, 0]
     n_legs = len(LEGS)
     for ax, name in zip(axes, names, strict=True):
@@ -75,37 +95,47 @@ def gait_diagram(
         t1 = t0 + span_s
         window = (t >= t0) & (t <= t1)
         dt = extras.control_dt_s
-        contacts = debounce_contacts(trace.contacts, debounce_samples(dt, contact_debounce_s))
+        k = debounce_samples(dt, contact_debounce_s)
+        contacts = debounce_contacts(trace.contacts, k)
+        target = [extras.gait_table[leg] for leg in LEGS]
+        try:
+            fidelity = footfall_fidelity(
+                t, trace.contacts, trace.oscillator_phase_rad, target, warmup_s=t0, debounce_samples=k
+            )
+        except ValueError:  # too short, or a generator that never ran (direct mode)
+            fidelity = None
+        starts = _cycle_starts(t, trace.oscillator_phase_rad)
+        for c in starts[(starts >= t0) & (starts <= t1)]:
+            ax.axvline(c, color="tab:blue", lw=0.6, ls=":")
         for leg in range(n_legs):
             y = n_legs - 1 - leg  # LF on top, as the tables are read
             for a, b in _runs(trace.contacts[window, leg]):
                 ax.broken_barh([(t[window][a], (b - a) * dt)], (y - 0.1, 0.2), color="0.8")
             for a, b in _runs(contacts[window, leg]):
                 ax.broken_barh([(t[window][a], (b - a) * dt)], (y - 0.35, 0.7), color="black")
+            if fidelity is not None and math.isfinite(fidelity.touchdown_phase[0]) and starts.size > 1:
+                period = float(np.mean(np.diff(starts)))
+                due = starts + (fidelity.touchdown_phase[0] + target[leg]) * period
+                due = due[(due >= t0) & (due <= t1)]
+                ax.plot(due, np.full(due.shape, y + 0.45), "v", color="tab:red", ms=4)
         if trace.fell and t[-1] <= t1:
             ax.axvline(t[-1], color="tab:red", lw=2)
             ax.text(t[-1], n_legs - 0.45, " fell", color="tab:red", va="top")
         ax.set_yticks(range(n_legs), list(reversed(LEGS)))
-        ax.set_ylim(-0.6, n_legs - 0.4)
+        ax.set_ylim(-0.6, n_legs - 0.3)
         ax.set_xlim(t0, t1)
         ax.set_ylabel(name)
-        measured = (
-            touchdown_phases(t[window], contacts[window])
-            if np.count_nonzero(window) > 1
-            else np.full(4, np.nan)
-        )
-        target = [extras.gait_table[leg] for leg in LEGS]
         ax.text(
             1.01,
             0.5,
-            f"target    {_phase_text(target)}\nmeasured  {_phase_text(measured)}\n{extras.frequency_hz:.2f} Hz, {extras.generator}",
+            f"{_fidelity_text(fidelity, target)}\n{extras.frequency_hz:.2f} Hz, {extras.generator}",
             transform=ax.transAxes,
             va="center",
             family="monospace",
-            fontsize=8,
+            fontsize=7.5,
         )
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle(f"{gait}: foot contacts (black = stance)")
+    axes[-1].set_xlabel("time (s)   dotted: CPG cycle starts; red ticks: where the table puts each footfall")
+    fig.suptitle(f"{gait}: foot contacts (black = stance), counted on the CPG's cycle")
     return fig
 
 

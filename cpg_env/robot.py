@@ -394,6 +394,10 @@ class GhostDog:
         """Whether each foot's touch sensor reads a contact, (4,) bool."""
         return self._foot_touch > FOOT_TOUCH_THRESHOLD_N
 
+    def foot_forces_n(self) -> np.ndarray:
+        """Each foot's touch-sensor reading (the normal force of its contacts), N, (4,)."""
+        return self._foot_touch.copy()
+
     def body_touches_floor(self) -> bool:
         """Whether any robot geom other than a foot is in contact with the floor.
 

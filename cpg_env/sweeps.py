@@ -1,4 +1,5 @@
-"""Parameter sweeps of the open-loop CPG gait: speed and cost of transport against f (ω), r0 and g.
+"""Parameter sweeps of the open-loop CPG gait: speed, footfall fidelity and cost of transport
+against f (ω), r0 and g.
 
 The seed's fourth investigation: "the effect of parameters (omega, r0, etc.) on the speed of one
 or more gaits". Each (gait, value, seed) is one zero-residual episode with the gait's mapping from
@@ -42,11 +43,11 @@ PARAM_LABELS: dict[str, str] = {
     "g": "convergence rate g (1/s)",
 }
 DEFAULT_VALUES: dict[str, tuple[float, ...]] = {
-    "frequency_hz": (0.6, 0.9, 1.2, 1.5, 1.8, 2.1, 2.4),
+    "frequency_hz": (0.6, 0.9, 1.2, 1.5, 1.8, 2.1, 2.4, 2.7, 3.0),
     "r0": (0.5, 0.75, 1.0, 1.25, 1.5, 1.75),
     "g": (0.5, 1.0, 2.0, 5.0, 10.0, 20.0),
 }
-"""The default sweep's values per parameter (the frequencies span the tuned gaits' 1.5-2.3 Hz)."""
+"""The default sweep's values per parameter (the frequencies span the tuned gaits' 1.0-3.0 Hz)."""
 PARAM_ENV_KWARGS: dict[str, dict[str, Any]] = {"g": {"cpg_start": "cold"}}
 """Env settings a parameter's sweep needs to show anything (a caller's ``env_kwargs`` win)."""
 CSV_COLUMNS: tuple[str, ...] = (
@@ -62,6 +63,9 @@ CSV_COLUMNS: tuple[str, ...] = (
     "termination_reason",
     "energy_j",
     "cost_of_transport",
+    "entrained",
+    "legs_entrained",
+    "max_abs_lag_error_cycles",
 )
 
 
@@ -84,7 +88,8 @@ def sweep_episode(
     task: tuple[str, float, int], param: str, episode_s: float, env_kwargs: Mapping[str, Any]
 ) -> dict[str, Any]:
     """One zero-residual episode of (gait, value, seed) with ``param`` set to value, scored by
-    :func:`cpg_env.evaluation.evaluate` (the benchmark's speed, energy and cost of transport)."""
+    :func:`cpg_env.evaluation.evaluate` (the benchmark's speed, footfall fidelity, energy and cost
+    of transport)."""
     gait, value, seed = task
     kwargs = dict(env_kwargs) | {"gait": gait, "time_limit_s": episode_s, param: value}
     (row,) = evaluate(OpenLoop(), kwargs, 1, [seed], warmup_s=min(DEFAULT_WARMUP_S, episode_s / 4)).rows
@@ -101,6 +106,9 @@ def sweep_episode(
         "termination_reason": row["termination_reason"],
         "energy_j": row["energy_j"],
         "cost_of_transport": row["cost_of_transport"],
+        "entrained": bool(row["entrained"]),
+        "legs_entrained": int(row["legs_entrained"]),
+        "max_abs_lag_error_cycles": row["max_abs_lag_error_cycles"],
     }
 
 
@@ -145,6 +153,8 @@ class SweepPoint:
     n_no_progress: int
     """Seeds with no forward distance (infinite cost of transport, left out of its mean)."""
     frequency_hz: float = field(default=math.nan)
+    n_entrained: int = 0
+    """Seeds whose every foot lands once per CPG cycle at the table's lag."""
 
 
 def summarize_sweep(rows: Sequence[Mapping[str, Any]]) -> list[SweepPoint]:
@@ -166,6 +176,7 @@ def summarize_sweep(rows: Sequence[Mapping[str, Any]]) -> list[SweepPoint]:
                 int(sum(bool(r["fell"]) for r in group)),
                 int(cot.size - finite.size),
                 float(group[0]["frequency_hz"]),
+                int(sum(bool(r["entrained"]) for r in group)),
             )
         )
     return points
@@ -174,8 +185,10 @@ def summarize_sweep(rows: Sequence[Mapping[str, Any]]) -> list[SweepPoint]:
 def sweep_figure(points: Sequence[SweepPoint], param: str, episode_s: float | None = None) -> Figure:
     """Mean speed and cost of transport against the parameter, error bars = std over seeds.
 
-    Open circles flag values where some seed fell; the CoT panel leaves out episodes that made no
-    forward progress (their CoT is infinite) and says how many in its legend.
+    Filled markers are values entrained on at least 4 of 5 seeds (every foot once per CPG cycle
+    at the table's lag), hollow ones are not, so a fast point that is no longer the gait shows as
+    such; large open circles flag values where some seed fell. The CoT panel leaves out episodes
+    that made no forward progress (their CoT is infinite) and says how many in its legend.
     """
     fig = Figure(figsize=(11, 4.2), layout="constrained")
     ax_speed, ax_cot = fig.subplots(1, 2, sharex=True)
@@ -189,10 +202,13 @@ def sweep_figure(points: Sequence[SweepPoint], param: str, episode_s: float | No
             [p.speed_mean_m_s for p in ps],
             yerr=[p.speed_std_m_s for p in ps],
             color=color,
-            marker="o",
             capsize=3,
-            label=gait,
+            label=f"{gait} (filled: entrained)",
         )
+        entrained = np.array([p.n_entrained >= 0.8 * p.n_seeds for p in ps])
+        speeds = np.array([p.speed_mean_m_s for p in ps])
+        ax_speed.plot(x[entrained], speeds[entrained], "o", color=color)
+        ax_speed.plot(x[~entrained], speeds[~entrained], "o", color=color, markerfacecolor="white")
         stuck = sum(p.n_no_progress for p in ps)
         label = f"{gait} ({stuck} episodes without progress left out)" if stuck else gait
         ax_cot.errorbar(
@@ -248,12 +264,15 @@ def write_sweep_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path
 
 def sweep_markdown(points: Sequence[SweepPoint], param: str) -> str:
     """A markdown table of the summary: one line per (gait, value)."""
-    lines = [f"| gait | {param} | speed (m/s) | CoT | fell | no progress |", "|---|---|---|---|---|---|"]
+    lines = [
+        f"| gait | {param} | speed (m/s) | entrained | CoT | fell | no progress |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for p in points:
         cot = "–" if math.isnan(p.cot_mean) else f"{p.cot_mean:.2f} ± {p.cot_std:.2f}"
         lines.append(
-            f"| {p.gait} | {p.value:g} | {p.speed_mean_m_s:.3f} ± {p.speed_std_m_s:.3f} | {cot} | "
-            f"{p.n_fell}/{p.n_seeds} | {p.n_no_progress} |"
+            f"| {p.gait} | {p.value:g} | {p.speed_mean_m_s:.3f} ± {p.speed_std_m_s:.3f} | "
+            f"{p.n_entrained}/{p.n_seeds} | {cot} | {p.n_fell}/{p.n_seeds} | {p.n_no_progress} |"
         )
     return "\n".join(lines) + "\n"
 

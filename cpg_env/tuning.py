@@ -1,17 +1,22 @@
-"""Tune the seed's "scaling/H, offset/H" (and optionally the frequency) per gait, or once for all.
+"""Tune the seed's "scaling/H, offset/H", the hind legs' footfall delay and optionally the
+frequency, per gait or once for all.
 
-The objective rolls out the open-loop CPG gait (zero residual) on a few fixed seeds and scores
-each episode by its forward speed, less a penalty for falling and for footfalls that do not follow
-the gait's phase table::
+The objective rolls out the open-loop CPG gait (zero residual) on a few fixed seeds through the
+benchmark's own rollout and scoring (:func:`cpg_env.evaluation.rollout`,
+:func:`cpg_env.evaluation.score_episode`). Footfall fidelity is a constraint, not a weight: an
+episode is *feasible* when it does not fall, is entrained (:func:`cpg_env.metrics.footfall_fidelity`:
+one clean, phase-locked touchdown per leg per CPG cycle at the table's lag) and, in a gait with a
+``min_duty`` (the walks), every foot is down at least that fraction of the cycle::
 
-    score = v - fall_penalty * fell - phase_weight * max(0, phase_error - phase_tolerance)
+    score = v                                   if feasible
+    score = INFEASIBLE_SCORE - violation        otherwise
 
-``v`` is the distance covered divided by the time survived, ``phase_error`` the mean circular
-touchdown-phase error of LH, RH and RF against the table (a leg that never lands counts as a
-chance-level 0.25 cycle, so dragging a leg is no loophole). The optimiser maximises the mean
-score over gaits and seeds. Searches run in normalised [0, 1]^d coordinates, with a CMA-ES
-written here, after a Latin-hypercube sweep (the default), or with SciPy's differential evolution;
-all are deterministic given ``seed``.
+``v`` is the distance covered divided by the time survived and ``violation`` the summed amounts
+by which the episode misses each bound (:func:`footfall_violation`), so among infeasible
+candidates the nearer one ranks higher, and every feasible candidate outranks every infeasible
+one. The optimiser maximises the mean score over gaits and seeds. Searches run in normalised
+[0, 1]^d coordinates, with a CMA-ES written here, after a Latin-hypercube sweep (the default), or
+with SciPy's differential evolution; all are deterministic given ``seed``.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import math
 import multiprocessing
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -34,26 +40,40 @@ from cpg_env.env import CPGQuadEnv
 from cpg_env.evaluation import (
     DEFAULT_CONTACT_DEBOUNCE_S,
     DEFAULT_WARMUP_S,
-    debounce_contacts,
-    debounce_samples,
     evaluate,
+    rollout,
+    score_episode,
     write_csv,
 )
-from cpg_env.gaits import gait_names, resolve_gait
+from cpg_env.gaits import gait_min_duty, gait_names
 from cpg_env.mapping import HipMapping
-from cpg_env.metrics import LEGS, phase_errors, touchdown_phases
+from cpg_env.metrics import (
+    ENTRAINED_MAX_LAG_ERROR_CYCLES,
+    ENTRAINED_MIN_CLEAN_FRACTION,
+    ENTRAINED_MIN_LOCKING,
+    ENTRAINED_TOUCHDOWNS_PER_CYCLE,
+    LEGS,
+)
 from cpg_env.robot import HIP_RANGE_RAD
 
-MAPPING_PARAMS: tuple[str, ...] = ("front_offset_rad", "front_scale_rad", "hind_offset_rad", "hind_scale_rad")
+MAPPING_PARAMS: tuple[str, ...] = (
+    "front_offset_rad",
+    "front_scale_rad",
+    "hind_offset_rad",
+    "hind_scale_rad",
+    "hind_delay_cycles",
+)
 FREQUENCY_PARAM = "frequency_hz"
-CHANCE_PHASE_ERROR_CYCLES = 0.25
-"""Mean |error| of a uniformly random phase: what a leg with no touchdowns is charged."""
 METHODS: tuple[str, ...] = ("hybrid", "cmaes", "de")
+INFEASIBLE_SCORE = -10.0
+"""An infeasible episode's score before its violation is taken off: below any speed a feasible
+episode can have, so feasibility always ranks first."""
+UNLANDED_LAG_VIOLATION_CYCLES = 0.5
+"""What a leg with no footfall lag (it never lands) adds to the violation: the worst lag error."""
 ACCEPT_SPEED_M_S = 0.3
-ACCEPT_MIN_PASSING = 4
-ACCEPT_PHASE_ERROR_CYCLES = 0.1
-PATTERN_GAITS: tuple[str, ...] = ("trot", "pace", "bound")
-"""Gaits whose footfall pattern the acceptance check holds to the table."""
+"""The issue's speed bar: a gait runs 20 s at this speed or more without falling."""
+ACCEPT_MIN_ENTRAINED = 4
+"""Of the 5 validation seeds, at least this many must be entrained (and not fall)."""
 DEFAULT_VALIDATION_SEEDS: tuple[int, ...] = (1000, 1001, 1002, 1003, 1004)
 """Seeds the searches never use (they use 0, 1, 2, ...)."""
 DECIMALS = 4
@@ -81,11 +101,13 @@ def _interval(name: str, bounds: Sequence[float], lowest: float, highest: float)
 class SearchSpace:
     """Bounds of the tuned parameters, and the frequency used when it is not tuned."""
 
-    offset_rad: tuple[float, float] = (-0.6, 0.6)
+    offset_rad: tuple[float, float] = (-0.8, 0.8)
     """Front and hind hip offsets."""
     scale_rad: tuple[float, float] = (0.0, 1.0)
     """Front and hind hip scales (rad per unit of CPG output; hip amplitude = scale * r0)."""
-    frequency_hz: tuple[float, float] = (0.5, 2.5)
+    delay_cycles: tuple[float, float] = (-0.45, 0.45)
+    """The hind legs' hip-to-footfall delay the chain lags compensate (cycles)."""
+    frequency_hz: tuple[float, float] = (0.5, 3.0)
     """CPG frequency, when ``tune_frequency``."""
     tune_frequency: bool = False
     """Search the frequency too; otherwise it stays at ``fixed_frequency_hz``."""
@@ -96,6 +118,7 @@ class SearchSpace:
         hip_low, hip_high = HIP_RANGE_RAD
         object.__setattr__(self, "offset_rad", _interval("offset_rad", self.offset_rad, hip_low, hip_high))
         object.__setattr__(self, "scale_rad", _interval("scale_rad", self.scale_rad, 0.0, hip_high))
+        object.__setattr__(self, "delay_cycles", _interval("delay_cycles", self.delay_cycles, -0.499, 0.499))
         object.__setattr__(self, "frequency_hz", _interval("frequency_hz", self.frequency_hz, 1e-3, 20.0))
         f = float(self.fixed_frequency_hz)
         if not (math.isfinite(f) and f > 0):
@@ -121,6 +144,8 @@ class SearchSpace:
     def _bounds(self, name: str) -> tuple[float, float]:
         if name == FREQUENCY_PARAM:
             return self.frequency_hz
+        if name == "hind_delay_cycles":
+            return self.delay_cycles
         return self.offset_rad if name.endswith("offset_rad") else self.scale_rad
 
     def encode(self, mapping: HipMapping, frequency_hz: float | None = None) -> np.ndarray:
@@ -168,10 +193,18 @@ class EpisodeScore:
     """Forward distance / time survived."""
     fell: bool
     duration_s: float
-    phase_error_cycles: float
-    """Mean |touchdown-phase error| of LH, RH, RF; legs without touchdowns count 0.25."""
-    legs_without_touchdown: int
+    entrained: bool
+    """The episode's footfall-fidelity verdict."""
+    min_duty: float
+    """The smallest duty factor over the legs."""
+    violation: float
+    """How far the episode misses feasibility (0 when feasible, see :func:`footfall_violation`)."""
     score: float
+
+    @property
+    def feasible(self) -> bool:
+        """Entrained, not fallen, and every foot down long enough for the gait."""
+        return self.violation == 0.0
 
 
 def check_gaits(gaits: Sequence[str]) -> tuple[str, ...]:
@@ -188,6 +221,30 @@ def check_gaits(gaits: Sequence[str]) -> tuple[str, ...]:
     return names
 
 
+def footfall_violation(row: Mapping[str, Any], min_duty: float = 0.0) -> float:
+    """The summed amounts by which a scored episode (a :func:`score_episode` row) misses each
+    bound of feasibility: per leg its touchdowns per cycle, locking, clean cycles, lag error and
+    duty, plus 1 for a fall. 0 exactly when the episode is entrained, upright and ``min_duty`` is
+    met, so the constraint is the entrained verdict itself."""
+    low, high = ENTRAINED_TOUCHDOWNS_PER_CYCLE
+    total = float(bool(row["fell"]))
+    for leg in LEGS:
+        rate, locking = float(row[f"touchdowns_per_cycle_{leg}"]), float(row[f"locking_{leg}"])
+        if not math.isfinite(rate):  # too short to score at all
+            return total + 5.0 * len(LEGS)
+        total += max(0.0, low - rate, rate - high)
+        total += max(0.0, ENTRAINED_MIN_LOCKING - locking)
+        total += max(0.0, ENTRAINED_MIN_CLEAN_FRACTION - float(row[f"clean_cycles_{leg}"]))
+        lag_error = float(row[f"lag_error_{leg}"])
+        total += (
+            max(0.0, abs(lag_error) - ENTRAINED_MAX_LAG_ERROR_CYCLES)
+            if math.isfinite(lag_error)
+            else UNLANDED_LAG_VIOLATION_CYCLES
+        )
+        total += max(0.0, min_duty - float(row[f"duty_{leg}"]))
+    return total
+
+
 @dataclass(frozen=True)
 class Objective:
     """Mean episode score of a candidate over gaits and seeds (picklable, so a pool can run it)."""
@@ -195,12 +252,7 @@ class Objective:
     space: SearchSpace
     gaits: tuple[str, ...]
     seeds: tuple[int, ...] = (0, 1, 2)
-    episode_s: float = 10.0
-    fall_penalty_m_s: float = 0.5
-    """Subtracted from a fallen episode's speed."""
-    phase_weight_m_s_per_cycle: float = 2.0
-    """Speed given up per cycle of phase error above the tolerance."""
-    phase_tolerance_cycles: float = ACCEPT_PHASE_ERROR_CYCLES
+    episode_s: float = 20.0
     contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     """Extra CPGQuadEnv settings (e.g. r0, g)."""
@@ -210,16 +262,13 @@ class Objective:
         object.__setattr__(self, "seeds", tuple(int(s) for s in self.seeds))
         if not self.seeds:
             raise ValueError("need at least one seed")
-        for name in ("episode_s", "fall_penalty_m_s", "phase_weight_m_s_per_cycle", "phase_tolerance_cycles"):
-            value = float(getattr(self, name))
-            if not (math.isfinite(value) and value >= 0) or (name == "episode_s" and value == 0):
-                raise ValueError(
-                    f"{name} must be a finite number {'> 0' if name == 'episode_s' else '>= 0'}, got {value!r}"
-                )
+        value = float(self.episode_s)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"episode_s must be a finite number > 0, got {self.episode_s!r}")
 
     @property
     def warmup_s(self) -> float:
-        """Start-up left out of the phase measurement (the benchmark's rule)."""
+        """Start-up left out of the footfall scoring (the benchmark's rule)."""
         return min(DEFAULT_WARMUP_S, self.episode_s / 4)
 
     def __call__(self, unit: np.ndarray) -> float:
@@ -233,8 +282,8 @@ class Objective:
             self.run_episode(gait, mapping, frequency_hz, seed) for gait in self.gaits for seed in self.seeds
         ]
 
-    def run_episode(self, gait: str, mapping: HipMapping, frequency_hz: float, seed: int) -> EpisodeScore:
-        """Roll out the zero residual for ``episode_s`` and score it."""
+    def score_row(self, gait: str, mapping: HipMapping, frequency_hz: float, seed: int) -> dict[str, Any]:
+        """The zero residual's episode, scored as :func:`cpg_env.evaluation.evaluate` scores it."""
         env = CPGQuadEnv(
             gait=gait,
             frequency_hz=frequency_hz,
@@ -242,55 +291,33 @@ class Objective:
             time_limit_s=self.episode_s,
             **self.env_kwargs,
         )
-        _, info = env.reset(seed=seed)
-        x0, action = info["x_position"], np.zeros(env.action_space.shape)
-        times, contacts, x_end = [0.0], [info["foot_contacts"]], x0
-        fell = False
-        while True:
-            _, _, terminated, truncated, info = env.step(action)
-            if info["termination_reason"] == "non_finite":
-                fell = True  # the env restood the robot: this step's pose is not the robot's
-                break
-            times.append(info["t_s"])
-            contacts.append(info["foot_contacts"])
-            x_end = info["x_position"]
-            if terminated or truncated:
-                fell = bool(terminated)
-                break
-        duration_s = times[-1]
-        speed = (x_end - x0) / duration_s if duration_s > 0 else 0.0
-        error, missing = footfall_error(
-            np.asarray(times),
-            np.asarray(contacts, dtype=bool),
-            resolve_gait(gait).phases,
-            self.warmup_s,
-            debounce_samples(env.control_dt, self.contact_debounce_s),
-        )
-        env.close()
-        score = (
-            speed
-            - self.fall_penalty_m_s * fell
-            - self.phase_weight_m_s_per_cycle * max(0.0, error - self.phase_tolerance_cycles)
-        )
-        return EpisodeScore(gait, seed, float(speed), fell, float(duration_s), error, missing, float(score))
+        try:
+            trace, extras = rollout(env, OpenLoop(), seed)
+            return score_episode(
+                trace, extras, env.robot.total_mass_kg, self.warmup_s, self.contact_debounce_s
+            )
+        finally:
+            env.close()
 
-
-def footfall_error(
-    t_s: np.ndarray,
-    contacts: np.ndarray,
-    table: Sequence[float],
-    warmup_s: float,
-    debounce: int,
-) -> tuple[float, int]:
-    """(mean |touchdown-phase error| of LH, RH, RF with missing legs at chance, number missing)."""
-    steady = t_s >= t_s[0] + warmup_s
-    if steady.sum() < 2:
-        return CHANCE_PHASE_ERROR_CYCLES, len(LEGS) - 1
-    c = debounce_contacts(contacts, debounce)[steady]
-    errors = np.abs(phase_errors(touchdown_phases(t_s[steady], c), np.asarray(table)))[1:]
-    missing = ~np.isfinite(errors)
-    errors[missing] = CHANCE_PHASE_ERROR_CYCLES
-    return float(errors.mean()), int(missing.sum())
+    def run_episode(self, gait: str, mapping: HipMapping, frequency_hz: float, seed: int) -> EpisodeScore:
+        """Roll out the zero residual for ``episode_s`` and score it."""
+        row = self.score_row(gait, mapping, frequency_hz, seed)
+        duration_s = float(row["duration_s"])
+        speed = float(row["mean_speed_m_s"]) if duration_s > 0 else 0.0
+        violation = footfall_violation(row, gait_min_duty(gait))
+        score = speed if violation == 0.0 else INFEASIBLE_SCORE - violation
+        duties = [float(row[f"duty_{leg}"]) for leg in LEGS]
+        return EpisodeScore(
+            gait,
+            seed,
+            speed,
+            bool(row["fell"]),
+            duration_s,
+            bool(row["entrained"]),
+            min(duties) if all(map(math.isfinite, duties)) else math.nan,
+            violation,
+            float(score),
+        )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -616,12 +643,16 @@ class Validation:
     frequency_hz: float
     seeds: tuple[int, ...]
     episode_s: float
-    speeds_m_s: tuple[float, ...]
-    fell: tuple[bool, ...]
-    phase_errors_cycles: tuple[float, ...]
-    """The benchmark's phase error (legs without touchdowns skipped)."""
-    legs_without_touchdown: tuple[int, ...]
-    cost_of_transport: tuple[float, ...]
+    rows: tuple[Mapping[str, Any], ...] = field(repr=False)
+    """Each seed's :func:`cpg_env.evaluation.evaluate` row."""
+
+    def _column(self, key: str) -> np.ndarray:
+        return np.array([float(r[key]) for r in self.rows])
+
+    @property
+    def speeds_m_s(self) -> tuple[float, ...]:
+        """Each seed's distance / time survived."""
+        return tuple(self._column("mean_speed_m_s"))
 
     @property
     def speed_mean_m_s(self) -> float:
@@ -636,47 +667,50 @@ class Validation:
     @property
     def n_fell(self) -> int:
         """Seeds on which the robot fell."""
-        return int(sum(self.fell))
+        return int(self._column("fell").sum())
 
     @property
-    def phase_error_mean_cycles(self) -> float:
-        """Mean phase error over the seeds that have one (nan if none)."""
-        finite = [e for e in self.phase_errors_cycles if math.isfinite(e)]
-        return float(np.mean(finite)) if finite else math.nan
+    def n_entrained(self) -> int:
+        """Seeds that are feasible: entrained, upright and every foot down ``min_duty`` of the time."""
+        return sum(footfall_violation(r, gait_min_duty(self.gait)) == 0.0 for r in self.rows)
 
     @property
-    def n_passing(self) -> int:
+    def n_fast(self) -> int:
         """Seeds that ran the whole episode without falling at >= 0.3 m/s."""
-        return sum((not f) and v >= ACCEPT_SPEED_M_S for v, f in zip(self.speeds_m_s, self.fell, strict=True))
-
-    @property
-    def pattern_kept(self) -> bool | None:
-        """For trot, pace and bound: mean phase error <= 0.1 cycle with every leg landing."""
-        if self.gait not in PATTERN_GAITS:
-            return None
-        return bool(
-            self.phase_error_mean_cycles <= ACCEPT_PHASE_ERROR_CYCLES
-            and max(self.legs_without_touchdown) == 0
-        )
+        return sum((not r["fell"]) and float(r["mean_speed_m_s"]) >= ACCEPT_SPEED_M_S for r in self.rows)
 
     @property
     def accepted(self) -> bool:
-        """The lead's target: >= 4 of the seeds pass, and the footfall pattern is kept where checked."""
-        return self.n_passing >= ACCEPT_MIN_PASSING and self.pattern_kept is not False
+        """The gait is real on these seeds: at least 4 of 5 (in proportion) entrained."""
+        return self.n_entrained >= math.ceil(ACCEPT_MIN_ENTRAINED / 5 * len(self.seeds))
 
     def figures(self) -> dict[str, Any]:
-        """The validation as plain data for YAML and tables."""
+        """The validation as plain data for YAML and tables: speed, falls, the fidelity verdict
+        and, per leg (LF LH RH RF, means over seeds), touchdowns per cycle, locking, duty and lag error."""
+
+        def per_leg(prefix: str) -> list[float | None]:
+            return [_round_or_none(float(np.nanmean(self._column(f"{prefix}_{leg}")))) for leg in LEGS]
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a leg that never lands: nan, kept as None
+            legs = {
+                "touchdowns_per_cycle": per_leg("touchdowns_per_cycle"),
+                "locking": per_leg("locking"),
+                "duty": per_leg("duty"),
+                "lag_error_cycles": per_leg("lag_error"),
+            }
+        n = len(self.seeds)
         return {
             "validation_seeds": list(self.seeds),
             "episode_s": self.episode_s,
             "speed_m_s_mean": round(self.speed_mean_m_s, 3),
             "speed_m_s_std": round(self.speed_std_m_s, 3),
             "speeds_m_s": [round(v, 3) for v in self.speeds_m_s],
-            "fell": f"{self.n_fell}/{len(self.seeds)}",
-            "passing_seeds": f"{self.n_passing}/{len(self.seeds)}",
-            "phase_error_cycles": _round_or_none(self.phase_error_mean_cycles),
-            "legs_without_touchdown": list(self.legs_without_touchdown),
-            "cost_of_transport_median": _round_or_none(float(np.median(self.cost_of_transport))),
+            "fell": f"{self.n_fell}/{n}",
+            "entrained_seeds": f"{self.n_entrained}/{n}",
+            "fast_seeds": f"{self.n_fast}/{n}",
+            **legs,
+            "cost_of_transport_median": _round_or_none(float(np.median(self._column("cost_of_transport")))),
             "accepted": self.accepted,
         }
 
@@ -704,20 +738,13 @@ def validate(
     result = evaluate(
         OpenLoop(), kwargs, len(seeds), list(seeds), warmup_s=min(DEFAULT_WARMUP_S, episode_s / 4)
     )
-    rows = result.rows
     return Validation(
         gait=gait,
         mapping=mapping,
         frequency_hz=float(frequency_hz),
         seeds=tuple(int(s) for s in seeds),
         episode_s=float(episode_s),
-        speeds_m_s=tuple(float(r["mean_speed_m_s"]) for r in rows),
-        fell=tuple(bool(r["fell"]) for r in rows),
-        phase_errors_cycles=tuple(float(r["phase_error_cycles"]) for r in rows),
-        legs_without_touchdown=tuple(
-            int(sum(not math.isfinite(r[f"phase_{leg}"]) for leg in LEGS[1:])) for r in rows
-        ),
-        cost_of_transport=tuple(float(r["cost_of_transport"]) for r in rows),
+        rows=tuple(result.rows),
     )
 
 
@@ -730,13 +757,16 @@ SHARED_KEY = "shared"
 YAML_HEADER = """\
 # CPG output -> hip angle mapping: hip_i = offset_i + scale_i * y_i (the seed's "scaling/H,
 # offset/H"), set front and hind. Angles in radians; a positive angle swings the foot forward.
+# hind.delay_cycles is how much later in its hip cycle a hind foot lands than a front one; the CPG's
+# chains are given the gait table's lags less it, so that the footfalls follow the table.
 #
 # `shared` is the one set used for every gait without its own entry (and for gait schedules);
 # `gaits` holds per-gait sets with their tuned frequency_hz. Written by scripts/tune_mapping.py:
 # each entry's `figures` are the open-loop gait's validation on seeds the search never saw
-# (speed = distance / time survived, mean ± std over seeds; phase error = the benchmark's mean
-# |touchdown-phase error| of LH, RH, RF in cycles; accepted = >= 4 of 5 seeds run 20 s at
-# >= 0.3 m/s without falling, and for trot/pace/bound the phase error is <= 0.1 cycle).
+# (speed = distance / time survived, mean ± std over seeds; entrained_seeds = seeds on which every
+# leg lands once per CPG cycle, phase-locked, at the table's lag (cpg_env.metrics.footfall_fidelity),
+# without a fall and, in the walks, with every duty >= 0.5; per-leg lists are LF LH RH RF means over
+# seeds; accepted = >= 4 of 5 seeds entrained; fast_seeds = seeds at >= 0.3 m/s for the whole episode).
 # Each entry's figures.command names the run that produced it: with --keep-better, a later run
 # replaces an entry only if its search scored higher under the same objective (search seeds only).
 """
@@ -752,8 +782,7 @@ def entry_for(result: TuningResult, validation: Mapping[str, Any] | None, comman
             "evaluations": result.n_evaluations,
             "search_seeds": list(result.objective_settings.seeds),
             "episode_s": result.objective_settings.episode_s,
-            "fall_penalty_m_s": result.objective_settings.fall_penalty_m_s,
-            "phase_weight_m_s_per_cycle": result.objective_settings.phase_weight_m_s_per_cycle,
+            "objective_kind": OBJECTIVE_KIND,
             "objective": round(result.objective, 4),
             "start_objective": round(result.start_objective, 4),
         },
@@ -801,12 +830,9 @@ def write_mapping_yaml(
     return path
 
 
-SEARCH_IDENTITY: tuple[str, ...] = (
-    "search_seeds",
-    "episode_s",
-    "fall_penalty_m_s",
-    "phase_weight_m_s_per_cycle",
-)
+OBJECTIVE_KIND = "speed subject to entrainment"
+"""Names the objective in mapping.yaml, so ``--keep-better`` never compares it with another kind."""
+SEARCH_IDENTITY: tuple[str, ...] = ("search_seeds", "episode_s", "objective_kind")
 """What two searches must share for their objectives to be compared."""
 
 
@@ -816,13 +842,7 @@ def _search_beats(old: Mapping[str, Any], new: Mapping[str, Any]) -> bool:
     new_search = (new.get("figures") or {}).get("search") or {}
     if "objective" not in old_search or "objective" not in new_search:
         return False
-    defaults = {
-        "fall_penalty_m_s": 0.5,
-        "phase_weight_m_s_per_cycle": 2.0,
-    }  # entries written before these were recorded
-    same = all(
-        old_search.get(k, defaults.get(k)) == new_search.get(k, defaults.get(k)) for k in SEARCH_IDENTITY
-    )
+    same = all(old_search.get(k) == new_search.get(k) for k in SEARCH_IDENTITY)
     return same and float(old_search["objective"]) > float(new_search["objective"])
 
 
@@ -861,9 +881,7 @@ class TuningConfig:
     """Seeds 0..n-1 score each candidate."""
     shared_search_seeds: int = 2
     """Seeds per gait for the shared set."""
-    episode_s: float = 10.0
-    fall_penalty_m_s: float = 0.5
-    phase_weight_m_s_per_cycle: float = 2.0
+    episode_s: float = 20.0
     method: str = "hybrid"
     restarts: int = 1
     """Independent searches per set, sharing its budget (the best wins)."""
@@ -886,14 +904,7 @@ class TuningConfig:
 
     def objective(self, gaits: Sequence[str], n_seeds: int) -> Objective:
         """The objective over ``gaits`` with seeds 0..n_seeds-1."""
-        return Objective(
-            self.space,
-            tuple(gaits),
-            tuple(range(n_seeds)),
-            self.episode_s,
-            self.fall_penalty_m_s,
-            self.phase_weight_m_s_per_cycle,
-        )
+        return Objective(self.space, tuple(gaits), tuple(range(n_seeds)), self.episode_s)
 
 
 @dataclass(frozen=True)
@@ -946,7 +957,7 @@ def run_tuning(
 
 def shared_entry_for(tuned: TunedSet, command: str) -> dict[str, Any]:
     """The ``shared`` entry of mapping.yaml, with each gait's validation figures."""
-    keep = ("speed_m_s_mean", "speed_m_s_std", "fell", "passing_seeds", "phase_error_cycles", "accepted")
+    keep = ("speed_m_s_mean", "speed_m_s_std", "fell", "entrained_seeds", "fast_seeds", "accepted")
     first = tuned.validations[0]
     validation = {"validation_seeds": list(first.seeds), "episode_s": first.episode_s} | {
         v.gait: {k: v.figures()[k] for k in keep} for v in tuned.validations
@@ -978,9 +989,10 @@ def write_outputs(
         f"Command: `{command}`",
         "",
         "Validation: the open-loop gait (zero residual) on seeds the search never used; speed is mean ± std",
-        "over seeds of distance / time survived; *pass* counts seeds that ran the whole episode at >= 0.3 m/s",
-        "without falling; *phase err* is the benchmark's mean |touchdown-phase error| of LH, RH, RF (cycles);",
-        "*legs w/o TD* counts legs that never touched down (summed over seeds); CoT is the median over seeds.",
+        "over seeds of distance / time survived; *entrained* counts seeds on which every leg lands once per",
+        "CPG cycle, phase-locked, at the table's lag, without a fall (walks: every duty >= 0.5); *td/cycle*",
+        "and *worst lag err* are per leg LF LH RH RF over the seeds; *fast* counts seeds at >= 0.3 m/s for",
+        "the whole episode; CoT is the median over seeds.",
         "",
         markdown_summary(rows),
         "| set | evaluations | search objective | start objective | wall (s) |",
@@ -1016,10 +1028,7 @@ def write_outputs(
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "set",
     "gaits",
-    "front_offset_rad",
-    "front_scale_rad",
-    "hind_offset_rad",
-    "hind_scale_rad",
+    *MAPPING_PARAMS,
     "frequency_hz",
     "objective",
     "evaluations",
@@ -1027,19 +1036,29 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "speed_m_s_mean",
     "speed_m_s_std",
     "fell",
-    "passing_seeds",
-    "phase_error_cycles",
-    "legs_without_touchdown",
+    "entrained_seeds",
+    "fast_seeds",
+    "touchdowns_per_cycle",
+    "locking",
+    "duty",
+    "lag_error_cycles",
     "cost_of_transport_median",
     "accepted",
 )
 
 
 def summary_rows(name: str, result: TuningResult, validations: Sequence[Validation]) -> list[dict[str, Any]]:
-    """One row per validated gait of a tuned set, for CSV and markdown."""
+    """One row per validated gait of a tuned set, for CSV and markdown (per-leg lists joined by spaces)."""
     rows = []
     for v in validations:
         fig = v.figures()
+        cells = {
+            k: " ".join("–" if x is None else f"{x:g}" for x in fig[k])
+            if isinstance(fig[k], list)
+            else fig[k]
+            for k in SUMMARY_COLUMNS
+            if k in fig
+        }
         rows.append(
             {"set": name, "gaits": " ".join(result.gaits)}
             | asdict(result.mapping)
@@ -1049,10 +1068,7 @@ def summary_rows(name: str, result: TuningResult, validations: Sequence[Validati
                 "evaluations": result.n_evaluations,
                 "gait": v.gait,
             }
-            | {k: fig[k] for k in SUMMARY_COLUMNS if k in fig}
-            | {
-                "legs_without_touchdown": sum(v.legs_without_touchdown),
-            }
+            | cells
         )
     return rows
 
@@ -1064,30 +1080,35 @@ def markdown_summary(rows: Sequence[Mapping[str, Any]]) -> str:
         "gait",
         "front off/scale",
         "hind off/scale",
+        "hind delay",
         "f (Hz)",
         "speed (m/s)",
         "fell",
-        "pass",
-        "phase err",
-        "legs w/o TD",
+        "entrained",
+        "td/cycle",
+        "lag err",
+        "duty",
+        "fast",
         "CoT",
         "accepted",
     ]
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     for r in rows:
-        phase = "–" if r["phase_error_cycles"] is None else f"{r['phase_error_cycles']:.3f}"
         cot = "–" if r["cost_of_transport_median"] is None else f"{r['cost_of_transport_median']:.2f}"
         cells = [
             r["set"],
             r["gait"],
             f"{r['front_offset_rad']:+.3f} / {r['front_scale_rad']:.3f}",
             f"{r['hind_offset_rad']:+.3f} / {r['hind_scale_rad']:.3f}",
+            f"{r['hind_delay_cycles']:+.3f}",
             f"{r['frequency_hz']:.2f}",
             f"{r['speed_m_s_mean']:.3f} ± {r['speed_m_s_std']:.3f}",
             r["fell"],
-            r["passing_seeds"],
-            phase,
-            str(r["legs_without_touchdown"]),
+            r["entrained_seeds"],
+            r["touchdowns_per_cycle"],
+            r["lag_error_cycles"],
+            r["duty"],
+            r["fast_seeds"],
             cot,
             "yes" if r["accepted"] else "no",
         ]
@@ -1110,7 +1131,7 @@ __all__ = [
     "cma_es",
     "differential_evolution",
     "entry_for",
-    "footfall_error",
+    "footfall_violation",
     "markdown_summary",
     "run_tuning",
     "shared_entry_for",

@@ -1,14 +1,17 @@
 """Benchmark every gait with the procedural sine gait, the hand-tuned CPG and any PPO policies.
 
     PYTHONPATH=. python scripts/benchmark_gaits.py                 # quick: 2 seeds, 8 s episodes
-    PYTHONPATH=. python scripts/benchmark_gaits.py --full          # 5 seeds, 20 s episodes
+    PYTHONPATH=. python scripts/benchmark_gaits.py --full          # acceptance: 5 fresh seeds, 20 s
     PYTHONPATH=. python scripts/benchmark_gaits.py --transitions --video --rerun results/benchmark.rrd
     PYTHONPATH=. python scripts/benchmark_gaits.py --ppo runs/<run> runs/<other run>
     PYTHONPATH=. python scripts/benchmark_gaits.py --pretrained            # + shipped policies
 
 Writes into ``--out`` (default ``results/``): ``benchmark.csv`` (one row per episode),
 ``benchmark.md`` (mean ± std per gait and agent), ``gait_<gait>.png`` (footfall diagrams),
-``speed.png``, ``cost_of_transport.png``; with ``--transitions`` also ``transitions.csv``,
+``speed.png``, ``cost_of_transport.png``. ``benchmark.md`` ends with the acceptance: per agent,
+the gaits entrained (every foot once per CPG cycle at the table's lag) on >= 80 % of their seeds,
+and which of those run at >= 0.3 m/s without a fall. ``--full`` runs seeds 2000-2004, which neither
+the tuner's search (0, 1, ...) nor its validation (1000, ...) has seen; with ``--transitions`` also ``transitions.csv``,
 ``transitions.png`` and a section of ``benchmark.md``; with ``--video`` ``video_<gait>.mp4`` (the
 hand-tuned CPG, first seed); with ``--rerun FILE.rrd`` a Rerun recording of every first-seed
 episode. ``--pretrained [GAIT ...]`` adds the residual policies shipped in agents/pretrained/ (all, or
@@ -32,6 +35,8 @@ from cpg_env.evaluation import (
     BenchmarkResult,
     NamedAgent,
     TransitionPlan,
+    acceptance_markdown,
+    gait_acceptance,
     markdown_table,
     record_video,
     run_benchmark,
@@ -43,8 +48,8 @@ from cpg_env.evaluation import (
 from cpg_env.gaits import gait_names
 from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
 
-QUICK_SEEDS, QUICK_EPISODE_S = 2, 8.0
-FULL_SEEDS, FULL_EPISODE_S = 5, 20.0
+QUICK_SEEDS, QUICK_EPISODE_S, QUICK_FIRST_SEED = 2, 8.0, 0
+FULL_SEEDS, FULL_EPISODE_S, FULL_FIRST_SEED = 5, 20.0, 2000
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -52,11 +57,14 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--quick", action="store_true", help="2 seeds, 8 s episodes (the default)")
-    mode.add_argument("--full", action="store_true", help="5 seeds, 20 s episodes")
+    mode.add_argument(
+        "--full", action="store_true", help="the acceptance run: 5 fresh seeds (2000-2004), 20 s"
+    )
     p.add_argument(
         "--gaits", nargs="+", choices=gait_names(), default=list(gait_names()), help="gaits to run"
     )
     p.add_argument("--seeds", type=int, help="seeds per gait and agent (overrides the mode)")
+    p.add_argument("--first-seed", type=int, help="the first of the seeds (overrides the mode)")
     p.add_argument("--episode-s", type=float, help="episode length in simulated seconds (overrides the mode)")
     p.add_argument(
         "--warmup-s", type=float, help="start-up left out of gait statistics (default: min(2, length/4))"
@@ -89,8 +97,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         args.seeds = FULL_SEEDS if args.full else QUICK_SEEDS
     if args.episode_s is None:
         args.episode_s = FULL_EPISODE_S if args.full else QUICK_EPISODE_S
-    if args.seeds < 1 or args.episode_s <= 0:
-        p.error("--seeds must be >= 1 and --episode-s > 0")
+    if args.first_seed is None:
+        args.first_seed = FULL_FIRST_SEED if args.full else QUICK_FIRST_SEED
+    if args.seeds < 1 or args.episode_s <= 0 or args.first_seed < 0:
+        p.error("--seeds must be >= 1, --episode-s > 0 and --first-seed >= 0")
     args.warmup_s = args.warmup_s if args.warmup_s is not None else min(2.0, args.episode_s / 4)
     return args
 
@@ -168,6 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         recorder = RerunRecorder(args.rerun)
 
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     n_episodes = (len(args.gaits) * len(agents) + len(pretrained)) * args.seeds
     with tqdm(total=n_episodes, desc="benchmark", unit="ep") as bar:
 
@@ -178,7 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = run_benchmark(
             agents,
             args.gaits,
-            range(args.seeds),
+            seeds,
             args.episode_s,
             warmup_s=args.warmup_s,
             contact_debounce_s=args.contact_debounce_s,
@@ -190,7 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             run_benchmark(
                 [agent],
                 [gait],
-                range(args.seeds),
+                seeds,
                 args.episode_s,
                 warmup_s=args.warmup_s,
                 contact_debounce_s=args.contact_debounce_s,
@@ -207,12 +218,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     report = [
         "# Gait benchmark",
         "",
-        f"{mode}: {args.seeds} seed(s) × {args.episode_s:g} s per gait and agent; gait statistics after "
+        f"{mode}: {args.seeds} seed(s) ({seeds[0]}–{seeds[-1]}) × {args.episode_s:g} s per gait and agent; gait statistics after "
         f"{args.warmup_s:g} s warm-up, contacts debounced at {args.contact_debounce_s:g} s. Each gait runs at its "
         "tuned frequency (configs/mapping.yaml, else 1 Hz). Cells are mean ± std over seeds; CoT is inf when the "
-        "robot went nowhere or backwards; 'fell' counts episodes ended by a fall.",
+        "robot went nowhere or backwards; 'fell' counts episodes ended by a fall. Footfalls are counted on the "
+        "CPG's own cycle: 'entrained' counts seeds on which every leg lands 0.9–1.1 times per cycle, phase-locked "
+        "(R >= 0.9), cleanly in >= 80 % of cycles and within 0.1 cycle of the table's lag behind LF; per-leg "
+        "cells are means over seeds.",
         "",
         markdown_table(result.rows),
+        "",
+        "## Acceptance",
+        "",
+        acceptance_markdown(gait_acceptance(result.rows)),
     ]
 
     if args.transitions:
@@ -222,7 +240,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         baselines.append(
             NamedAgent(CPGBaseline(), RAMPED_CPG, {"generator": "cpg", "switch_ramp_cycles": RAMP_CYCLES})
         )
-        rows, first = transitions_over_seeds(baselines, plan, range(args.seeds), recorder=recorder)
+        rows, first = transitions_over_seeds(baselines, plan, seeds, recorder=recorder)
         write_csv(rows, out / "transitions.csv")
         schedule = " → ".join(
             [f"{plan.start_gait} {plan.start_frequency_hz:g} Hz"]
@@ -232,7 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "",
             "## Gait transitions",
             "",
-            f"Schedule: {schedule}, {plan.duration_s:g} s, on seeds 0–{args.seeds - 1} (the shared mapping). "
+            f"Schedule: {schedule}, {plan.duration_s:g} s, on seeds {seeds[0]}–{seeds[-1]} (the shared mapping). "
             f"'{RAMPED_CPG}' is the CPG with its chain lags ramped over {RAMP_CYCLES:g} cycles at a switch "
             "(switch_ramp_cycles). 'max hip step' is the largest change of any hip target between consecutive "
             "control steps (rad per 20 ms), in the 0.2 s after a switch and elsewhere. Cells are mean ± std "

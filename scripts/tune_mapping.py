@@ -1,10 +1,12 @@
-"""Tune the hip mapping (offsets, scales and optionally the frequency) per gait and/or shared.
+"""Tune the hip mapping (offsets, scales, the hind footfall delay and optionally the frequency)
+per gait and/or shared, for the most speed among the candidates that stay entrained.
 
     python scripts/tune_mapping.py --tune-frequency --shared --write configs/mapping.yaml
     python scripts/tune_mapping.py --gaits trot bound --budget 60 --episode-s 5    # a quick look
 
 Each set is searched on seeds 0..--seeds-1 with --episode-s episodes (see cpg_env.tuning for the
-objective), then validated on --validation-seeds fresh seeds (1000, 1001, ...) of 20 s. Writes
+objective: entrainment is a constraint), then validated on --validation-seeds fresh seeds (1000,
+1001, ...) of 20 s. Writes
 ``summary.csv``, ``summary.md``, ``convergence.csv`` and ``command.txt`` into --out; with --write,
 merges the tuned sets (and their figures) into that mapping.yaml, keeping the entries not tuned.
 """
@@ -21,7 +23,6 @@ from pathlib import Path
 from cpg_env.gaits import gait_names
 from cpg_env.mapping import HipMapping
 from cpg_env.tuning import (
-    ACCEPT_PHASE_ERROR_CYCLES,
     METHODS,
     SearchSpace,
     TuningConfig,
@@ -73,6 +74,14 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         help="hip scale bounds (rad); a low > 0 makes every leg swing",
     )
     p.add_argument(
+        "--delay-bounds",
+        nargs=2,
+        type=float,
+        default=DEFAULTS.space.delay_cycles,
+        metavar=("LOW", "HIGH"),
+        help="bounds of the hind legs' footfall delay (cycles) that the chain lags compensate",
+    )
+    p.add_argument(
         "--frequency-bounds",
         nargs=2,
         type=float,
@@ -104,18 +113,6 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=DEFAULTS.seed, help="optimiser seed")
     p.add_argument("--workers", type=int, default=DEFAULTS.workers, help="processes scoring candidates")
     p.add_argument(
-        "--fall-penalty",
-        type=float,
-        default=DEFAULTS.fall_penalty_m_s,
-        help="m/s taken off a fallen episode's score",
-    )
-    p.add_argument(
-        "--phase-weight",
-        type=float,
-        default=DEFAULTS.phase_weight_m_s_per_cycle,
-        help=f"m/s taken off per cycle of footfall-phase error above {ACCEPT_PHASE_ERROR_CYCLES:g}",
-    )
-    p.add_argument(
         "--validation-seeds",
         type=int,
         default=len(DEFAULTS.validation_seeds),
@@ -129,12 +126,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     )
     p.add_argument(
         "--start",
-        nargs=4,
+        nargs=5,
         type=float,
-        metavar=("FRONT_OFF", "FRONT_SCALE", "HIND_OFF", "HIND_SCALE"),
+        metavar=("FRONT_OFF", "FRONT_SCALE", "HIND_OFF", "HIND_SCALE", "HIND_DELAY"),
         help="the search's start mapping (default GhostDog's: "
         f"{GHOSTDOG.front_offset_rad:g} {GHOSTDOG.front_scale_rad:g} "
-        f"{GHOSTDOG.hind_offset_rad:g} {GHOSTDOG.hind_scale_rad:g})",
+        f"{GHOSTDOG.hind_offset_rad:g} {GHOSTDOG.hind_scale_rad:g} {GHOSTDOG.hind_delay_cycles:g})",
     )
     p.add_argument("--write", type=Path, metavar="MAPPING_YAML", help="merge the tuned sets into this file")
     p.add_argument(
@@ -159,6 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         space=SearchSpace(
             offset_rad=tuple(args.offset_bounds),
             scale_rad=tuple(args.scale_bounds),
+            delay_cycles=tuple(args.delay_bounds),
             frequency_hz=tuple(args.frequency_bounds),
             tune_frequency=args.tune_frequency,
             fixed_frequency_hz=args.frequency_hz,
@@ -168,8 +166,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         search_seeds=args.seeds,
         shared_search_seeds=args.shared_seeds,
         episode_s=args.episode_s,
-        fall_penalty_m_s=args.fall_penalty,
-        phase_weight_m_s_per_cycle=args.phase_weight,
         method=args.method,
         restarts=args.restarts,
         seed=args.seed,

@@ -128,8 +128,9 @@ def test_transitions_compare_sine_cpg_and_ramped_cpg_over_seeds(tmp_path, benchm
         (agent, seed) for agent in ("cpg", "cpg_ramp", "sine") for seed in ("0", "1")
     ]
     assert len(rows) == 12
-    first = {r["agent"]: float(r["max_hip_step_at_switch_rad"]) for r in rows if r["switch"] == "2"}
-    assert first["sine"] > 3 * first["cpg_ramp"]  # trot -> gallop: the table jumps, the ramp glides
+    first = {r["agent"]: float(r["max_hip_step_at_switch_rad"]) for r in rows if r["switch"] == "1"}
+    assert first["sine"] > 3 * first["cpg_ramp"]  # walk -> trot: the table jumps, the ramp glides
+    assert {r["cycles_to_entrain"] for r in rows} <= {"nan"} | {f"{k:.1f}" for k in range(20)}
     report = (out / "benchmark.md").read_text()
     assert "## Gait transitions" in report and "| cpg_ramp | 2 |" in report
     assert (out / "transitions.png").stat().st_size > 5_000

@@ -9,7 +9,7 @@ import pytest
 
 import cpg_env
 from cpg_env.env import CPGQuadEnv, HealthLimits
-from cpg_env.gaits import phase_vector
+from cpg_env.gaits import phase_vector, resolve_gait
 from cpg_env.generators import CPGGenerator, SineGenerator
 from cpg_env.mapping import HipMapping
 
@@ -46,7 +46,7 @@ def test_gymnasium_and_sb3_env_checkers_pass():
 
 
 def test_spaces_and_observation_layout():
-    env = CPGQuadEnv(gait="bound")
+    env = CPGQuadEnv(gait="bound", mapping=HipMapping())  # no hind delay: the commanded gait is the table
     obs, info = env.reset(seed=3)
     assert env.action_space.shape == (8,) and env.observation_space.shape == (54,)
     assert obs.dtype == np.float32 and obs.shape == (54,)
@@ -89,16 +89,20 @@ def test_every_observation_row_is_what_its_accessor_reads(r0):
 
 def test_zero_action_is_the_open_loop_gait_bit_for_bit():
     """A zero residual rollout equals driving the hips from the generator with no agent at all."""
-    env = CPGQuadEnv(gait="transverse_gallop", frequency_hz=1.4)
+    # no fall ends the episode early: the comparison runs all 60 steps whatever the tuned gait does
+    env = CPGQuadEnv(gait="transverse_gallop", frequency_hz=1.4, terminate_when_unhealthy=False)
     _, _, infos = rollout(env, n_steps=60, seed=5)
+    assert len(infos) == 61
     x_env = [info["x_position"] for info in infos]
 
     # the same physics, driven straight from a fresh CPG through the mapping, no residual code
     ref = CPGQuadEnv(gait="transverse_gallop", frequency_hz=1.4)
     ref.reset(seed=5)
-    generator = CPGGenerator("transverse_gallop", 1.4, ref.g, ref.r0)
-    generator.reset("transverse_gallop", 1.4)
     mapping = ref.mapping
+    # the chains run the table less the hind legs' footfall delay (HipMapping.commanded)
+    commanded = mapping.commanded(resolve_gait("transverse_gallop"))
+    generator = CPGGenerator(commanded, 1.4, ref.g, ref.r0)
+    generator.reset(commanded, 1.4)
     x_ref = [float(ref.robot.body_position()[0])]
     for _ in range(60):
         legs = generator.advance(ref.control_dt, ref.n_substeps)
@@ -180,11 +184,60 @@ def test_reset_options_choose_gait_and_frequency_for_the_episode():
     assert info["gait"] == "trot"
 
 
+def test_hind_delay_commands_the_hind_legs_earlier_and_keeps_the_table_as_the_target():
+    delayed = HipMapping(hind_delay_cycles=0.2)
+    env = CPGQuadEnv(gait="trot", mapping=delayed)
+    obs, info = env.reset(seed=0)
+    commanded = np.array([0.0, 0.3, 0.8, 0.5])  # LH 0.5 - 0.2, RH 0.0 - 0.2 wrapped
+    np.testing.assert_allclose(env.generator.gait.phases, commanded, atol=1e-12)
+    assert info["gait_table"] == {"LF": 0.0, "LH": 0.5, "RH": 0.0, "RF": 0.5}
+    angles = 2 * np.pi * commanded
+    np.testing.assert_allclose(
+        obs[38:46], np.column_stack([np.cos(angles), np.sin(angles)]).ravel(), atol=1e-6
+    )
+    # the hips follow the commanded phases (the settled CPG: leg i = r0 cos(phase - 2 pi phase_i))
+    _, _, infos = rollout(env, n_steps=60)
+    for info in infos[1:]:
+        expected = delayed.offsets() + delayed.scales() * np.cos(info["oscillator_phase"] - angles)
+        np.testing.assert_allclose(info["hip_targets"], expected, atol=1e-6)
+    table_angles = 2 * np.pi * phase_vector("trot")
+    hind_off_table = delayed.offsets() + delayed.scales() * np.cos(
+        infos[30]["oscillator_phase"] - table_angles
+    )
+    assert np.abs(infos[30]["hip_targets"] - hind_off_table)[[1, 2]].min() > 0.05
+
+
+def test_a_schedule_switch_commands_the_new_gait_less_the_hind_delay():
+    env = CPGQuadEnv(gait="trot", mapping=HipMapping(hind_delay_cycles=-0.1), terminate_when_unhealthy=False)
+    _, _, infos = rollout(env, n_steps=80, options={"schedule": [{"time_s": 1.0, "gait": "pace"}]})
+    assert infos[70]["gait"] == "pace" and infos[70]["gait_table"] == {
+        "LF": 0.0,
+        "LH": 0.0,
+        "RH": 0.5,
+        "RF": 0.5,
+    }
+    np.testing.assert_allclose(env.generator.gait.phases, [0.0, 0.1, 0.6, 0.5], atol=1e-12)
+
+
+@pytest.mark.parametrize("delay", [0.5, -0.5, 0.7, float("nan")])
+def test_a_hind_delay_outside_half_a_cycle_is_refused_naming_it(delay):
+    with pytest.raises(ValueError, match="hind_delay_cycles"):
+        HipMapping(hind_delay_cycles=delay)
+
+
 def test_schedule_switches_gait_mid_episode_and_cpg_targets_stay_continuous():
     schedule = [{"time_s": 1.0, "gait": "pace"}, {"time_s": 2.0, "frequency_hz": 1.5}]
     largest_step = {}
     for generator in ("cpg", "sine"):
-        env = CPGQuadEnv(gait="trot", generator=generator, terminate_when_unhealthy=False)
+        # the pre-tuning shared set at 1.85 Hz (no hind delay): a fixed mapping, not the tuned file's
+        mapping = HipMapping(0.019, 0.5115, 0.5931, 0.2958)
+        env = CPGQuadEnv(
+            gait="trot",
+            frequency_hz=1.85,
+            mapping=mapping,
+            generator=generator,
+            terminate_when_unhealthy=False,
+        )
         _, _, infos = rollout(env, n_steps=150, options={"schedule": schedule})
         assert (
             infos[40]["gait"] == "trot" and infos[60]["gait"] == "pace" and infos[120]["frequency_hz"] == 1.5

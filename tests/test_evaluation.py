@@ -27,22 +27,31 @@ from cpg_env.evaluation import (
     transitions_summary_markdown,
     write_csv,
 )
-from cpg_env.metrics import LEGS
+from cpg_env.mapping import HipMapping
+from cpg_env.metrics import LEGS, FootfallFidelity
 from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
 
 METRIC_KEYS = (
     "duration_s", "fell", "distance_m", "mean_speed_m_s", "cost_of_transport", "energy_j",
-    *(f"duty_{leg}" for leg in LEGS), "stride_frequency_hz", *(f"phase_{leg}" for leg in LEGS),
+    *FootfallFidelity.row_keys(), "stride_frequency_hz",
     "phase_error_cycles", "roll_rms_rad", "pitch_rms_rad", "froude_number", "lateral_drift_m",
 )  # fmt: skip
 
 
+TROT_KWARGS = {
+    "gait": "trot",
+    "mapping": HipMapping(0.3449, 0.8583, 0.5025, 0.2894, -0.2427),
+    "frequency_hz": 1.8231,
+    "time_limit_s": 6.0,
+}
+"""A trot mapping from a tuner run (entrained on 5 of 5 fresh seeds at 0.81 m/s over 20 s), pinned
+so that these tests do not move when configs/mapping.yaml is re-tuned."""
+
+
 @pytest.fixture(scope="module")
 def trot_rows():
-    """Two 3 s trot episodes of the hand-tuned CPG."""
-    return evaluate(
-        CPGBaseline(), {"gait": "trot", "time_limit_s": 3.0}, 2, [0, 1], warmup_s=1.0, keep_episodes=True
-    )
+    """Two 6 s trot episodes of the hand-tuned CPG."""
+    return evaluate(CPGBaseline(), TROT_KWARGS, 2, [0, 1], warmup_s=2.0, keep_episodes=True)
 
 
 # --- baselines ---------------------------------------------------------------------------------
@@ -114,8 +123,8 @@ def test_evaluate_returns_one_row_per_episode_with_metrics_and_labels(trot_rows)
     for row in rows:
         assert set(METRIC_KEYS) <= set(row)
         assert row["gait"] == "trot" and row["generator"] == "cpg" and row["agent"] == "cpg"
-        assert row["duration_s"] == pytest.approx(3.0)
-        assert row["steps"] == 150 and row["fell"] == 0.0
+        assert row["duration_s"] == pytest.approx(6.0)
+        assert row["steps"] == 300 and row["fell"] == 0.0
         assert 0.0 <= row["duty_LF"] <= 1.0
         assert math.isfinite(row["episode_reward"])
     # The summary covers the numbers, not the labels.
@@ -126,14 +135,18 @@ def test_evaluate_returns_one_row_per_episode_with_metrics_and_labels(trot_rows)
     assert std >= 0.0
 
 
-def test_trot_moves_forward_in_three_seconds(trot_rows):
+def test_a_tuned_trot_is_entrained_and_moves_forward(trot_rows):
     for row in trot_rows.rows:
-        assert row["distance_m"] > 0.1
+        assert row["distance_m"] > 3.0
         assert 0 < row["cost_of_transport"] < math.inf
+        assert row["entrained"] == 1.0
+        for leg in LEGS:
+            assert row[f"touchdowns_per_cycle_{leg}"] == pytest.approx(1.0, abs=0.1)
+            assert row[f"locking_{leg}"] > 0.95
 
 
 def test_same_seed_gives_identical_rows(trot_rows):
-    again = evaluate(CPGBaseline(), {"gait": "trot", "time_limit_s": 3.0}, 2, [0, 1], warmup_s=1.0)
+    again = evaluate(CPGBaseline(), TROT_KWARGS, 2, [0, 1], warmup_s=2.0)
     np.testing.assert_equal(again.rows, trot_rows.rows)
 
 
@@ -155,15 +168,17 @@ def test_debounce_fills_short_gaps_and_drops_short_touches():
 
 def test_markdown_table_has_a_line_per_gait_and_agent_and_shows_infinite_cot():
     rows = [
-        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.1, "cost_of_transport": 5.0, "fell": 0.0},
-        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.3, "cost_of_transport": math.inf, "fell": 1.0},
-        {"gait": "pace", "agent": "sine", "mean_speed_m_s": -0.1, "cost_of_transport": math.inf, "fell": 0.0},
-    ]
+        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.1, "cost_of_transport": 5.0, "fell": 0.0, "entrained": 1.0},
+        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.3, "cost_of_transport": math.inf, "fell": 1.0, "entrained": 0.0},
+        {"gait": "pace", "agent": "sine", "mean_speed_m_s": -0.1, "cost_of_transport": math.inf, "fell": 0.0, "entrained": 0.0},
+    ]  # fmt: skip
+    rows[0] |= {f"touchdowns_per_cycle_{leg}": 1.0 for leg in LEGS}
+    rows[1] |= {f"touchdowns_per_cycle_{leg}": 2.0 for leg in LEGS}
     table = markdown_table(rows).splitlines()
     assert len(table) == 2 + 2
-    assert table[2].startswith("| trot | cpg | 0.200 ± 0.100 |")
-    assert "5.00, inf ×1" in table[2] and "| 1/2 |" in table[2]
-    assert "| inf ×1 |" in table[3]
+    assert table[2].startswith("| trot | cpg | 0.200 ± 0.100 | 1/2 | 1/2 | 1.50/1.50/1.50/1.50 |")
+    assert "5.00, inf ×1" in table[2]
+    assert "| inf ×1 |" in table[3] and "| 0/1 | –/–/–/– |" in table[3]
 
 
 def test_write_csv_round_trips(tmp_path, trot_rows):
@@ -234,22 +249,24 @@ def test_record_video_writes_an_mp4(tmp_path):
 
 
 def test_transitions_summary_counts_a_fall_against_the_switch_before_it():
+    nan = math.nan
+
     def row(seed, switch, time_s, next_s, fell_at_s, after):
         fell = not math.isnan(fell_at_s)
         return {
             "agent": "sine", "seed": seed, "switch": switch, "time_s": time_s, "next_time_s": next_s,
             "from": "a", "to": "b", "reached": not fell or fell_at_s >= time_s, "fell": fell,
             "fell_at_s": fell_at_s, "max_hip_step_at_switch_rad": 0.5 + seed, "max_hip_step_ordinary_rad": 0.1,
-            "speed_before_m_s": 0.4, "speed_after_m_s": after,
+            "speed_before_m_s": 0.4, "speed_after_m_s": after, "cycles_to_entrain": 3.0 if seed == 0 else nan,
         }  # fmt: skip
 
-    nan = math.nan
     rows = [
         row(0, 1, 5.0, 10.0, nan, 0.3), row(0, 2, 10.0, 15.0, nan, 0.2),
         row(1, 1, 5.0, 10.0, 12.0, 0.1), row(1, 2, 10.0, 15.0, 12.0, nan),  # fell 2 s after switch 2
     ]  # fmt: skip
     first, second = transitions_summary(rows)
     assert (first["fell_after"], first["reached"], second["fell_after"], second["reached"]) == (0, 2, 1, 2)
+    assert first["entrained_after"] == 1 and first["cycles_to_entrain"] == pytest.approx((3.0, 0.0))
     assert first["max_hip_step_at_switch_rad"] == pytest.approx((1.0, 0.5))
     assert first["speed_after_m_s"] == pytest.approx((0.2, 0.1))
     assert second["speed_after_m_s"] == pytest.approx((0.2, 0.0))  # the nan one is left out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -10,16 +11,16 @@ import pytest
 from cpg_env.metrics import (
     LEGS,
     EpisodeTrace,
-    circular_mean_abs_error,
+    FootfallFidelity,
     cost_of_transport,
     duty_factors,
     episode_metrics,
+    footfall_fidelity,
     format_summary,
     froude_number,
     phase_errors,
     stride_frequency_hz,
     summarize,
-    touchdown_phases,
     touchdown_times,
 )
 
@@ -49,6 +50,12 @@ def gait_contacts(
     return cycle < duties[None, :]
 
 
+def oscillator_phase(t_s: np.ndarray, frequency_hz: float, t0_s: float = 0.0) -> np.ndarray:
+    """The LF oscillator's phase, wrapped to (-pi, pi] as the env reports it, on the cycle
+    (t - t0) f: the cycle gait_contacts builds its contacts on (for t0 = 0), so LF lands at 0."""
+    return np.angle(np.exp(2j * np.pi * frequency_hz * (np.asarray(t_s) - t0_s)))
+
+
 def circular_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """|a - b| on the unit circle, in cycles."""
     d = np.mod(np.asarray(a) - np.asarray(b), 1.0)
@@ -59,11 +66,13 @@ def make_trace(
     t_s: np.ndarray,
     contacts: np.ndarray,
     *,
+    frequency_hz: float = 1.7,
     speed_m_s: float = 0.5,
     power_w: float = 10.0,
     fell: bool = False,
 ) -> EpisodeTrace:
-    """A trace moving forward at constant speed with constant power and a level torso."""
+    """A trace moving forward at constant speed with constant power and a level torso, its
+    oscillator running at frequency_hz (the frequency the contacts were built at)."""
     n = t_s.shape[0]
     return EpisodeTrace(
         t_s=t_s,
@@ -73,6 +82,7 @@ def make_trace(
         contacts=contacts,
         roll_rad=np.zeros(n),
         pitch_rad=np.zeros(n),
+        oscillator_phase_rad=oscillator_phase(t_s, frequency_hz),
         fell=fell,
     )
 
@@ -126,21 +136,30 @@ def test_stride_frequency_is_nan_when_no_leg_steps_twice():
     assert math.isnan(stride_frequency_hz(t, contacts))
 
 
-# --- touchdown phases --------------------------------------------------------------------------
+# --- footfall lags on the oscillator's cycle ----------------------------------------------------
+
+ONE_SAMPLE_CYCLES = 1.7 * DT_S
+"""One 1 ms sample at 1.7 Hz, in cycles: how late a touchdown can be stamped."""
 
 
-@pytest.mark.parametrize("gait", list(GAITS))
-def test_touchdown_phases_recover_gait_table(gait):
+@pytest.mark.parametrize(
+    ("gait", "frequency_hz", "duty"),
+    [(gait, 1.7, 0.4 if "gallop" in gait else 0.65) for gait in GAITS] + [("walk", 1.5, 0.75)],
+)
+def test_footfall_lags_recover_gait_table(gait, frequency_hz, duty):
     target = np.array(GAITS[gait])
     # Start off a cycle boundary so the first LF touchdown is not the first sample.
     t = np.arange(0.37, 8.0, DT_S)
-    duty = 0.4 if "gallop" in gait else 0.65
-    contacts = gait_contacts(t, 1.7, target, duty)
-    measured = touchdown_phases(t, contacts)
-    assert measured[0] == 0.0
-    assert np.all((measured >= 0.0) & (measured < 1.0))
-    assert np.max(circular_distance(measured, target)) < 0.01
-    assert circular_mean_abs_error(measured, target) < 0.01
+    contacts = gait_contacts(t, frequency_hz, target, duty)
+    fid = footfall_fidelity(t, contacts, oscillator_phase(t, frequency_hz), target)
+    assert fid.lag[0] == 0.0
+    assert np.all((fid.lag >= 0.0) & (fid.lag < 1.0))
+    assert np.max(circular_distance(fid.lag, target)) < 0.01
+    assert np.max(np.abs(fid.lag_error)) < 0.01
+    # LF lands at the oscillator's phase 0, so touchdown phases on its cycle are the table too.
+    assert np.max(circular_distance(fid.touchdown_phase, target)) <= frequency_hz * DT_S
+    np.testing.assert_allclose(fid.touchdowns_per_cycle, 1.0, atol=1.0 / fid.cycles)
+    assert fid.entrained
 
 
 def contacts_from_touchdowns(t_s: np.ndarray, touchdowns_s: list[np.ndarray], stance_s: float) -> np.ndarray:
@@ -152,8 +171,8 @@ def contacts_from_touchdowns(t_s: np.ndarray, touchdowns_s: list[np.ndarray], st
     return contacts
 
 
-def test_phase_jittering_across_zero_averages_on_the_circle():
-    # RH lands a few ms either side of LF, so per-stride phases are near 0.003 or near 0.997.
+def test_lag_jittering_across_zero_averages_on_the_circle():
+    # RH lands a few ms either side of LF, so its per-stride lags are near 0.003 or near 0.997.
     # A linear mean of those would sit near 0.5; the circular mean must stay near 0.
     rng = np.random.default_rng(11)
     period_s = 0.5
@@ -162,50 +181,63 @@ def test_phase_jittering_across_zero_averages_on_the_circle():
     touchdowns = [lf, lf + 0.5 * period_s, lf + jitter, lf + 0.25 * period_s]
     t = np.arange(0.0, lf[-1] + period_s, DT_S)
     contacts = contacts_from_touchdowns(t, touchdowns, 0.3 * period_s)
-    measured = touchdown_phases(t, contacts)
-    assert circular_distance(measured[2], 0.0) < 0.01
-    assert np.max(circular_distance(measured, [0.0, 0.5, 0.0, 0.25])) < 0.01
+    table = [0.0, 0.5, 0.0, 0.25]
+    fid = footfall_fidelity(t, contacts, oscillator_phase(t, 1.0 / period_s, t0_s=0.2), table)
+    assert circular_distance(fid.lag[2], 0.0) < 0.01
+    assert circular_distance(fid.touchdown_phase[2], 0.0) < 0.01
+    assert np.max(circular_distance(fid.lag, table)) < 0.01
+    assert abs(fid.lag_error[2]) < 0.01
+    assert fid.entrained
 
 
 def test_rotary_gallop_rf_at_0p9_is_a_small_error_against_0p1_target_wrapped():
     t = np.arange(0.0, 8.0, DT_S)
     contacts = gait_contacts(t, 2.3, GAITS["rotary_gallop"], 0.4)
-    measured = touchdown_phases(t, contacts)
-    assert measured[3] == pytest.approx(0.9, abs=0.01)
+    table = [0.0, 0.4, 0.5, 0.1]
+    fid = footfall_fidelity(t, contacts, oscillator_phase(t, 2.3), table)
+    assert fid.lag[3] == pytest.approx(0.9, abs=0.01)
     # Against a table that puts RF at 0.1 the error is 0.2 cycle early, not 0.8 late.
-    assert phase_errors(measured, [0.0, 0.4, 0.5, 0.1])[3] == pytest.approx(-0.2, abs=0.01)
-
-
-def test_touchdown_phases_use_given_stride_frequency():
-    t = np.arange(0.0, 6.0, DT_S)
-    contacts = gait_contacts(t, 1.5, GAITS["walk"], 0.75)
-    measured = touchdown_phases(t, contacts, stride_frequency_hz=1.5)
-    assert np.max(circular_distance(measured, GAITS["walk"])) < 0.01
+    assert fid.lag_error[3] == pytest.approx(-0.2, abs=0.01)
+    assert phase_errors(fid.lag, table)[3] == pytest.approx(-0.2, abs=0.01)
+    # 0.2 cycle off the table is too far to be entrained; the other legs are on it.
+    np.testing.assert_array_equal(fid.leg_entrained, [True, True, True, False])
 
 
 @pytest.mark.parametrize("stuck_down", [False, True])
-def test_leg_that_never_touches_down_is_nan_and_ignored(stuck_down):
+def test_leg_that_never_touches_down_counts_half_a_cycle_in_phase_error(stuck_down):
     target = np.array(GAITS["trot"])
     t = np.arange(0.0, 6.0, DT_S)
     contacts = gait_contacts(t, 1.7, target, 0.6)
     contacts[:, 3] = stuck_down  # RF held in the air, or planted throughout
-    measured = touchdown_phases(t, contacts)
-    assert math.isnan(measured[3])
-    assert np.max(circular_distance(measured[:3], target[:3])) < 0.01
-    # Error averages over LH and RH only; a 0.1 offset on RF in the target changes nothing.
+    trace = make_trace(t, contacts)
+    m = episode_metrics(trace, target_phases=target, mass_kg=10.0, leg_length_m=0.3)
+    assert math.isnan(m["lag_RF"])
+    assert math.isnan(m["lag_error_RF"])
+    assert math.isnan(m["max_abs_lag_error_cycles"])
+    assert m["touchdowns_per_cycle_RF"] == 0.0
+    assert np.max(circular_distance([m[f"lag_{leg}"] for leg in LEGS[:3]], target[:3])) < 0.01
+    assert m["entrained"] == 0.0
+    assert m["legs_entrained"] == 3.0
+    # LH and RH are on the table; RF's unknown lag counts as the worst, 0.5 cycle.
+    assert m["phase_error_cycles"] == pytest.approx(0.5 / 3, abs=0.01)
+    assert m["phase_error_cycles"] >= 0.5 / 3
+    # So an offset on RF in the target changes nothing.
     shifted = target.copy()
     shifted[3] += 0.1
-    assert circular_mean_abs_error(measured, shifted) == pytest.approx(
-        circular_mean_abs_error(measured, target)
-    )
-    assert circular_mean_abs_error(measured, target) < 0.01
+    m_shifted = episode_metrics(trace, target_phases=shifted, mass_kg=10.0, leg_length_m=0.3)
+    assert m_shifted["phase_error_cycles"] == pytest.approx(m["phase_error_cycles"])
 
 
-def test_all_phases_nan_when_lf_never_touches_down():
+def test_all_lags_nan_and_phase_error_half_a_cycle_when_lf_never_touches_down():
     t = np.arange(0.0, 4.0, DT_S)
     contacts = gait_contacts(t, 1.7, GAITS["trot"], 0.6)
     contacts[:, 0] = False
-    assert np.all(np.isnan(touchdown_phases(t, contacts)))
+    m = episode_metrics(make_trace(t, contacts), target_phases=GAITS["trot"], mass_kg=10.0, leg_length_m=0.3)
+    for leg in LEGS:
+        assert math.isnan(m[f"lag_{leg}"])
+        assert math.isnan(m[f"lag_error_{leg}"])
+    assert m["entrained"] == 0.0
+    assert m["phase_error_cycles"] == 0.5
 
 
 # --- phase errors ------------------------------------------------------------------------------
@@ -223,7 +255,6 @@ def test_phase_error_sign_is_measured_minus_target_wrapped():
 def test_phase_error_across_wrap_is_short_way_round():
     errors = phase_errors([0.0, 0.9, 0.1, 0.5], [0.0, 0.1, 0.9, 0.5])
     np.testing.assert_allclose(errors, [0.0, -0.2, 0.2, 0.0], atol=1e-12)
-    assert circular_mean_abs_error([0.0, 0.9, 0.1, 0.5], [0.0, 0.1, 0.9, 0.5]) == pytest.approx(0.4 / 3)
 
 
 def test_phase_error_range_is_half_open():
@@ -236,11 +267,6 @@ def test_phase_errors_accept_gait_table_mappings():
     target = dict(zip(LEGS, GAITS["trot"], strict=True))
     errors = phase_errors(np.array([0.0, 0.52, 0.98, 0.5]), target)
     np.testing.assert_allclose(errors, [0.0, 0.02, -0.02, 0.0], atol=1e-12)
-
-
-def test_circular_mean_abs_error_is_nan_with_nothing_to_compare():
-    measured = np.array([0.0, np.nan, np.nan, np.nan])
-    assert math.isnan(circular_mean_abs_error(measured, GAITS["trot"]))
 
 
 # --- energetics --------------------------------------------------------------------------------
@@ -276,21 +302,18 @@ def test_episode_metrics_on_synthetic_trace():
         contacts=contacts,
         roll_rad=amp_roll_rad * np.sin(2 * np.pi * wobble_hz * t),
         pitch_rad=amp_pitch_rad * np.cos(2 * np.pi * wobble_hz * t),
+        oscillator_phase_rad=oscillator_phase(t, 1.7),
         fell=False,
     )
-    m = episode_metrics(
-        trace,
-        target_phases=dict(zip(LEGS, GAITS["trot"], strict=True)),
-        mass_kg=10.0,
-        leg_length_m=0.3,
-    )
+    kwargs = dict(target_phases=dict(zip(LEGS, GAITS["trot"], strict=True)), mass_kg=10.0, leg_length_m=0.3)
+    m = episode_metrics(trace, **kwargs)
     expected_keys = {
         "duration_s", "fell", "distance_m", "mean_speed_m_s", "cost_of_transport", "energy_j",
-        *(f"duty_{leg}" for leg in LEGS), "stride_frequency_hz",
-        *(f"phase_{leg}" for leg in LEGS), "phase_error_cycles", "roll_rms_rad",
+        *FootfallFidelity.row_keys(), "stride_frequency_hz", "phase_error_cycles", "roll_rms_rad",
         "pitch_rms_rad", "froude_number", "lateral_drift_m",
     }  # fmt: skip
     assert set(m) == expected_keys
+    assert not any(key.startswith("phase_") and key != "phase_error_cycles" for key in m)
     assert all(isinstance(v, float) for v in m.values())
     assert m["duration_s"] == pytest.approx(10.0)
     assert m["fell"] == 0.0
@@ -298,10 +321,25 @@ def test_episode_metrics_on_synthetic_trace():
     assert m["mean_speed_m_s"] == pytest.approx(speed_m_s)
     assert m["energy_j"] == pytest.approx(100.0)
     assert m["cost_of_transport"] == pytest.approx(100.0 / (10.0 * 9.81 * 5.0))
-    for leg in LEGS:
+    # The trot follows its oscillator: entrained, each foot once a cycle at the table's lag.
+    assert m["cycles"] == pytest.approx(1.7 * 10.0)
+    assert m["entrained"] == 1.0
+    assert m["legs_entrained"] == 4.0
+    for leg, phase in zip(LEGS, GAITS["trot"], strict=True):
         assert m[f"duty_{leg}"] == pytest.approx(0.6, abs=0.01)
+        assert m[f"touchdowns_per_cycle_{leg}"] == pytest.approx(1.0, abs=1.0 / m["cycles"])
+        assert m[f"locking_{leg}"] > 0.99
+        assert m[f"clean_cycles_{leg}"] == 1.0
+        assert m[f"lag_{leg}"] == pytest.approx(phase, abs=ONE_SAMPLE_CYCLES)
+        assert abs(m[f"lag_error_{leg}"]) <= ONE_SAMPLE_CYCLES
+        assert circular_distance(m[f"touchdown_phase_{leg}"], phase) <= ONE_SAMPLE_CYCLES
+    assert m["lag_LF"] == 0.0
+    assert m["max_abs_lag_error_cycles"] <= ONE_SAMPLE_CYCLES
     assert m["stride_frequency_hz"] == pytest.approx(1.7, rel=1e-3)
     assert m["phase_error_cycles"] < 0.01
+    # The oscillator's phase may be passed wrapped or not.
+    unwrapped = EpisodeTrace(**{**trace.__dict__, "oscillator_phase_rad": 2 * np.pi * 1.7 * t})
+    assert episode_metrics(unwrapped, **kwargs) == pytest.approx(m)
     assert m["roll_rms_rad"] == pytest.approx(amp_roll_rad / math.sqrt(2), rel=1e-3)
     assert m["pitch_rms_rad"] == pytest.approx(amp_pitch_rad / math.sqrt(2), rel=1e-3)
     assert m["froude_number"] == pytest.approx(speed_m_s**2 / (9.81 * 0.3))
@@ -336,8 +374,14 @@ def test_warmup_hides_startup_transient_from_gait_stats_only():
     settled = episode_metrics(trace, warmup_s=2.0, **kwargs)
     raw = episode_metrics(trace, **kwargs)
 
-    for leg in LEGS:
+    # Flailing lands each foot many times a cycle: without a warm-up it spoils the verdict.
+    assert raw["entrained"] == 0.0
+    assert raw["touchdowns_per_cycle_LF"] > 1.1
+    assert settled["entrained"] == 1.0
+    assert settled["cycles"] == pytest.approx(1.7 * (t[-1] - 2.0), abs=ONE_SAMPLE_CYCLES)
+    for leg, phase in zip(LEGS, GAITS["bound"], strict=True):
         assert settled[f"duty_{leg}"] == pytest.approx(0.5, abs=0.01)
+        assert settled[f"lag_{leg}"] == pytest.approx(phase, abs=ONE_SAMPLE_CYCLES)
     assert settled["stride_frequency_hz"] == pytest.approx(1.7, rel=1e-3)
     assert settled["phase_error_cycles"] < 0.01
     assert raw["duty_LF"] > 0.55  # the transient would have biased duty upwards
@@ -351,10 +395,16 @@ def test_warmup_longer_than_episode_gives_nan_gait_stats():
     t = np.arange(0.0, 1.0, DT_S)
     trace = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6), fell=True)
     m = episode_metrics(trace, target_phases=GAITS["trot"], mass_kg=10.0, leg_length_m=0.3, warmup_s=2.0)
+    assert set(FootfallFidelity.row_keys()) <= set(m)
+    for key in FootfallFidelity.row_keys():
+        if key not in ("entrained", "legs_entrained"):
+            assert math.isnan(m[key]), key
+    assert m["entrained"] == 0.0 and m["legs_entrained"] == 0.0  # nothing scored is not entrained
     assert math.isnan(m["duty_LF"])
     assert math.isnan(m["stride_frequency_hz"])
     assert math.isnan(m["phase_error_cycles"])
     assert m["distance_m"] == pytest.approx(0.5 * t[-1])
+    assert m["fell"] == 1.0
 
 
 # --- bad input ---------------------------------------------------------------------------------
@@ -414,12 +464,6 @@ def test_negative_warmup_and_mass_in_episode_metrics_are_rejected():
         episode_metrics(trace, target_phases=GAITS["trot"], mass_kg=-2, leg_length_m=0.3)
 
 
-def test_bad_stride_frequency_is_rejected():
-    t = np.arange(0.0, 2.0, DT_S)
-    with pytest.raises(ValueError, match="stride_frequency_hz must be a finite number > 0"):
-        touchdown_phases(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6), stride_frequency_hz=-1.7)
-
-
 def test_episode_trace_rejects_mismatched_field_shapes():
     t = np.arange(0.0, 1.0, DT_S)
     good = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6)).__dict__
@@ -429,6 +473,15 @@ def test_episode_trace_rejects_mismatched_field_shapes():
         EpisodeTrace(**{**good, "contacts": np.zeros((1000, 2), dtype=bool)})
     with pytest.raises(ValueError, match=r"EpisodeTrace\.fell must be a bool"):
         EpisodeTrace(**{**good, "fell": "no"})
+
+
+@pytest.mark.parametrize("shape", [(999,), (1000, 1), (1000, 4), ()])
+def test_episode_trace_rejects_oscillator_phase_of_wrong_shape(shape):
+    t = np.arange(0.0, 1.0, DT_S)
+    good = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6)).__dict__
+    expected = re.escape(f"EpisodeTrace.oscillator_phase_rad has shape {shape}, expected (1000,)")
+    with pytest.raises(ValueError, match=expected):
+        EpisodeTrace(**{**good, "oscillator_phase_rad": np.zeros(shape)})
 
 
 def test_episode_trace_is_frozen():

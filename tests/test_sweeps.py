@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cpg_env.env import CPGQuadEnv
-from cpg_env.mapping import MAPPING_FILE
+from cpg_env.mapping import MAPPING_FILE, HipMapping
 from cpg_env.sweeps import (
     CSV_COLUMNS,
     check_sweep,
@@ -16,6 +16,9 @@ from cpg_env.sweeps import (
     sweep_markdown,
     write_sweep_csv,
 )
+
+FIXED_TROT = {"mapping": HipMapping(0.3449, 0.8583, 0.5025, 0.2894, -0.2427), "frequency_hz": 1.8231}
+"""A tuned trot (entrained at 0.81 m/s), pinned so the energy tests do not move with mapping.yaml."""
 
 
 def test_one_row_per_gait_value_and_seed_in_order():
@@ -48,19 +51,19 @@ def test_g_only_matters_in_transients():
 
 def test_g_sweep_starts_cold_so_a_slow_oscillator_spends_less_energy_growing():
     # From the seed's cold start the hips swing at amplitude ~ r(t), which reaches r0 at rate g.
-    slow, fast = sweep(["trot"], "g", [0.5, 20.0], seeds=[0], episode_s=2.0)
+    slow, fast = sweep(["trot"], "g", [0.5, 20.0], seeds=[0], episode_s=2.0, env_kwargs=FIXED_TROT)
     assert slow["energy_j"] < 0.7 * fast["energy_j"]
 
 
 def test_r0_scales_the_hip_amplitude_and_so_the_energy():
-    rows = sweep(["trot"], "r0", [0.25, 1.0], seeds=[0], episode_s=2.0)
+    rows = sweep(["trot"], "r0", [0.25, 1.0], seeds=[0], episode_s=2.0, env_kwargs=FIXED_TROT)
     small, full = rows
     assert small["energy_j"] < 0.6 * full["energy_j"]
 
 
 def test_pool_gives_the_serial_rows():
     args = (["bound"], "frequency_hz", [1.0, 1.5], [0], 1.0)
-    assert sweep(*args, workers=2) == sweep(*args, workers=1)
+    np.testing.assert_equal(sweep(*args, workers=2), sweep(*args, workers=1))  # nan == nan here
 
 
 @pytest.mark.parametrize(
@@ -100,6 +103,9 @@ def fake_rows():
                     "termination_reason": "",
                     "energy_j": 1.0,
                     "cost_of_transport": c,
+                    "entrained": value == 1.0 or seed == 0,
+                    "legs_entrained": 4 if value == 1.0 or seed == 0 else 2,
+                    "max_abs_lag_error_cycles": 0.02,
                 }
             )
     return rows
@@ -115,7 +121,8 @@ def test_summary_is_mean_and_std_over_seeds_leaving_out_infinite_cot():
     assert first.cot_mean == pytest.approx(3.0) and first.cot_std == pytest.approx(1.0)
     assert second.n_no_progress == 1 and second.cot_mean == pytest.approx(3.0) and second.cot_std == 0.0
     assert second.n_fell == 1
-    assert "| trot | 2 | 0.050 ± 0.150 | 3.00 ± 0.00 | 1/2 | 1 |" in sweep_markdown(
+    assert (first.n_entrained, second.n_entrained) == (2, 1)
+    assert "| trot | 2 | 0.050 ± 0.150 | 1/2 | 3.00 ± 0.00 | 1/2 | 1 |" in sweep_markdown(
         [first, second], "frequency_hz"
     )
 

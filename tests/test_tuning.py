@@ -6,10 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from cpg_env.evaluation import evaluate
 from cpg_env.mapping import MAPPING_FILE, HipMapping, TunedGait, load_mapping
+from cpg_env.metrics import LEGS, FootfallFidelity
 from cpg_env.tuning import (
-    CHANCE_PHASE_ERROR_CYCLES,
+    INFEASIBLE_SCORE,
     Objective,
+    OpenLoop,
     SearchSpace,
     TuningConfig,
     Validation,
@@ -17,7 +20,7 @@ from cpg_env.tuning import (
     differential_evolution,
     entry_for,
     explore_then_refine,
-    footfall_error,
+    footfall_violation,
     tune,
     validate,
     write_mapping_yaml,
@@ -92,47 +95,82 @@ def test_tuned_values_are_rounded_to_what_the_yaml_holds():
     assert result.objective == pytest.approx(np.mean([e.score for e in result.episodes]))
 
 
-def test_fall_is_penalised():
-    falls = tiny_objective(fall_penalty_m_s=0.5, episode_s=4.0)
+def test_a_fall_is_infeasible():
     # hind feet thrown far back at 1.73 Hz tip the trotting robot over within about a second
     tipping = HipMapping(
         front_offset_rad=-0.57, front_scale_rad=0.67, hind_offset_rad=-0.45, hind_scale_rad=0.65
     )
-    unit = SearchSpace(tune_frequency=True).encode(tipping, 1.73)
-    objective = replace(falls, space=SearchSpace(tune_frequency=True))
-    episodes = objective.episodes(unit)
+    objective = replace(tiny_objective(episode_s=4.0), space=SearchSpace(tune_frequency=True))
+    episodes = objective.episodes(objective.space.encode(tipping, 1.73))
     assert all(e.fell for e in episodes)
     for e in episodes:
-        assert e.score <= e.speed_m_s - 0.5 + 1e-12
+        assert not e.feasible and e.violation >= 1.0
+        assert e.score == pytest.approx(INFEASIBLE_SCORE - e.violation)
         assert e.duration_s < 2.0
 
 
-def trot_contacts(n_strides: int = 6, dt: float = 0.02, duty: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
-    t = np.arange(0.0, n_strides, dt)
-    phases = np.array([0.0, 0.5, 0.0, 0.5])
-    contacts = ((t[:, None] - phases[None, :]) % 1.0) < duty
-    return t, contacts
+def fidelity_row(**changes: float) -> dict[str, float]:
+    """A scored episode that is exactly entrained on a trot, with ``changes`` applied."""
+    row = dict.fromkeys(FootfallFidelity.row_keys(), 0.0) | {"fell": 0.0, "entrained": 1.0}
+    for leg, lag in zip(LEGS, (0.0, 0.5, 0.0, 0.5), strict=True):
+        row |= {
+            f"touchdowns_per_cycle_{leg}": 1.0,
+            f"locking_{leg}": 1.0,
+            f"clean_cycles_{leg}": 1.0,
+            f"duty_{leg}": 0.6,
+            f"lag_{leg}": lag,
+        }
+    return row | changes
 
 
-def test_footfall_error_of_a_perfect_trot_is_zero():
-    t, contacts = trot_contacts()
-    error, missing = footfall_error(t, contacts, (0.0, 0.5, 0.0, 0.5), warmup_s=0.5, debounce=0)
-    assert missing == 0
-    assert error == pytest.approx(0.0, abs=0.03)
+def test_an_entrained_episode_violates_nothing_and_each_bound_counts_by_its_miss():
+    assert footfall_violation(fidelity_row()) == 0.0
+    # exactly on each bound is still feasible: the constraint is the entrained verdict itself
+    edge = fidelity_row(touchdowns_per_cycle_LH=1.1, locking_RH=0.9, clean_cycles_RF=0.8, lag_error_LH=-0.1)
+    assert footfall_violation(edge) == pytest.approx(0.0, abs=1e-12)
+    assert footfall_violation(fidelity_row(touchdowns_per_cycle_LH=2.0)) == pytest.approx(0.9)
+    assert footfall_violation(fidelity_row(locking_RH=0.5)) == pytest.approx(0.4)
+    assert footfall_violation(fidelity_row(clean_cycles_RF=0.3)) == pytest.approx(0.5)
+    assert footfall_violation(fidelity_row(lag_error_LH=0.25)) == pytest.approx(0.15)
+    assert footfall_violation(fidelity_row(fell=1.0)) == pytest.approx(1.0)
 
 
-def test_footfall_error_charges_a_leg_that_never_lands_at_chance():
-    t, contacts = trot_contacts()
-    contacts[:, 2] = True  # RH drags along the floor the whole time
-    error, missing = footfall_error(t, contacts, (0.0, 0.5, 0.0, 0.5), warmup_s=0.5, debounce=0)
-    assert missing == 1
-    assert error == pytest.approx(CHANCE_PHASE_ERROR_CYCLES / 3, abs=0.02)
+def test_a_hind_double_step_costs_more_than_a_small_lag_error():
+    double_step = fidelity_row(
+        touchdowns_per_cycle_LH=2.0, touchdowns_per_cycle_RH=2.0, locking_LH=0.05, locking_RH=0.05,
+        clean_cycles_LH=0.0, clean_cycles_RH=0.0,
+    )  # fmt: skip
+    assert footfall_violation(double_step) > footfall_violation(fidelity_row(lag_error_LH=0.15)) > 0.0
 
 
-def test_pace_contacts_are_half_a_cycle_off_the_trot_table():
-    t, contacts = trot_contacts()
-    error, _ = footfall_error(t, contacts, (0.0, 0.0, 0.5, 0.5), warmup_s=0.5, debounce=0)
-    assert error == pytest.approx((0.5 + 0.5 + 0.0) / 3, abs=0.03)
+def test_a_leg_that_never_lands_is_charged_the_worst_lag_error():
+    never = fidelity_row(
+        touchdowns_per_cycle_RH=0.0,
+        locking_RH=0.0,
+        clean_cycles_RH=0.0,
+        lag_RH=math.nan,
+        lag_error_RH=math.nan,
+    )
+    assert footfall_violation(never) == pytest.approx(0.9 + 0.9 + 0.8 + 0.5)
+
+
+def test_walks_are_held_to_their_min_duty():
+    short_stance = fidelity_row(duty_LF=0.3)
+    assert footfall_violation(short_stance) == 0.0
+    assert footfall_violation(short_stance, min_duty=0.65) == pytest.approx(0.35 + 0.05 * 3)
+
+
+def test_the_tuners_score_and_evaluate_agree_on_the_same_episode():
+    mapping = HipMapping(0.1, 0.45, 0.5, 0.2, -0.2)
+    objective = tiny_objective(episode_s=3.0)
+    mine = objective.score_row("trot", mapping, 1.5, 7)
+    kwargs = {"gait": "trot", "frequency_hz": 1.5, "mapping": mapping, "time_limit_s": 3.0}
+    (theirs,) = evaluate(OpenLoop(), kwargs, 1, [7], warmup_s=objective.warmup_s).rows
+    for key, value in mine.items():
+        np.testing.assert_equal(theirs[key], value, err_msg=key)
+    episode = objective.run_episode("trot", mapping, 1.5, 7)
+    assert episode.speed_m_s == theirs["mean_speed_m_s"]
+    assert episode.entrained == bool(theirs["entrained"])
 
 
 @pytest.mark.parametrize(
@@ -182,33 +220,35 @@ def test_bad_settings_raise_naming_the_value():
         TuningConfig(gaits=("trot",), validation_seeds=(0, 1000))
 
 
-def validation(speeds, fell, phase_error=0.05, gait="trot") -> Validation:
+def validation(speeds, fell, entrained, gait="trot", duty=0.6) -> Validation:
+    rows = [
+        fidelity_row(fell=float(f), **({} if e else {"locking_LH": 0.5}))
+        | {"mean_speed_m_s": v, "cost_of_transport": 1.0}
+        | {f"duty_{leg}": duty for leg in LEGS}
+        for v, f, e in zip(speeds, fell, entrained, strict=True)
+    ]
     n = len(speeds)
-    return Validation(
-        gait,
-        HipMapping(),
-        1.0,
-        tuple(range(1000, 1000 + n)),
-        20.0,
-        tuple(speeds),
-        tuple(fell),
-        (phase_error,) * n,
-        (0,) * n,
-        (1.0,) * n,
-    )
+    return Validation(gait, HipMapping(), 1.0, tuple(range(1000, 1000 + n)), 20.0, tuple(rows))
 
 
-def test_acceptance_needs_four_clean_fast_seeds_and_the_footfall_pattern():
-    fast = validation([0.35, 0.4, 0.31, 0.33, 0.1], [False] * 5)
-    assert fast.n_passing == 4 and fast.accepted
-    one_fall = validation([0.35, 0.4, 0.31, 0.33, 0.5], [False, False, False, True, False])
-    assert one_fall.n_passing == 4 and one_fall.accepted
-    two_falls = validation([0.35, 0.4, 0.31, 0.33, 0.5], [False, False, True, True, False])
-    assert not two_falls.accepted
-    wrong_pattern = validation([0.4] * 5, [False] * 5, phase_error=0.2)
-    assert wrong_pattern.pattern_kept is False and not wrong_pattern.accepted
-    walk = validation([0.4] * 5, [False] * 5, phase_error=0.2, gait="walk_lateral")
-    assert walk.pattern_kept is None and walk.accepted
+def test_acceptance_needs_four_entrained_seeds_and_counts_fast_ones_apart():
+    five = [True] * 5
+    slow = validation([0.1] * 5, [False] * 5, five)
+    assert slow.n_entrained == 5 and slow.n_fast == 0 and slow.accepted
+    one_off = validation([0.4] * 5, [False] * 5, [True, True, True, True, False])
+    assert one_off.n_entrained == 4 and one_off.accepted and one_off.n_fast == 5
+    two_off = validation([0.4] * 5, [False] * 5, [True, True, True, False, False])
+    assert not two_off.accepted
+    two_falls = validation([0.4] * 5, [False, False, True, True, False], five)
+    assert two_falls.n_entrained == 3 and not two_falls.accepted and two_falls.n_fast == 3
+    flight_walk = validation([0.4] * 5, [False] * 5, five, gait="walk_lateral", duty=0.45)
+    assert flight_walk.n_entrained == 0 and not flight_walk.accepted
+    walk = validation([0.4] * 5, [False] * 5, five, gait="walk_lateral", duty=0.55)
+    assert walk.accepted
+    figures = one_off.figures()
+    assert figures["entrained_seeds"] == "4/5" and figures["fast_seeds"] == "5/5"
+    assert figures["touchdowns_per_cycle"] == [1.0, 1.0, 1.0, 1.0]
+    assert figures["locking"][1] == pytest.approx(0.9)  # four seeds at 1, one at 0.5
 
 
 def test_validation_uses_the_benchmark_scoring():

@@ -1,9 +1,17 @@
 # Resolved CPGQuad residual-PPO config (agents/config.py); every field is spelled out.
+# env.frequency_hz and env.mapping pin the per-gait set this policy was trained on (configs/mapping.yaml
+# at revision 5a5206e), so re-tuning mapping.yaml does not change the gait under it.
 env:
   env_id: CPGQuad-v0
   gait: walk_lateral
   multi_gait: []
-  frequency_hz: null
+  frequency_hz: 1.2735
+  mapping:
+    front_offset_rad: 0.4195
+    front_scale_rad: 0.8358
+    hind_offset_rad: 0.4178
+    hind_scale_rad: 0.5728
+    hind_delay_cycles: 0.0
   generator: cpg
   action_mode: residual
   max_offset_rad: 0.15
