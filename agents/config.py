@@ -61,8 +61,8 @@ class EnvConfig:
     """Hip mapping (offsets, scales, hind footfall delay); None takes the gait's tuned set from
     configs/mapping.yaml. A policy pins the set it was trained on here, so a later re-tuning of
     mapping.yaml does not change the gait under it."""
-    generator: Literal["cpg", "sine"] = "cpg"
-    """Open-loop backbone: the seed's CPG or the procedural sine gait."""
+    generator: Literal["cpg", "sine", "cpg_reset"] = "cpg"
+    """Backbone: the seed's open-loop CPG, the procedural sine gait, or the CPG with phase resetting at LF touchdown."""
     action_mode: Literal["residual", "direct"] = "residual"
     """``residual``: 8 offset/scale residuals on the CPG; ``direct``: 4 hip targets (from scratch)."""
     max_offset_rad: float = 0.15

@@ -492,6 +492,23 @@ class CPG:
         """Angle of (y0, y1) in radians, in (-pi, pi]."""
         return math.atan2(self._x[1], self._x[0])
 
+    def shift_phase(self, delta_rad: float) -> None:
+        """Move the whole network ``delta_rad`` along its limit cycle (a phase reset).
+
+        The state is split into its settled part at the oscillator's phase (every neuron on its
+        steady state, :func:`settled_state`) and the deviation from it; the settled part moves to
+        the shifted phase and the deviation is kept, so every leg keeps its lag behind LF.
+        """
+        delta = float(delta_rad)
+        if not math.isfinite(delta):
+            raise ValueError(f"delta_rad must be finite, got {delta_rad!r}")
+        if self.method != "exact":
+            raise ValueError("shift_phase needs method='exact' (the RK45 path keeps no split state)")
+        phase = self.oscillator_phase
+        here = _split(settled_state(self.params, phase), self.params.r0)
+        there = _split(settled_state(self.params, phase + delta), self.params.r0)
+        self._x = there + (self._x - here)
+
 
 # --- measurement ---------------------------------------------------------------------------
 

@@ -171,7 +171,8 @@ class CPGQuadEnv(gym.Env):
     ## Arguments
     ``gait`` (name or leg -> phase table), ``frequency_hz`` (None: the gait's tuned frequency in
     configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``, ``mapping`` (a
-    :class:`HipMapping`, or None for configs/mapping.yaml), ``generator`` ("cpg" | "sine"),
+    :class:`HipMapping`, or None for configs/mapping.yaml), ``generator`` ("cpg" | "sine" | "cpg_reset": the CPG with phase resetting at LF
+    touchdown, opt-in sensory feedback),
     ``cpg_start`` ("settled" | "cold": the seed's start, whose transient is where g acts),
     ``switch_ramp_cycles`` (0: a schedule's gait switch changes the chain lags at once, as in the
     seed; > 0: they move there linearly over that many cycles; CPG only),
@@ -203,7 +204,7 @@ class CPGQuadEnv(gym.Env):
         r0: float = 1.0,
         zero_lag: ZeroLagMode = "exact",
         mapping: HipMapping | None = None,
-        generator: Literal["cpg", "sine"] = "cpg",
+        generator: Literal["cpg", "sine", "cpg_reset"] = "cpg",
         cpg_start: Literal["settled", "cold"] = "settled",
         switch_ramp_cycles: float = 0.0,
         action_mode: Literal["residual", "direct"] = "residual",
@@ -369,7 +370,7 @@ class CPGQuadEnv(gym.Env):
         reward = sum(terms.values())
         self._prev_action = action
         self._last_hip_targets = hip_targets
-        foot_contacts = robot.foot_contacts()  # for both the observation and info
+        foot_contacts = robot.foot_contacts()  # for the observation, info and the generator
         phase = self.generator.oscillator_phase
         self._get_obs(foot_contacts, height, heading, phase)
         terminated = reason is not None and self.terminate_when_unhealthy
@@ -381,6 +382,9 @@ class CPGQuadEnv(gym.Env):
         info["mechanical_power_w"] = power_w
         info["termination_reason"] = reason if terminated else None
         info["fallen"] = reason is not None
+        # a feedback generator's sensory input (a no-op open loop), after the step's phase is recorded,
+        # so a phase reset can never move the phase at which the touchdown that caused it is scored
+        self.generator.sense(foot_contacts)
         if self.render_mode == "human":
             self.render()
         return self._obs.copy(), float(reward), terminated, truncated, info

@@ -17,7 +17,7 @@ import numpy as np
 from cpg_env.cpg import CPG, SINE_ALIGNED_PHASE_RAD, ZeroLagMode
 from cpg_env.gaits import Gait, GaitSpec, resolve_gait
 
-GENERATORS: tuple[str, ...] = ("cpg", "sine")
+GENERATORS: tuple[str, ...] = ("cpg", "sine", "cpg_reset")
 
 
 class RhythmGenerator(Protocol):
@@ -35,6 +35,10 @@ class RhythmGenerator(Protocol):
 
     def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
         """Change gait and/or frequency mid-episode."""
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """The feet's contacts (LF, LH, RH, RF) after each control step; open-loop generators
+        ignore them."""
 
     @property
     def oscillator_phase(self) -> float:
@@ -168,6 +172,9 @@ class CPGGenerator:
         else:
             self.network.set_gait(target)
 
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Open loop: the seed's network takes no sensory input."""
+
     @property
     def oscillator_phase(self) -> float:
         """Angle of (y0, y1)."""
@@ -220,6 +227,9 @@ class SineGenerator:
         if frequency_hz is not None:
             self.frequency_hz = frequency_hz
 
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Open loop: a sine table takes no sensory input."""
+
     @property
     def oscillator_phase(self) -> float:
         """psi - pi/2 wrapped to (-pi, pi], the angle the settled CPG's (y0, y1) would have."""
@@ -237,6 +247,52 @@ class SineGenerator:
         return self.leg_outputs
 
 
+PHASE_RESET_GAIN = 0.5
+"""How far each LF touchdown pulls the CPG's phase to its reset phase (1 would jump all the way)."""
+PHASE_RESET_REFRACTORY_CYCLES = 0.5
+"""A touchdown this soon after the last one is a bounce, not a footfall: it resets nothing."""
+
+
+class PhaseResetCPGGenerator(CPGGenerator):
+    """The seed's CPG with sensory feedback: phase resetting at LF touchdown (opt-in).
+
+    When the LF foot lands, the whole network is moved along its limit cycle
+    (:meth:`cpg_env.cpg.CPG.shift_phase`) by ``PHASE_RESET_GAIN`` of the way from its phase then to
+    the reset phase: the oscillator phase at LF's first touchdown of the episode. The CPG's cycle
+    then follows LF's footfalls instead of running on regardless, as in phase-resetting CPG
+    controllers (Aoi and Tsuchiya 2005; Righetti and Ijspeert 2008); the chains keep every other
+    leg's lag behind LF. Between touchdowns it is the seed's open-loop network.
+    """
+
+    name = "cpg_reset"
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Settle the network; forget the reset phase (the episode's first touchdown sets it)."""
+        super().reset(gait, frequency_hz)
+        self._lf_down = True  # a touchdown needs a lift-off first: the robot starts standing
+        self._reset_phase: float | None = None
+        self._cycles_since_touchdown = math.inf
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """The open-loop network's outputs; counts the time since LF's last touchdown."""
+        self._cycles_since_touchdown += duration_s * self.frequency_hz
+        return super().advance(duration_s, n_substeps)
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Reset the phase if LF has just landed."""
+        down = bool(foot_contacts[0])
+        landed = down and not self._lf_down
+        self._lf_down = down
+        if not landed or self._cycles_since_touchdown < PHASE_RESET_REFRACTORY_CYCLES:
+            return
+        self._cycles_since_touchdown = 0.0
+        phase = self.oscillator_phase
+        if self._reset_phase is None:
+            self._reset_phase = phase
+            return
+        self.network.shift_phase(PHASE_RESET_GAIN * math.remainder(self._reset_phase - phase, 2.0 * math.pi))
+
+
 def make_generator(
     kind: str,
     gait: GaitSpec | Gait,
@@ -247,10 +303,11 @@ def make_generator(
     cpg_start: str = "settled",
     switch_ramp_cycles: float = 0.0,
 ) -> CPGGenerator | SineGenerator:
-    """Build the generator named ``kind`` ("cpg" or "sine"); ``cpg_start`` and
+    """Build the generator named ``kind`` ("cpg", "sine" or "cpg_reset"); ``cpg_start`` and
     ``switch_ramp_cycles`` are the CPG's (see :class:`CPGGenerator`)."""
-    if kind == "cpg":
-        return CPGGenerator(gait, frequency_hz, g, r0, zero_lag, cpg_start, switch_ramp_cycles)
+    if kind in ("cpg", "cpg_reset"):
+        cls = CPGGenerator if kind == "cpg" else PhaseResetCPGGenerator
+        return cls(gait, frequency_hz, g, r0, zero_lag, cpg_start, switch_ramp_cycles)
     if cpg_start != "settled":
         raise ValueError(f"cpg_start={cpg_start!r} needs generator='cpg'; the sine gait has no transient")
     if switch_ramp_cycles != 0.0:

@@ -332,7 +332,8 @@ def footfall_fidelity(
     """Score each foot's touchdowns against the oscillator's cycle and the gait table.
 
     ``oscillator_phase_rad`` is the LF oscillator's phase at each sample (wrapped or not: it is
-    unwrapped here, which needs less than half a cycle between samples). Contacts are debounced
+    unwrapped here, which needs less than half a cycle between samples; a phase reset may step it
+    back now and then). Contacts are debounced
     over the whole episode (runs of at most ``debounce_samples`` are chatter), then only samples
     with ``t_s >= t_s[0] + warmup_s`` are scored. A touchdown is stamped at its first sample in
     contact, at that sample's oscillator phase.
@@ -349,8 +350,10 @@ def footfall_fidelity(
     if not (math.isfinite(warmup) and warmup >= 0):
         raise ValueError(f"warmup_s must be a finite number >= 0, got {warmup_s!r}")
     cycle = np.unwrap(phase) / (2.0 * np.pi)
-    if np.any(np.diff(cycle) < 0):
-        raise ValueError("oscillator_phase_rad runs backwards; the CPG's phase only advances")
+    # A phase-resetting generator may step back a little at a reset; a phase that mostly runs
+    # backwards is a sign convention turned round (or the wrong signal), not a gait.
+    if np.count_nonzero(np.diff(cycle) < 0) > 0.5 * (cycle.size - 1):
+        raise ValueError("oscillator_phase_rad runs backwards; the CPG's phase advances")
     c = debounce_contacts(c, debounce_samples)
     steady = np.flatnonzero(t >= t[0] + warmup)
     if steady.size < 2:

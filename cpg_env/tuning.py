@@ -46,6 +46,7 @@ from cpg_env.evaluation import (
     write_csv,
 )
 from cpg_env.gaits import gait_min_duty, gait_names
+from cpg_env.generators import GENERATORS
 from cpg_env.mapping import HipMapping
 from cpg_env.metrics import (
     ENTRAINED_MAX_LAG_ERROR_CYCLES,
@@ -614,14 +615,15 @@ def tune(
 
 
 class OpenLoop:
-    """The zero residual: the CPG and the mapping alone drive the hips."""
+    """The zero residual: the rhythm generator and the mapping alone drive the hips."""
 
     name = "cpg_tuned"
 
     @property
     def env_kwargs(self) -> dict[str, str]:
-        """The settings a zero residual is only meaningful with (a fresh dict each call)."""
-        return {"generator": "cpg", "action_mode": "residual"}
+        """The setting a zero residual is only meaningful with (a fresh dict each call); the
+        generator is the env's (the seed's CPG unless the caller names another)."""
+        return {"action_mode": "residual"}
 
     def predict(
         self,
@@ -783,6 +785,7 @@ def entry_for(result: TuningResult, validation: Mapping[str, Any] | None, comman
             "search_seeds": list(result.objective_settings.seeds),
             "episode_s": result.objective_settings.episode_s,
             "objective_kind": OBJECTIVE_KIND,
+            "generator": result.objective_settings.env_kwargs.get("generator", "cpg"),
             "objective": round(result.objective, 4),
             "start_objective": round(result.start_objective, 4),
         },
@@ -832,8 +835,10 @@ def write_mapping_yaml(
 
 OBJECTIVE_KIND = "speed subject to entrainment"
 """Names the objective in mapping.yaml, so ``--keep-better`` never compares it with another kind."""
-SEARCH_IDENTITY: tuple[str, ...] = ("search_seeds", "episode_s", "objective_kind")
+SEARCH_IDENTITY: tuple[str, ...] = ("search_seeds", "episode_s", "objective_kind", "generator")
 """What two searches must share for their objectives to be compared."""
+_IDENTITY_DEFAULTS = {"generator": "cpg"}
+"""What an entry written before a key was recorded had (every earlier search tuned the plain CPG)."""
 
 
 def _search_beats(old: Mapping[str, Any], new: Mapping[str, Any]) -> bool:
@@ -842,7 +847,10 @@ def _search_beats(old: Mapping[str, Any], new: Mapping[str, Any]) -> bool:
     new_search = (new.get("figures") or {}).get("search") or {}
     if "objective" not in old_search or "objective" not in new_search:
         return False
-    same = all(old_search.get(k) == new_search.get(k) for k in SEARCH_IDENTITY)
+    same = all(
+        old_search.get(k, _IDENTITY_DEFAULTS.get(k)) == new_search.get(k, _IDENTITY_DEFAULTS.get(k))
+        for k in SEARCH_IDENTITY
+    )
     return same and float(old_search["objective"]) > float(new_search["objective"])
 
 
@@ -892,9 +900,13 @@ class TuningConfig:
     validation_episode_s: float = 20.0
     start: HipMapping | None = None
     """Where each search starts (None: GhostDog's mapping, clipped into the bounds)."""
+    generator: str = "cpg"
+    """The rhythm generator the mappings are tuned for ("cpg", or "cpg_reset" with feedback)."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gaits", check_gaits(self.gaits))
+        if self.generator not in GENERATORS:
+            raise ValueError(f"generator must be one of {GENERATORS}, got {self.generator!r}")
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
         if set(self.validation_seeds) & set(range(max(self.search_seeds, self.shared_search_seeds))):
@@ -904,7 +916,14 @@ class TuningConfig:
 
     def objective(self, gaits: Sequence[str], n_seeds: int) -> Objective:
         """The objective over ``gaits`` with seeds 0..n_seeds-1."""
-        return Objective(self.space, tuple(gaits), tuple(range(n_seeds)), self.episode_s)
+        return Objective(
+            self.space, tuple(gaits), tuple(range(n_seeds)), self.episode_s, env_kwargs=self.env_kwargs
+        )
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        """The env settings every search and validation episode runs with."""
+        return {"generator": self.generator}
 
 
 @dataclass(frozen=True)
@@ -947,7 +966,12 @@ def run_tuning(
         )
         validations = tuple(
             validate(
-                g, result.mapping, result.frequency_hz, config.validation_seeds, config.validation_episode_s
+                g,
+                result.mapping,
+                result.frequency_hz,
+                config.validation_seeds,
+                config.validation_episode_s,
+                config.env_kwargs,
             )
             for g in gaits
         )

@@ -5,6 +5,7 @@
     PYTHONPATH=. python scripts/benchmark_gaits.py --transitions --video --rerun results/benchmark.rrd
     PYTHONPATH=. python scripts/benchmark_gaits.py --ppo runs/<run> runs/<other run>
     PYTHONPATH=. python scripts/benchmark_gaits.py --pretrained            # + shipped policies
+    PYTHONPATH=. python scripts/benchmark_gaits.py --full --feedback       # + the phase-resetting CPG
 
 Writes into ``--out`` (default ``results/``): ``benchmark.csv`` (one row per episode),
 ``benchmark.md`` (mean ± std per gait and agent), ``gait_<gait>.png`` (footfall diagrams),
@@ -91,6 +92,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--video", action="store_true", help="an mp4 per gait (hand-tuned CPG, first seed)")
     p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="log first-seed episodes to a Rerun file")
     p.add_argument("--transitions", action="store_true", help="compare generators through a gait schedule")
+    p.add_argument(
+        "--feedback",
+        action="store_true",
+        help="add the CPG with phase resetting at LF touchdown (generator cpg_reset) as the agent cpg_reset",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     args = p.parse_args(argv)
     if args.seeds is None:
@@ -105,6 +111,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     return args
 
 
+FEEDBACK_CPG = "cpg_reset"
+"""The agent (and generator) name of the CPG with phase resetting at LF touchdown."""
 RAMPED_CPG = "cpg_ramp"
 RAMP_CYCLES = 2.0
 """The transitions' ramped CPG: lags moved over two cycles (at 1.85 Hz, about 1.1 s)."""
@@ -168,6 +176,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     started = time.perf_counter()
     agents: list[Agent] = [SineBaseline(), CPGBaseline(), *(load_ppo(run) for run in args.ppo)]
+    if args.feedback:
+        agents.insert(2, NamedAgent(CPGBaseline(), FEEDBACK_CPG, {"generator": FEEDBACK_CPG}))
     pretrained = load_pretrained_agents(args)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from cpg_env.gaits import gait_names
+from cpg_env.generators import GENERATORS
 from cpg_env.mapping import HipMapping
 from cpg_env.tuning import (
     METHODS,
@@ -105,6 +106,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     )
     p.add_argument("--method", choices=METHODS, default=DEFAULTS.method, help="optimiser")
     p.add_argument(
+        "--generator",
+        choices=GENERATORS,
+        default=DEFAULTS.generator,
+        help="the rhythm generator to tune for (cpg_reset: the CPG with phase resetting at LF touchdown)",
+    )
+    p.add_argument(
         "--restarts",
         type=int,
         default=DEFAULTS.restarts,
@@ -173,6 +180,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         validation_seeds=tuple(range(FIRST_VALIDATION_SEED, FIRST_VALIDATION_SEED + args.validation_seeds)),
         validation_episode_s=args.validation_episode_s,
         start=HipMapping(*args.start) if args.start else None,
+        generator=args.generator,
     )
     command = shlex.join(["python", "scripts/tune_mapping.py", *(sys.argv[1:] if argv is None else argv)])
     start = time.perf_counter()

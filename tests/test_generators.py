@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-from cpg_env.cpg import CPG, SINE_ALIGNED_PHASE_RAD
+from cpg_env.cpg import CPG, SINE_ALIGNED_PHASE_RAD, settled_state
 from cpg_env.env import CPGQuadEnv
 from cpg_env.gaits import resolve_gait
-from cpg_env.generators import CPGGenerator, make_generator
+from cpg_env.generators import PHASE_RESET_GAIN, CPGGenerator, make_generator
 
 CONTROL_DT_S, SUBSTEPS = 0.02, 10
 
@@ -102,3 +104,83 @@ def test_bad_ramp_values_raise_naming_the_value():
         CPGQuadEnv(switch_ramp_cycles=float("nan"))
     with pytest.raises(ValueError, match=r"switch_ramp_cycles=2\.0 needs generator='cpg'"):
         make_generator("sine", "trot", 1.0, 5.0, 1.0, switch_ramp_cycles=2.0)
+
+
+# --- phase resetting at LF touchdown (the opt-in feedback generator) ---------------------------
+
+
+def test_shift_phase_moves_a_settled_network_along_its_limit_cycle_and_keeps_a_deviation():
+    cpg = CPG("transverse_gallop", frequency_hz=1.5)
+    cpg.advance(0.37, 10)
+    before = cpg.oscillator_phase
+    cpg.shift_phase(0.8)
+    settled = settled_state(cpg.params, before + 0.8)
+    np.testing.assert_allclose(cpg.state, settled, atol=1e-12)
+    assert cpg.oscillator_phase == pytest.approx(before + 0.8)
+    # off the limit cycle (a cold start): the deviation from the settled state is carried along
+    cold = CPG("trot", frequency_hz=1.5)
+    cold.reset("cold")
+    cold.advance(0.1, 5)
+    phase, state = cold.oscillator_phase, cold.state
+    cold.shift_phase(-0.4)
+    np.testing.assert_allclose(
+        cold.state - settled_state(cold.params, phase - 0.4),
+        state - settled_state(cold.params, phase),
+        atol=1e-12,
+    )
+    with pytest.raises(ValueError, match="delta_rad"):
+        cold.shift_phase(float("nan"))
+
+
+def _lf(down: bool) -> np.ndarray:
+    return np.array([down, True, True, True])
+
+
+def test_phase_reset_pulls_each_lf_touchdown_halfway_to_the_first_ones_phase():
+    generator = make_generator("cpg_reset", "trot", 1.0, 5.0, 1.0)
+    generator.reset("trot", 1.0)
+    generator.advance(0.02, 10)
+    generator.sense(_lf(False))
+    generator.sense(_lf(True))  # the first touchdown only sets the reset phase
+    target = generator.oscillator_phase
+    generator.advance(0.7, 10)  # 0.7 cycle later LF lifts off and lands again
+    generator.sense(_lf(False))
+    before = generator.oscillator_phase
+    generator.sense(_lf(True))
+    expected = before + PHASE_RESET_GAIN * math.remainder(target - before, 2 * math.pi)
+    assert math.remainder(generator.oscillator_phase - expected, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    # a bounce a fifth of a cycle later is not a footfall: nothing moves
+    generator.advance(0.2, 10)
+    generator.sense(_lf(False))
+    bounced = generator.oscillator_phase
+    generator.sense(_lf(True))
+    assert generator.oscillator_phase == bounced
+
+
+def test_the_open_loop_generators_ignore_the_feet():
+    for kind in ("cpg", "sine"):
+        generator = make_generator(kind, "trot", 1.0, 5.0, 1.0)
+        generator.reset("trot", 1.0)
+        generator.advance(0.3, 10)
+        phase = generator.oscillator_phase
+        for down in (False, True, False, True):
+            generator.sense(_lf(down))
+        assert generator.oscillator_phase == phase
+
+
+def test_env_scores_a_touchdown_at_the_phase_before_its_reset():
+    env = CPGQuadEnv(gait="trot", generator="cpg_reset", terminate_when_unhealthy=False)
+    _, info = env.reset(seed=0)
+    step_rad = 2 * math.pi * info["frequency_hz"] * env.control_dt
+    phases, contacts = [info["oscillator_phase"]], [info["foot_contacts"][0]]
+    for _ in range(150):
+        _, _, _, _, info = env.step(np.zeros(8))
+        phases.append(info["oscillator_phase"])
+        contacts.append(info["foot_contacts"][0])
+    advance = np.remainder(np.diff(phases) + math.pi, 2 * math.pi) - math.pi  # per step, wrapped
+    landed = [k for k in range(1, len(contacts)) if contacts[k] and not contacts[k - 1]]
+    assert len(landed) >= 3
+    # the step that saw a touchdown advanced as the open loop does; a reset shows in the next one
+    for k in landed:
+        assert advance[k - 1] == pytest.approx(step_rad, abs=1e-6)
+    assert any(abs(advance[k] - step_rad) > 1e-3 for k in landed[1:] if k < len(advance))
