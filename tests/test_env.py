@@ -277,7 +277,9 @@ def test_bad_inputs_raise_naming_the_value():
         env.reset(options={"gaits": "trot"})
     with pytest.raises(ValueError, match=r"unknown gait 'trott'; valid gaits are \[.*'trot'"):
         env.reset(options={"gait": "trott"})
-    with pytest.raises(ValueError, match=r"generator must be one of \('cpg', 'sine', 'cpg_reset'\), got 'cosine'"):
+    with pytest.raises(
+        ValueError, match=r"generator must be one of \('cpg', 'sine', 'cpg_reset'\), got 'cosine'"
+    ):
         CPGQuadEnv(generator="cosine")
     with pytest.raises(ValueError, match=r"action_mode must be one of \('residual', 'direct'\), got 'delta'"):
         CPGQuadEnv(action_mode="delta")
