@@ -274,6 +274,7 @@ class CPGQuadEnv(gym.Env):
             cpg_start,
             _non_negative("switch_ramp_cycles", switch_ramp_cycles),
         )
+        self._generator_takes_feedback = self.generator.takes_feedback
         n_actions = 8 if action_mode == "residual" else 4
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
         n_obs = 46 + n_actions
@@ -382,9 +383,10 @@ class CPGQuadEnv(gym.Env):
         info["mechanical_power_w"] = power_w
         info["termination_reason"] = reason if terminated else None
         info["fallen"] = reason is not None
-        # a feedback generator's sensory input (a no-op open loop), after the step's phase is recorded,
-        # so a phase reset can never move the phase at which the touchdown that caused it is scored
-        self.generator.sense(foot_contacts)
+        # a feedback generator's sensory input, after the step's phase is recorded, so a phase reset
+        # can never move the phase at which the touchdown that caused it is scored
+        if self._generator_takes_feedback:
+            self.generator.sense(foot_contacts)
         if self.render_mode == "human":
             self.render()
         return self._obs.copy(), float(reward), terminated, truncated, info

@@ -26,6 +26,8 @@ class RhythmGenerator(Protocol):
     gait: Gait
     frequency_hz: float
     r0: float
+    takes_feedback: bool
+    """Whether :meth:`sense` does anything (the env skips the call on its hot path otherwise)."""
 
     def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
         """Start a new episode at t = 0 with this gait and frequency."""
@@ -117,6 +119,7 @@ class CPGGenerator:
     """
 
     name = "cpg"
+    takes_feedback = False
 
     def __init__(
         self,
@@ -199,6 +202,7 @@ class SineGenerator:
     """
 
     name = "sine"
+    takes_feedback = False
 
     def __init__(self, gait: GaitSpec | Gait, frequency_hz: float, r0: float) -> None:
         self.gait = resolve_gait(gait)
@@ -265,6 +269,7 @@ class PhaseResetCPGGenerator(CPGGenerator):
     """
 
     name = "cpg_reset"
+    takes_feedback = True
 
     def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
         """Settle the network; forget the reset phase (the episode's first touchdown sets it)."""
