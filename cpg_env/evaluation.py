@@ -486,6 +486,19 @@ ACCEPT_SPEED_M_S = 0.3
 """The speed bar of the benchmark's acceptance: this fast over the whole episode, without a fall."""
 
 
+def gait_kept(row: Mapping[str, Any], gait: str) -> bool:
+    """Whether a scored episode (an :func:`evaluate` row) kept its gait: entrained, upright, and
+    every duty at least the gait's ``min_duty`` (the walks': no flight phase)."""
+    need = gait_min_duty(gait)
+    duties = [float(row[f"duty_{leg}"]) for leg in LEGS]
+    return bool(row["entrained"]) and not row["fell"] and all(d >= need for d in duties)
+
+
+def enough_seeds(count: int, seeds: int) -> bool:
+    """Whether ``count`` of ``seeds`` episodes is the 80 % a reproduced gait needs (4 of 5)."""
+    return count >= math.ceil(ACCEPT_MIN_ENTRAINED_FRACTION * seeds - 1e-9)
+
+
 @dataclass(frozen=True)
 class GaitAcceptance:
     """One (agent, gait)'s acceptance figures over its seeds."""
@@ -503,24 +516,20 @@ class GaitAcceptance:
     @property
     def reproduced(self) -> bool:
         """Entrained on at least 80 % of the seeds."""
-        return self.entrained >= math.ceil(ACCEPT_MIN_ENTRAINED_FRACTION * self.seeds - 1e-9)
+        return enough_seeds(self.entrained, self.seeds)
 
     @property
     def reproduced_fast(self) -> bool:
         """Reproduced, and fast on as many seeds as it needs to be reproduced."""
-        return self.reproduced and self.fast >= math.ceil(ACCEPT_MIN_ENTRAINED_FRACTION * self.seeds - 1e-9)
+        return self.reproduced and enough_seeds(self.fast, self.seeds)
 
 
 def gait_acceptance(rows: Sequence[Mapping[str, Any]]) -> list[GaitAcceptance]:
     """Per (agent, gait), in first-seen order, the acceptance figures of the benchmark rows."""
     out = []
     for (agent, gait), group in group_rows(rows, ("agent", "gait")).items():
-        need = gait_min_duty(gait)
         duties = np.array([[float(r[f"duty_{leg}"]) for leg in LEGS] for r in group])
-        ok = [
-            bool(r["entrained"]) and not r["fell"] and min(d) >= need
-            for r, d in zip(group, duties, strict=True)
-        ]
+        ok = [gait_kept(r, gait) for r in group]
         fast = sum(
             o and float(r["mean_speed_m_s"]) >= ACCEPT_SPEED_M_S for o, r in zip(ok, group, strict=True)
         )

@@ -48,7 +48,9 @@ def _fidelity_text(fidelity: FootfallFidelity | None, target: Sequence[float]) -
         return "too short to score"
     lines = ["leg  td/cyc  lock  lag (table)"]
     for i, leg in enumerate(LEGS):
-        lag = "  –  " if not math.isfinite(fidelity.lag[i]) else f"{fidelity.lag[i]:.2f}"
+        # the lag beside its table value, not wrapped apart from it: 0.999 behind a 0.0 reads -0.00
+        near = target[i] - target[0] + fidelity.lag_error[i]
+        lag = "  –  " if not math.isfinite(near) else f"{near:.2f}"
         mark = "" if fidelity.leg_entrained[i] else "  ✗"
         lines.append(
             f"{leg}   {fidelity.touchdowns_per_cycle[i]:5.2f}  {fidelity.locking[i]:4.2f}  {lag} ({target[i]:.2f}){mark}"

@@ -38,9 +38,12 @@ import yaml
 
 from cpg_env.env import CPGQuadEnv
 from cpg_env.evaluation import (
+    ACCEPT_SPEED_M_S,
     DEFAULT_CONTACT_DEBOUNCE_S,
     DEFAULT_WARMUP_S,
+    enough_seeds,
     evaluate,
+    gait_kept,
     rollout,
     score_episode,
     write_csv,
@@ -71,10 +74,8 @@ INFEASIBLE_SCORE = -10.0
 episode can have, so feasibility always ranks first."""
 UNLANDED_LAG_VIOLATION_CYCLES = 0.5
 """What a leg with no footfall lag (it never lands) adds to the violation: the worst lag error."""
-ACCEPT_SPEED_M_S = 0.3
-"""The issue's speed bar: a gait runs 20 s at this speed or more without falling."""
-ACCEPT_MIN_ENTRAINED = 4
-"""Of the 5 validation seeds, at least this many must be entrained (and not fall)."""
+UNSCORED_VIOLATION = 5.0 * len(LEGS)
+"""The violation of an episode too short to score at all: worse than any scored one can be."""
 DEFAULT_VALIDATION_SEEDS: tuple[int, ...] = (1000, 1001, 1002, 1003, 1004)
 """Seeds the searches never use (they use 0, 1, 2, ...)."""
 DECIMALS = 4
@@ -226,13 +227,13 @@ def footfall_violation(row: Mapping[str, Any], min_duty: float = 0.0) -> float:
     """The summed amounts by which a scored episode (a :func:`score_episode` row) misses each
     bound of feasibility: per leg its touchdowns per cycle, locking, clean cycles, lag error and
     duty, plus 1 for a fall. 0 exactly when the episode is entrained, upright and ``min_duty`` is
-    met, so the constraint is the entrained verdict itself."""
+    met (:func:`cpg_env.evaluation.gait_kept`), so the constraint is the acceptance rule itself."""
     low, high = ENTRAINED_TOUCHDOWNS_PER_CYCLE
     total = float(bool(row["fell"]))
     for leg in LEGS:
         rate, locking = float(row[f"touchdowns_per_cycle_{leg}"]), float(row[f"locking_{leg}"])
         if not math.isfinite(rate):  # too short to score at all
-            return total + 5.0 * len(LEGS)
+            return total + UNSCORED_VIOLATION
         total += max(0.0, low - rate, rate - high)
         total += max(0.0, ENTRAINED_MIN_LOCKING - locking)
         total += max(0.0, ENTRAINED_MIN_CLEAN_FRACTION - float(row[f"clean_cycles_{leg}"]))
@@ -673,8 +674,8 @@ class Validation:
 
     @property
     def n_entrained(self) -> int:
-        """Seeds that are feasible: entrained, upright and every foot down ``min_duty`` of the time."""
-        return sum(footfall_violation(r, gait_min_duty(self.gait)) == 0.0 for r in self.rows)
+        """Seeds that kept the gait: entrained, upright and every foot down ``min_duty`` of the time."""
+        return sum(gait_kept(r, self.gait) for r in self.rows)
 
     @property
     def n_fast(self) -> int:
@@ -684,7 +685,7 @@ class Validation:
     @property
     def accepted(self) -> bool:
         """The gait is real on these seeds: at least 4 of 5 (in proportion) entrained."""
-        return self.n_entrained >= math.ceil(ACCEPT_MIN_ENTRAINED / 5 * len(self.seeds))
+        return enough_seeds(self.n_entrained, len(self.seeds))
 
     def figures(self) -> dict[str, Any]:
         """The validation as plain data for YAML and tables: speed, falls, the fidelity verdict

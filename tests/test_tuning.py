@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cpg_env.evaluation import evaluate
+from cpg_env.evaluation import evaluate, gait_kept
+from cpg_env.gaits import gait_min_duty
 from cpg_env.mapping import MAPPING_FILE, HipMapping, TunedGait, load_mapping
 from cpg_env.metrics import LEGS, FootfallFidelity
 from cpg_env.tuning import (
@@ -222,7 +223,7 @@ def test_bad_settings_raise_naming_the_value():
 
 def validation(speeds, fell, entrained, gait="trot", duty=0.6) -> Validation:
     rows = [
-        fidelity_row(fell=float(f), **({} if e else {"locking_LH": 0.5}))
+        fidelity_row(fell=float(f), **({} if e else {"locking_LH": 0.5, "entrained": 0.0}))
         | {"mean_speed_m_s": v, "cost_of_transport": 1.0}
         | {f"duty_{leg}": duty for leg in LEGS}
         for v, f, e in zip(speeds, fell, entrained, strict=True)
@@ -348,3 +349,16 @@ def test_tune_mapping_script_writes_its_outputs(tmp_path, load_script):
     assert load_mapping("trot", yaml_path).frequency_hz is not None
     assert "--budget 4" in (out / "command.txt").read_text()
     assert MAPPING_FILE.read_text() == before
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [{}, {"touchdowns_per_cycle_LH": 2.0}, {"locking_RH": 0.5}, {"fell": 1.0}, {"duty_LF": 0.3}],
+)
+@pytest.mark.parametrize("gait", ["trot", "walk_lateral"])
+def test_the_tuners_constraint_is_the_benchmarks_acceptance_rule(changes, gait):
+    row = fidelity_row(**changes)
+    row["entrained"] = float(
+        all(row[f"touchdowns_per_cycle_{leg}"] == 1.0 and row[f"locking_{leg}"] == 1.0 for leg in LEGS)
+    )
+    assert (footfall_violation(row, gait_min_duty(gait)) == 0.0) == gait_kept(row, gait)
