@@ -20,7 +20,7 @@ import csv
 import math
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -40,8 +40,11 @@ from cpg_env.evaluation import (
     Column,
     NamedAgent,
     Recorder,
+    enough_seeds,
     evaluate,
+    gait_kept,
     markdown_table,
+    mean_std,
     write_csv,
 )
 from cpg_env.metrics import LEGS
@@ -254,6 +257,8 @@ class ComparisonResult:
     """Residual vs CPG mean cost of transport, in % of the CPG's (negative: cheaper)."""
     falls: dict[str, int]
     """Agent -> episodes that ended in a fall."""
+    kept: dict[str, int]
+    """Agent -> episodes that kept the gait (:func:`cpg_env.evaluation.gait_kept`)."""
     checks: tuple[Check, ...]
 
     def mean(self, agent: str, key: str) -> float:
@@ -283,7 +288,7 @@ def _evaluation_gait(env_cfg: EnvConfig, gait: str | None, run: Path) -> str:
     return env_cfg.gait
 
 
-def _baseline_env_kwargs(env_cfg: EnvConfig) -> dict[str, Any]:
+def baseline_env_kwargs(env_cfg: EnvConfig) -> dict[str, Any]:
     """A residual run's env settings for the baselines, less the ones each baseline pins."""
     # The baselines run in the residual run's env (reward weights, health limits, noise), so
     # that "cpg" is exactly the residual policy at a = 0.
@@ -295,7 +300,7 @@ def _cpg_rows(
 ) -> list[dict[str, Any]]:
     """The hand-tuned CPG's evaluation rows in a residual run's env settings."""
     return evaluate(
-        CPGBaseline(), _baseline_env_kwargs(env_cfg) | dict(episode), len(seeds), seeds, warmup_s=warmup_s
+        CPGBaseline(), baseline_env_kwargs(env_cfg) | dict(episode), len(seeds), seeds, warmup_s=warmup_s
     ).rows
 
 
@@ -306,7 +311,7 @@ def _trained_label(agent: ResidualPolicyAgent) -> str:
     return "multi-" + "-".join(env_cfg.multi_gait) if env_cfg.multi_gait else env_cfg.gait
 
 
-def _load_trained(path: Path, action_mode: str, device: str) -> ResidualPolicyAgent:
+def load_trained(path: Path, action_mode: str, device: str) -> ResidualPolicyAgent:
     agent = load_policy_folder(path, device=device)
     if agent.config is None:
         raise ValueError(f"{path} has no config.yaml beside its checkpoint; cannot tell its env settings")
@@ -330,6 +335,7 @@ def _steps_text(name: str, steps: int | None, curve: Curve) -> str:
 def _checks(
     result_means: Mapping[str, Mapping[str, tuple[float, float]]],
     falls: Mapping[str, int],
+    kept: Mapping[str, int],
     n_episodes: int,
     sizes: Sequence[ResidualSize],
     curves: Mapping[str, Curve],
@@ -363,6 +369,12 @@ def _checks(
             f"residual falls {falls[RESIDUAL]}/{n_episodes} vs hand-tuned CPG {falls[CPG]}/{n_episodes} "
             "(target: no more than the CPG)",
             falls[RESIDUAL] <= falls[CPG],
+        ),
+        Check(
+            f"residual keeps the gait (every foot entrained, no fall, walks without flight) on "
+            f"{kept[RESIDUAL]}/{n_episodes} episodes vs hand-tuned CPG {kept[CPG]}/{n_episodes} "
+            "(target: at least 80 % of episodes)",
+            enough_seeds(kept[RESIDUAL], n_episodes),
         ),
     ]
     at_limit = [s for s in sizes if not s.within_limits]
@@ -426,11 +438,11 @@ def compare(
         raise ValueError(f"episode_s must be > 0, got {episode_s}")
     warmup = min(DEFAULT_WARMUP_S, episode_s / 4) if warmup_s is None else float(warmup_s)
 
-    residual = _load_trained(residual_run, "residual", device)
+    residual = load_trained(residual_run, "residual", device)
     residual_env = residual.config.env
     gait = _evaluation_gait(residual_env, gait, residual_run)
     episode = {"gait": gait, "time_limit_s": float(episode_s)}
-    shared = _baseline_env_kwargs(residual_env)
+    shared = baseline_env_kwargs(residual_env)
 
     actions = ActionRecorder()
     runs: list[tuple[Any, dict[str, Any], ActionRecorder | None]] = [
@@ -442,7 +454,7 @@ def compare(
     trained_on = {RESIDUAL: _trained_label(residual)}
     if direct_run is not None:
         direct_run = Path(direct_run)
-        direct = _load_trained(direct_run, "direct", device)
+        direct = load_trained(direct_run, "direct", device)
         runs.append((NamedAgent(direct, DIRECT, direct.config.env.env_kwargs()), episode, None))
         trained[DIRECT] = direct_run
         trained_on[DIRECT] = _trained_label(direct)
@@ -461,6 +473,7 @@ def compare(
             evaluate(agent, env_kwargs, 1, seeds[:1], warmup_s=warmup, recorder=recorder)
 
     falls = {name: int(sum(float(r["fell"]) for r in rows if r["agent"] == name)) for name in summary}
+    kept = {name: sum(gait_kept(r, gait) for r in rows if r["agent"] == name) for name in summary}
     sizes = residual_sizes(
         actions.array(2 * len(LEGS)), residual_env.max_offset_rad, residual_env.max_scale_frac
     )
@@ -488,7 +501,8 @@ def compare(
             summary[RESIDUAL]["cost_of_transport"][0], summary[CPG]["cost_of_transport"][0]
         ),
         falls=falls,
-        checks=_checks(summary, falls, len(seeds), sizes, curves, steps, targets),
+        kept=kept,
+        checks=_checks(summary, falls, kept, len(seeds), sizes, curves, steps, targets),
     )
 
 
@@ -508,6 +522,9 @@ class CurvePoint:
     episodes: int
     checkpoint: Path | None
     """The checkpoint .zip; None for step 0 of a residual run, which is the hand-tuned CPG's figure."""
+    kept: int | None = None
+    """Episodes that kept the gait (:func:`cpg_env.evaluation.gait_kept`); None where the footfalls
+    have no CPG cycle to be scored on (direct hip targets)."""
 
     @property
     def source(self) -> str:
@@ -524,6 +541,7 @@ class CurvePoint:
             "speed_std_m_s": self.speed_std_m_s,
             "falls": self.falls,
             "episodes": self.episodes,
+            "kept": "" if self.kept is None else self.kept,
             "source": self.source,
         }
 
@@ -545,6 +563,7 @@ def _curve_point(
     agent: str, env_steps: int, rows: Sequence[Mapping[str, Any]], checkpoint: Path | None
 ) -> CurvePoint:
     speeds = np.array([float(r["mean_speed_m_s"]) for r in rows])
+    scored = all(math.isfinite(float(r.get("footfall_score", math.nan))) for r in rows)
     return CurvePoint(
         agent=agent,
         env_steps=env_steps,
@@ -553,6 +572,7 @@ def _curve_point(
         falls=int(sum(float(r["fell"]) for r in rows)),
         episodes=len(rows),
         checkpoint=checkpoint,
+        kept=sum(gait_kept(r, str(r["gait"])) for r in rows) if scored else None,
     )
 
 
@@ -591,7 +611,7 @@ def checkpoint_curve(
             raise ValueError(f"cpg_rows cover seeds {[r['seed'] for r in cpg_rows]}, not {list(seeds)}")
         points.append(_curve_point(name, 0, cpg_rows, None))
     for env_steps, path in checkpoints:
-        agent = _load_trained(path, mode, device)
+        agent = load_trained(path, mode, device)
         result = evaluate(
             NamedAgent(agent, name, agent.config.env.env_kwargs()),
             episode,
@@ -609,6 +629,22 @@ def steps_to_reach_deterministic(points: Sequence[CurvePoint], speed_m_s: float)
     return next((p.env_steps for p in points if p.speed_mean_m_s >= speed_m_s), None)
 
 
+def steps_to_keep_and_reach(points: Sequence[CurvePoint], speed_m_s: float) -> int | None:
+    """Env steps of the first *trained* checkpoint that both kept the gait on >= 80 % of its seeds
+    and was at least ``speed_m_s`` fast (None: never, or its footfalls cannot be scored)."""
+    return next(
+        (
+            p.env_steps
+            for p in points
+            if p.checkpoint is not None
+            and p.kept is not None
+            and enough_seeds(p.kept, p.episodes)
+            and p.speed_mean_m_s >= speed_m_s
+        ),
+        None,
+    )
+
+
 @dataclass(frozen=True)
 class CheckpointCurves:
     """The deterministic learning curve of each trained agent of a comparison."""
@@ -621,6 +657,8 @@ class CheckpointCurves:
     """The hand-tuned CPG's mean speed on these seeds: the speed each curve has to reach."""
     steps_to_cpg_speed: dict[str, int | None]
     """Trained agent -> env steps of its first point at or above the CPG's speed."""
+    steps_to_kept_cpg_speed: dict[str, int | None] = field(default_factory=dict)
+    """Trained agent -> env steps of its first checkpoint that kept the gait at the CPG's speed."""
 
     @property
     def rows(self) -> list[dict[str, Any]]:
@@ -668,6 +706,7 @@ def checkpoint_curves(
         episode_s=result.episode_s,
         cpg_speed_m_s=cpg_speed,
         steps_to_cpg_speed={name: steps_to_reach_deterministic(p, cpg_speed) for name, p in points.items()},
+        steps_to_kept_cpg_speed={name: steps_to_keep_and_reach(p, cpg_speed) for name, p in points.items()},
     )
 
 
@@ -685,10 +724,16 @@ COMPARISON_COLUMNS: tuple[Column, ...] = (
     _benchmark_column("CoT"),
     _benchmark_column("fell", "falls"),
     _benchmark_column("entrained"),
+    Column("footfall score", mean_std("footfall_score", 3)),
     _benchmark_column("touchdowns/cycle LF/LH/RH/RF"),
+    _benchmark_column("locking"),
     _benchmark_column("lag err LH/RH/RF (cyc)"),
+    _benchmark_column("duty"),
 )
-"""The comparison table: one line per agent, mean ± std over the evaluation seeds."""
+"""The comparison table: one line per agent, mean ± std over the evaluation seeds; per-leg cells
+are means over seeds. ``entrained`` counts the seeds on which every foot lands once per CPG cycle
+at the table's lag; ``footfall score`` is the gait-keeping reward's per-step score before its
+weight (1: every foot entrained)."""
 
 
 def _seed_text(seeds: Sequence[int]) -> str:
@@ -714,6 +759,7 @@ def _curve_cell(point: CurvePoint | None) -> str:
     if point is None:
         return "–"
     cell = f"{point.speed_mean_m_s:.3f} ± {point.speed_std_m_s:.3f}, falls {point.falls}/{point.episodes}"
+    cell += "" if point.kept is None else f", kept {point.kept}/{point.episodes}"
     return cell if point.checkpoint is not None else f"{cell} (CPG)"
 
 
@@ -763,6 +809,23 @@ def deterministic_steps_line(curves: CheckpointCurves) -> str:
     return (
         f"env steps until the deterministic policy (saved checkpoints) reached the hand-tuned CPG's "
         f"{curves.cpg_speed_m_s:.3f} m/s on seeds {_seed_text(curves.seeds)}: {reached}"
+    )
+
+
+def kept_steps_line(curves: CheckpointCurves) -> str:
+    """The report line: env steps until each run's checkpoints kept the gait at the CPG's speed."""
+    parts = []
+    for name, points in curves.points.items():
+        steps = curves.steps_to_kept_cpg_speed.get(name)
+        if all(p.kept is None for p in points):
+            parts.append(f"{name} never scored (direct hip targets run no CPG cycle to keep footfalls on)")
+        elif steps is None:
+            parts.append(f"{name} not within {points[-1].env_steps:,} steps")
+        else:
+            parts.append(f"{name} {steps:,}")
+    return (
+        "env steps until a trained checkpoint both kept the gait (≥ 80 % of seeds) and was as fast as "
+        f"the hand-tuned CPG's {curves.cpg_speed_m_s:.3f} m/s: " + "; ".join(parts)
     )
 
 
@@ -816,7 +879,11 @@ def comparison_markdown(result: ComparisonResult, checkpoints: CheckpointCurves 
         "## Targets",
         "",
         *(f"- {check.line}" for check in result.checks),
-        *([f"- {deterministic_steps_line(checkpoints)}"] if checkpoints is not None else []),
+        *(
+            [f"- {deterministic_steps_line(checkpoints)}", f"- {kept_steps_line(checkpoints)}"]
+            if checkpoints is not None
+            else []
+        ),
         "",
         "## Residual sizes",
         "",

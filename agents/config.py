@@ -35,7 +35,7 @@ import yaml
 
 from cpg_env.env import HealthLimits, RewardWeights
 from cpg_env.gaits import gait_names
-from cpg_env.mapping import HipMapping
+from cpg_env.mapping import HipMapping, load_mapping
 
 SECTIONS: tuple[str, ...] = ("env", "ppo", "train")
 LAYERS: tuple[str, ...] = ("defaults", "gaits", "direct")
@@ -344,6 +344,24 @@ def resolve_config(
     return Config.from_dict(_merge(*layers, overrides), where=where)
 
 
+def pin_gait_settings(config: Config) -> Config:
+    """A single-gait residual config with the gait's tuned mapping and frequency written in.
+
+    A policy is trained on one mapping; pinning it in the run's config.yaml keeps a later
+    re-tuning of configs/mapping.yaml from changing the gait under the policy. Multi-gait and
+    direct configs come back as they are (the first use each gait's own set, the second none).
+    """
+    env = config.env
+    if env.multi_gait or env.action_mode != "residual":
+        return config
+    tuned = load_mapping(env.gait)
+    frequency = env.frequency_hz
+    if frequency is None:
+        frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
+    pinned = dataclasses.replace(env, mapping=env.mapping or tuned.mapping, frequency_hz=float(frequency))
+    return dataclasses.replace(config, env=pinned)
+
+
 def with_overrides(config: Config, overrides: Mapping[str, Any]) -> Config:
     """A copy of ``config`` with nested ``overrides`` applied (validated like a file)."""
     _check_keys(overrides, Config, "overrides")
@@ -484,6 +502,7 @@ __all__ = [
     "PPOConfig",
     "TrainConfig",
     "load_config",
+    "pin_gait_settings",
     "read_yaml",
     "resolve_config",
     "to_yaml",

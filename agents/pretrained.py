@@ -10,7 +10,9 @@ Each gait's folder holds what evaluating the policy needs, and where it came fro
     command.txt, git_revision.txt, source.txt   how and from which run it was trained
 
 ``load_pretrained("trot")`` gives a :class:`~agents.residual_ppo.ResidualPolicyAgent`;
-``install_pretrained(run_dir, "trot")`` copies a run into place.
+``install_pretrained(run_dir, "trot")`` copies a run into place. The policy trained on every gait
+lives under ``multi_gait/``: ``load_pretrained("multi_gait")``, whose ``.make_env()`` draws the
+gait at each reset and ``.make_env(gait="pace")`` holds one.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ from cpg_env.gaits import gait_names
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 """Where the shipped policies live (a folder per gait)."""
+MULTI_GAIT = "multi_gait"
+"""The folder (and ``load_pretrained`` name) of a policy trained on several gaits."""
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
 COMPARISON_FILE = "comparison.md"
@@ -75,7 +79,8 @@ def load_policy_folder(path: str | Path, device: str = "cpu") -> ResidualPolicyA
 
 
 def load_pretrained(gait: str, root: str | Path = PRETRAINED_DIR, device: str = "cpu") -> ResidualPolicyAgent:
-    """The shipped residual policy for ``gait``; :class:`PretrainedNotFoundError` lists the others."""
+    """The shipped residual policy for ``gait`` (or ``"multi_gait"``, the policy for every gait);
+    :class:`PretrainedNotFoundError` lists the others."""
     available = list_pretrained(root)
     if gait not in available:
         shipped = ", ".join(available) if available else "none"
@@ -96,8 +101,13 @@ def as_agent(policy: ResidualPolicyAgent, name: str) -> NamedAgent:
 def pretrained_agents(
     gaits: Iterable[str] | None = None, root: str | Path = PRETRAINED_DIR, name: str = "pretrained"
 ) -> dict[str, NamedAgent]:
-    """Gait -> its shipped policy as an evaluation agent, for ``gaits`` (None: every shipped gait)."""
-    chosen = list(list_pretrained(root)) if gaits is None else list(dict.fromkeys(gaits))
+    """Gait -> its shipped policy as an evaluation agent, for ``gaits`` (None: every shipped per-gait
+    policy; the multi-gait one is not a gait's)."""
+    chosen = (
+        [name for name in list_pretrained(root) if name != MULTI_GAIT]
+        if gaits is None
+        else list(dict.fromkeys(gaits))
+    )
     return {gait: as_agent(load_pretrained(gait, root), name) for gait in chosen}
 
 
@@ -109,8 +119,8 @@ def install_pretrained(
 ) -> Path:
     """Copy a run's latest checkpoint, statistics, config and progress.csv to ``dest/<gait>/``.
 
-    ``gait`` defaults to the run's trained gait (a multi-gait run must name one). An existing
-    folder for the gait is replaced whole, so no file of an older policy is left beside the new one.
+    ``gait`` defaults to the run's trained gait, or to ``"multi_gait"`` for a run trained on several
+    gaits. An existing folder is replaced whole, so no file of an older policy is left beside the new one.
     """
     run_dir = Path(run_dir)
     config_path = run_dir / CONFIG_FILE
@@ -118,13 +128,13 @@ def install_pretrained(
         raise FileNotFoundError(f"{run_dir} has no {CONFIG_FILE}: not a run folder")
     config = load_config(config_path)
     if gait is None:
-        if config.env.multi_gait:
-            raise ValueError(
-                f"{run_dir.name} was trained on several gaits {list(config.env.multi_gait)}; name the one to install"
-            )
-        gait = config.env.gait
-    if gait not in gait_names():
-        raise ValueError(f"unknown gait {gait!r}; valid gaits are {list(gait_names())}")
+        gait = MULTI_GAIT if config.env.multi_gait else config.env.gait
+    if gait == MULTI_GAIT and not config.env.multi_gait:
+        raise ValueError(
+            f"{run_dir.name} was trained on {config.env.gait!r} alone; install it under that gait"
+        )
+    if gait not in (*gait_names(), MULTI_GAIT):
+        raise ValueError(f"unknown gait {gait!r}; valid names are {[*gait_names(), MULTI_GAIT]}")
     zip_path, vecnorm_path = checkpoint_paths(run_dir)
 
     dest = Path(dest)
@@ -154,6 +164,7 @@ def install_pretrained(
 
 
 __all__ = [
+    "MULTI_GAIT",
     "PRETRAINED_DIR",
     "PretrainedNotFoundError",
     "as_agent",

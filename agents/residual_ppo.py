@@ -55,7 +55,7 @@ from agents.callbacks import (
     save_checkpoint,
     step_tag,
 )
-from agents.config import Config, ConfigError, EnvConfig, load_config, to_yaml
+from agents.config import Config, ConfigError, EnvConfig, load_config, pin_gait_settings, to_yaml
 
 ACTIVATIONS: dict[str, type[torch.nn.Module]] = {
     "tanh": torch.nn.Tanh,
@@ -301,12 +301,13 @@ def train(
     if resume is not None:
         run_dir = Path(resume)
         saved = load_config(run_dir / CONFIG_FILE)
-        config = saved if config is None else config
+        config = saved if config is None else pin_gait_settings(config)
         _check_resumable(saved, config)
         zip_path, vecnorm_path = checkpoint_paths(run_dir)
     elif config is None:
         raise ValueError("train() needs a config, or resume= a run folder")
     else:
+        config = pin_gait_settings(config)
         run_dir = Path(run_dir) if run_dir is not None else new_run_dir(config)
         run_dir.mkdir(parents=True, exist_ok=True)
     checkpoint_dir = run_dir / CHECKPOINT_DIR

@@ -4,9 +4,10 @@
 # multi-gait runs), then `direct` when env.action_mode is "direct", then the command line.
 # Unknown keys at any level are errors. A run's resolved config.yaml is a valid --config too.
 #
-# Budget: 500k env steps, the budget of the shipped policies (agents/pretrained/). Measured on the
-# 2-core dev machine, 4 envs in one process (vec_env: dummy) including the PPO updates: 680 env
-# steps/s per run with four runs sharing the two cores (12.3 min for 500k), faster alone.
+# Budget: 300k env steps, the budget of the shipped per-gait policies (agents/pretrained/; the
+# multi-gait one had 2M). Measured on the 2-core dev machine, 4 envs in one process (vec_env:
+# dummy) including the PPO updates: 2,300-2,400 env steps/s with two runs sharing the cores, so
+# about 2.2 min per 300k run.
 
 defaults:
   env:
@@ -20,6 +21,8 @@ defaults:
     control_dt: 0.02
     time_limit_s: 20.0
     reset_noise_scale: 0.01
+    reward_weights:
+      gait: 0.5                   # the gait-keeping term; 0.5 from the measured trade-off (README)
     n_envs: 4
     vec_env: dummy                # a 0.3 ms env step is cheaper than a subprocess round trip
     norm_obs: true
@@ -39,7 +42,7 @@ defaults:
     zero_init_action_mean: true   # step-0 mean action is exactly the hand-tuned gait
   train:
     exp_name: ppo_residual
-    total_timesteps: 500000
+    total_timesteps: 300000
     seed: 0
     checkpoint_every_steps: 100000
     log_every_steps: 20000
@@ -57,6 +60,8 @@ gaits:
 direct:
   env:
     action_mode: direct
+    reward_weights:
+      gait: 0.0                   # no CPG cycle to keep footfalls on
   ppo:
     log_std_init: -0.5            # std 0.6 of the +-1 action range
     zero_init_action_mean: false  # SB3's ortho init (gain 0.01) is near zero anyway

@@ -6,7 +6,7 @@ import math
 import operator
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
@@ -15,9 +15,11 @@ import numpy as np
 from gymnasium import spaces
 
 from cpg_env.cpg import ZERO_LAG_MODES, ZeroLagMode, check_positive_finite
+from cpg_env.gait_keeping import FootfallScore
 from cpg_env.gaits import LEGS, Gait, GaitSpec, resolve_gait
 from cpg_env.generators import CPG_STARTS, GENERATORS, make_generator
 from cpg_env.mapping import HipMapping, load_mapping
+from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.robot import DEFAULT_XML, HIP_RANGE_RAD, GhostDog, load_model
 
 ACTION_MODES: tuple[str, ...] = ("residual", "direct")
@@ -33,7 +35,7 @@ _DIVERGENCE_WARNINGS = [
 _divergence_counts = operator.itemgetter(*_DIVERGENCE_WARNINGS)
 _FLOAT64 = np.dtype(np.float64)
 REWARD_NAMES: tuple[str, ...] = tuple(
-    f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw")
+    f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw", "gait")
 )
 
 
@@ -55,6 +57,18 @@ class RewardWeights:
     """Per rad^2 of heading away from +x."""
     tracking_sigma_m_s: float = 0.25
     """Width of the exp(-(v - v*)^2 / sigma^2) tracking kernel, when ``target_speed`` is set."""
+    gait: float = 0.0
+    """Per control step, times the feet's footfall score in [-1, 1] against the gait table
+    (:class:`cpg_env.gait_keeping.FootfallScore`: 1 when every foot lands once a cycle at the
+    table's lag). 0 leaves the other terms' rewards exactly as they are."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ValueError(f"RewardWeights.{f.name} must be a finite number, got {value!r}")
+        if self.tracking_sigma_m_s <= 0:
+            raise ValueError(f"RewardWeights.tracking_sigma_m_s must be > 0, got {self.tracking_sigma_m_s!r}")
 
 
 @dataclass(frozen=True)
@@ -65,6 +79,13 @@ class HealthLimits:
     """Smallest z of the torso's up axis (1 = upright, 0 = on its side)."""
     min_body_height_m: float = 0.10
     """Lowest torso height."""
+
+    def __post_init__(self) -> None:
+        # a nan limit would compare False every step and silently disable the fall check
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ValueError(f"HealthLimits.{f.name} must be a finite number, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -153,7 +174,13 @@ class CPGQuadEnv(gym.Env):
     - ``reward_energy``: ``-energy * P``, P the mean mechanical power sum |tau * qdot| (W);
     - ``reward_action``: ``-action * |a|^2``;
     - ``reward_drift``: ``-drift * v_y^2``;
-    - ``reward_yaw``: ``-yaw * heading^2``.
+    - ``reward_yaw``: ``-yaw * heading^2``;
+    - ``reward_gait``: ``gait * S``, S in [-1, 1] the feet's footfall score against the gait table
+      on the CPG's cycle (:mod:`cpg_env.gait_keeping`: 1 when every foot lands once a cycle at the
+      table's lag, about 0 when the feet double-step). Its weight is 0 by default; it needs the
+      CPG's cycle, so ``action_mode="direct"`` refuses a non-zero one.
+
+    ``reward`` is the sum of the ``reward_*`` terms in this order.
 
     ## Starting State
     The robot stands (knees at rest, hips at 0) with uniform noise of ``reset_noise_scale`` on
@@ -242,12 +269,23 @@ class CPGQuadEnv(gym.Env):
         self.control_dt = check_positive_finite("control_dt", control_dt)
         self.time_limit_s = check_positive_finite("time_limit_s", time_limit_s)
         self.reset_noise_scale = _non_negative("reset_noise_scale", reset_noise_scale)
+        if target_speed is not None and not math.isfinite(float(target_speed)):
+            raise ValueError(f"target_speed must be a finite speed in m/s or None, got {target_speed!r}")
         self.target_speed = None if target_speed is None else float(target_speed)
-        self.weights = reward_weights or RewardWeights()
-        self.limits = health_limits or HealthLimits()
+        self.weights = _dataclass_arg("reward_weights", reward_weights, RewardWeights)
+        self.limits = _dataclass_arg("health_limits", health_limits, HealthLimits)
         self.terminate_when_unhealthy = bool(terminate_when_unhealthy)
         self.action_mode = action_mode
         self.generator_kind = generator
+        if self.weights.gait != 0.0 and action_mode == "direct":
+            raise ValueError(
+                f"reward_weights.gait={self.weights.gait!r} needs the CPG's cycle, which "
+                "action_mode='direct' does not run; use action_mode='residual' or gait=0"
+            )
+        # the gait-keeping term's state, only kept when it is paid (at 0 nothing is computed)
+        self._footfall = (
+            FootfallScore(self.control_dt, DEFAULT_CONTACT_DEBOUNCE_S) if self.weights.gait != 0.0 else None
+        )
         self._fixed_mapping = mapping
         if mapping is not None and not isinstance(mapping, HipMapping):
             raise ValueError(f"mapping must be a HipMapping or None, got {mapping!r}")
@@ -341,7 +379,10 @@ class CPGQuadEnv(gym.Env):
         self._legs_now = self.generator.leg_outputs
         self._obs_gait = None  # a new obs buffer content: write the gait encoding afresh
         _, _, height, _, heading = self.robot.torso_pose()
-        self._get_obs(self.robot.foot_contacts(), height, heading, self.generator.oscillator_phase)
+        contacts = self.robot.foot_contacts()
+        if self._footfall is not None:
+            self._footfall.reset(gait.phases, self.generator.oscillator_phase, contacts)
+        self._get_obs(contacts, height, heading, self.generator.oscillator_phase)
         return self._obs.copy(), self._info()
 
     def step(self, action):
@@ -367,12 +408,17 @@ class CPGQuadEnv(gym.Env):
         y_velocity = (y_after - y_before) / self.control_dt
         power_w = energy_j / self.control_dt
         reason = self._fall_reason(upright, height)
+        foot_contacts = robot.foot_contacts()  # for the reward, observation, info and the generator
+        phase = self.generator.oscillator_phase
         terms = self._reward_terms(x_velocity, y_velocity, power_w, action, reason is None, heading)
-        reward = sum(terms.values())
+        if self._footfall is None:
+            reward = sum(terms.values())
+            terms["reward_gait"] = 0.0  # (not added: the sum stays bit-identical to the six terms')
+        else:
+            terms["reward_gait"] = self.weights.gait * self._footfall.update(foot_contacts, phase)
+            reward = sum(terms.values())
         self._prev_action = action
         self._last_hip_targets = hip_targets
-        foot_contacts = robot.foot_contacts()  # for the observation, info and the generator
-        phase = self.generator.oscillator_phase
         self._get_obs(foot_contacts, height, heading, phase)
         terminated = reason is not None and self.terminate_when_unhealthy
         truncated = self.t >= self.time_limit_s - 1e-9 and not terminated
@@ -453,6 +499,8 @@ class CPGQuadEnv(gym.Env):
             entry = self._schedule[self._next_switch]
             if entry.gait is not None:
                 self._target_table = entry.gait.as_dict()
+                if self._footfall is not None:
+                    self._footfall.set_table(entry.gait.phases)
             commanded = None if entry.gait is None else self.mapping.commanded(entry.gait)
             self.generator.switch(commanded, entry.frequency_hz)
             self._next_switch += 1
@@ -676,6 +724,21 @@ class _ObservationSources:
         else:
             np.divide(legs, r0, out=self._legs)
         return self._buffer[self._gather]
+
+
+def _dataclass_arg(name: str, value: object, cls: type):
+    """``value`` as a ``cls``: None gives the defaults, a plain mapping its fields."""
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        valid = [f.name for f in fields(cls)]
+        unknown = sorted(set(value) - set(valid))
+        if unknown:
+            raise ValueError(f"{name}: unknown keys {unknown}; valid keys are {valid}")
+        return cls(**value)
+    raise ValueError(f"{name} must be a {cls.__name__}, a mapping of its fields or None, got {value!r}")
 
 
 def _check_choice(name: str, value: object, valid: tuple[str, ...]) -> None:

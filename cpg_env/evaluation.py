@@ -21,8 +21,10 @@ import gymnasium as gym
 import numpy as np
 
 from cpg_env import ENV_ID
+from cpg_env.gait_keeping import footfall_score_trace
 from cpg_env.gaits import gait_min_duty, resolve_gait
 from cpg_env.metrics import (
+    DEFAULT_CONTACT_DEBOUNCE_S,
     LEGS,
     EpisodeTrace,
     cycles_until_entrained,
@@ -35,8 +37,6 @@ from cpg_env.robot import LEG_LENGTH_M
 
 DEFAULT_WARMUP_S = 2.0
 """Start-up time left out of the gait statistics (duty, stride, phases)."""
-DEFAULT_CONTACT_DEBOUNCE_S = 0.06
-"""Contact or no-contact runs this short, between longer ones, count as chatter (see debounce_contacts)."""
 AGENT_FIXED_KEYS: tuple[str, ...] = ("generator", "action_mode")
 """Env settings an agent's ``env_kwargs`` pins: the caller may repeat them but not change them."""
 LABEL_KEYS: tuple[str, ...] = ("agent", "gait", "generator", "seed", "termination_reason")
@@ -253,10 +253,26 @@ def score_episode(
         scored, target_phases=extras.gait_table, mass_kg=mass_kg, leg_length_m=LEG_LENGTH_M, warmup_s=warmup_s
     )
     return metrics | {
+        "footfall_score": _mean_footfall_score(trace, extras, warmup_s, contact_debounce_s),
         "episode_reward": extras.episode_reward,
         "frequency_hz": extras.frequency_hz,
         "contact_debounce_s": contact_debounce_s,
     }
+
+
+def _mean_footfall_score(
+    trace: EpisodeTrace, extras: RolloutExtras, warmup_s: float, contact_debounce_s: float
+) -> float:
+    """The gait-keeping reward's footfall score (in [-1, 1], before its weight) averaged over the
+    scored window: what ``reward_gait / weight`` would have paid, per step, on the raw contacts."""
+    table = [extras.gait_table[leg] for leg in LEGS]
+    scores = footfall_score_trace(
+        trace.contacts, trace.oscillator_phase_rad, table, extras.control_dt_s, contact_debounce_s
+    )
+    steady = trace.t_s[1:] >= trace.t_s[0] + warmup_s
+    if not np.any(steady) or np.ptp(np.unwrap(trace.oscillator_phase_rad)) == 0:
+        return math.nan  # no cycle to score on (direct hip targets run no CPG)
+    return float(scores[steady].mean())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -413,7 +429,7 @@ def _values(rows: Sequence[Mapping[str, Any]], key: str) -> np.ndarray:
     return np.array([float(row.get(key, math.nan)) for row in rows])
 
 
-def _mean_std(key: str, decimals: int = 2) -> Callable[[Sequence[Mapping[str, Any]]], str]:
+def mean_std(key: str, decimals: int = 2) -> Callable[[Sequence[Mapping[str, Any]]], str]:
     """Formats the group's mean ± std of ``key``; nan entries are skipped, inf is shown as inf."""
 
     def fmt(rows: Sequence[Mapping[str, Any]]) -> str:
@@ -459,20 +475,20 @@ def _entrained_count(rows: Sequence[Mapping[str, Any]]) -> str:
 
 
 BENCHMARK_COLUMNS: tuple[Column, ...] = (
-    Column("speed (m/s)", _mean_std("mean_speed_m_s", 3)),
+    Column("speed (m/s)", mean_std("mean_speed_m_s", 3)),
     Column("fell", _fell_count),
     Column("entrained", _entrained_count),
     Column("touchdowns/cycle LF/LH/RH/RF", _per_leg("touchdowns_per_cycle")),
     Column("locking", _per_leg("locking")),
     Column("lag err LH/RH/RF (cyc)", _per_leg("lag_error", legs=LEGS[1:])),
     Column("duty", _per_leg("duty")),
-    Column("stride (Hz)", _mean_std("stride_frequency_hz", 2)),
-    Column("CoT", _mean_std("cost_of_transport", 2)),
+    Column("stride (Hz)", mean_std("stride_frequency_hz", 2)),
+    Column("CoT", mean_std("cost_of_transport", 2)),
     Column(
         "roll/pitch RMS (rad)",
-        lambda rows: f"{_mean_std('roll_rms_rad', 3)(rows)} / {_mean_std('pitch_rms_rad', 3)(rows)}",
+        lambda rows: f"{mean_std('roll_rms_rad', 3)(rows)} / {mean_std('pitch_rms_rad', 3)(rows)}",
     ),
-    Column("Froude", _mean_std("froude_number", 3)),
+    Column("Froude", mean_std("froude_number", 3)),
 )
 """The benchmark table: each cell is mean ± std over seeds, per-leg cells are means over seeds,
 and ``entrained`` counts the seeds whose every foot lands once per CPG cycle at the table's lag
@@ -773,7 +789,7 @@ def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any
     summary = []
     for (agent, switch), group in group_rows(rows, ("agent", "switch")).items():
 
-        def mean_std(key: str, group: list[Mapping[str, Any]] = group) -> tuple[float, float]:
+        def group_mean_std(key: str, group: list[Mapping[str, Any]] = group) -> tuple[float, float]:
             values = np.array([float(r[key]) for r in group])
             values = values[np.isfinite(values)]
             return (float(values.mean()), float(values.std())) if values.size else (math.nan, math.nan)
@@ -793,12 +809,12 @@ def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any
                 "episodes": len(group),
                 "reached": sum(bool(r["reached"]) for r in group),
                 "fell_after": sum(fell_here),
-                "max_hip_step_at_switch_rad": mean_std("max_hip_step_at_switch_rad"),
-                "max_hip_step_ordinary_rad": mean_std("max_hip_step_ordinary_rad"),
-                "speed_before_m_s": mean_std("speed_before_m_s"),
-                "speed_after_m_s": mean_std("speed_after_m_s"),
+                "max_hip_step_at_switch_rad": group_mean_std("max_hip_step_at_switch_rad"),
+                "max_hip_step_ordinary_rad": group_mean_std("max_hip_step_ordinary_rad"),
+                "speed_before_m_s": group_mean_std("speed_before_m_s"),
+                "speed_after_m_s": group_mean_std("speed_after_m_s"),
                 "entrained_after": sum(math.isfinite(float(r["cycles_to_entrain"])) for r in group),
-                "cycles_to_entrain": mean_std("cycles_to_entrain"),
+                "cycles_to_entrain": group_mean_std("cycles_to_entrain"),
             }
         )
     return summary

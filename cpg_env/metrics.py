@@ -201,6 +201,8 @@ def stride_frequency_hz(t_s: np.ndarray | Sequence[float], contacts: np.ndarray 
 # Footfall fidelity, measured against the CPG's own cycle
 # ---------------------------------------------------------------------------------------------
 
+DEFAULT_CONTACT_DEBOUNCE_S = 0.06
+"""Contact or no-contact runs this short, between longer ones, count as chatter (see debounce_contacts)."""
 ENTRAINED_TOUCHDOWNS_PER_CYCLE: tuple[float, float] = (0.9, 1.1)
 """A leg entrained to the CPG lands this many times per oscillator cycle."""
 ENTRAINED_MIN_LOCKING = 0.9

@@ -32,6 +32,7 @@ from tqdm import tqdm
 from agents.comparison import (
     DEFAULT_CHECKPOINT_SEEDS,
     DEFAULT_SEEDS,
+    RESIDUAL,
     checkpoint_curves,
     compare,
     comparison_markdown,
@@ -143,9 +144,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(comparison_markdown(result, checkpoints))
     if args.install_pretrained:
         try:
-            # --gait unset installs under the run's own gait (a multi-gait run needed --gait above).
+            # a per-gait run installs under --gait (default: its own gait), a multi-gait run as
+            # multi_gait whichever gait it was just compared on
+            multi = result.trained_on[RESIDUAL].startswith("multi-")
             installed = install_pretrained(
-                args.run_dir, args.gait, dest=args.pretrained_dir, comparison_md=paths["markdown"]
+                args.run_dir,
+                None if multi else args.gait,
+                dest=args.pretrained_dir,
+                comparison_md=paths["markdown"],
             )
         except (FileNotFoundError, ValueError) as error:
             print(f"error: --install-pretrained: {error}", file=sys.stderr)

@@ -42,8 +42,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="residual on the CPG, or hip targets from scratch",
     )
+    parser.add_argument(
+        "--gait-weight",
+        type=float,
+        default=None,
+        metavar="W",
+        help="weight of the gait-keeping reward term (env.reward_weights.gait)",
+    )
     parser.add_argument("--total-timesteps", type=int, default=None, help="env steps of the whole run")
     parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument(
+        "--checkpoint-every-steps", type=int, default=None, help="env steps between step checkpoints"
+    )
     parser.add_argument("--n-envs", type=int, default=None)
     parser.add_argument(
         "--vec-env",
@@ -76,9 +86,11 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
         env["action_mode"] = args.action_mode
     if args.n_envs is not None:
         env["n_envs"] = args.n_envs
+    if args.gait_weight is not None:
+        env["reward_weights"] = {"gait": args.gait_weight}
     if args.vec_env is not None:
         env["vec_env"] = args.vec_env
-    for key in ("total_timesteps", "seed", "run_root", "exp_name"):
+    for key in ("total_timesteps", "seed", "checkpoint_every_steps", "run_root", "exp_name"):
         if getattr(args, key) is not None:
             train_[key] = getattr(args, key)
     if args.no_progress_bar:

@@ -140,7 +140,7 @@ def test_reward_terms_sum_to_reward():
     _, rewards, infos = rollout(env, actions, n_steps=50, seed=1)
     for reward, info in zip(rewards, infos[1:], strict=True):
         terms = [value for key, value in info.items() if key.startswith("reward_")]
-        assert len(terms) == 6
+        assert len(terms) == 7
         assert reward == sum(terms)
         assert info["reward_energy"] <= 0 and info["reward_action"] < 0 and info["reward_healthy"] > 0
 

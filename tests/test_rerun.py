@@ -46,7 +46,7 @@ def test_values_are_logged_against_sim_time(logged):
     # Rewards start at the first step; the terms add up to the reward.
     terms = np.array(entities["/cpg/trot/seed0/reward/terms"]["Scalars:scalars"])
     total = np.array(entities["/cpg/trot/seed0/reward/total"]["Scalars:scalars"])[:, 0]
-    assert terms.shape == (len(trace.t_s) - 1, 6)
+    assert terms.shape == (len(trace.t_s) - 1, 7)
     np.testing.assert_allclose(terms.sum(axis=1), total, atol=1e-9)
     assert total.sum() == pytest.approx(extras.episode_reward)
 

@@ -18,7 +18,16 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents import callbacks
-from agents.config import Config, ConfigError, EnvConfig, load_config, resolve_config, to_yaml, with_overrides
+from agents.config import (
+    Config,
+    ConfigError,
+    EnvConfig,
+    load_config,
+    pin_gait_settings,
+    resolve_config,
+    to_yaml,
+    with_overrides,
+)
 from agents.residual_ppo import (
     GaitSampler,
     ResidualPolicyAgent,
@@ -33,6 +42,7 @@ from agents.residual_ppo import (
 )
 from cpg_env.env import CPGQuadEnv
 from cpg_env.gaits import gait_names
+from cpg_env.mapping import load_mapping
 
 REPO = Path(__file__).resolve().parent.parent
 SHIPPED_CONFIG = REPO / "configs" / "ppo_residual.yaml"
@@ -84,7 +94,10 @@ def trained_run(tmp_path_factory) -> Path:
 def test_training_run_writes_checkpoint_config_command_and_revision(trained_run):
     assert re.fullmatch(r"CPGQuad-v0__ppo_residual_trot__0__\d{8}-\d{6}", trained_run.name)
     config = load_config(trained_run / "config.yaml")
-    assert config == tiny_config(trained_run.parent, train={"tensorboard": True})
+    # the run pins the gait's tuned mapping and frequency, so a re-tuning cannot move its gait
+    assert config == pin_gait_settings(tiny_config(trained_run.parent, train={"tensorboard": True}))
+    tuned = load_mapping("trot")
+    assert config.env.mapping == tuned.mapping and config.env.frequency_hz == tuned.frequency_hz
     assert (trained_run / "command.txt").read_text() == "pytest tiny run\n"
     revision = (trained_run / "git_revision.txt").read_text().strip()
     assert revision == "unknown" or re.fullmatch(r"[0-9a-f]{40}(-dirty)?", revision)

@@ -1,0 +1,145 @@
+"""Speed against footfall fidelity over the gait-keeping reward's weight.
+
+Each run is a residual-PPO run folder (or shipped policy folder) trained with some
+``env.reward_weights.gait``. Every run, and the hand-tuned CPG once, is evaluated on the same
+seeds, and the report sets each weight's speed beside its fidelity: how many episodes kept the
+gait, the footfall score (the term's own per-step score before its weight) and the largest lag
+error. ``scripts/gait_tradeoff.py`` is the command line.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from agents.baselines import CPGBaseline
+from agents.comparison import CPG, baseline_env_kwargs, load_trained
+from agents.pretrained import as_agent
+from cpg_env.evaluation import DEFAULT_WARMUP_S, evaluate, gait_kept
+
+GROUP_KEY = "gait_weight"
+
+
+def tradeoff_rows(
+    runs: Iterable[str | Path],
+    seeds: Sequence[int],
+    episode_s: float = 20.0,
+    on_episode: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """One row per (run, seed), plus the CPG's (weight nan), each with ``gait_weight`` and ``run``.
+
+    Every run must be trained on the same single gait; the CPG runs in the first run's env settings.
+    """
+    policies = [(Path(run), load_trained(Path(run), "residual", "cpu")) for run in runs]
+    if not policies:
+        raise ValueError("tradeoff_rows needs at least one run")
+    gaits = {policy.config.env.gait for _, policy in policies if not policy.config.env.multi_gait}
+    if len(gaits) != 1 or any(policy.config.env.multi_gait for _, policy in policies):
+        raise ValueError(f"every run must be trained on the same single gait, got {sorted(gaits)}")
+    gait = gaits.pop()
+    episode = {"gait": gait, "time_limit_s": float(episode_s)}
+    warmup = min(DEFAULT_WARMUP_S, episode_s / 4)
+    rows: list[dict[str, Any]] = []
+    first_env = policies[0][1].config.env
+    cpg = evaluate(
+        CPGBaseline(),
+        baseline_env_kwargs(first_env) | episode,
+        len(seeds),
+        seeds,
+        warmup_s=warmup,
+        on_episode=on_episode,
+    )
+    rows += [r | {GROUP_KEY: math.nan, "run": CPG} for r in cpg.rows]
+    for path, policy in policies:
+        weight = policy.config.env.reward_weights.gait
+        agent = as_agent(policy, f"gait weight {weight:g}")
+        result = evaluate(agent, episode, len(seeds), seeds, warmup_s=warmup, on_episode=on_episode)
+        rows += [r | {GROUP_KEY: weight, "run": path.resolve().name} for r in result.rows]
+    return rows
+
+
+def _by_run(rows: Sequence[Mapping[str, Any]]) -> dict[str, list[Mapping[str, Any]]]:
+    groups: dict[str, list[Mapping[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault(str(row["run"]), []).append(row)
+    return groups
+
+
+def tradeoff_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per run (CPG first, then by weight): weight, speed mean/std, falls, episodes that kept the
+    gait, mean footfall score, mean of the largest |lag error|."""
+    out = []
+    for run, group in _by_run(rows).items():
+        speeds = np.array([float(r["mean_speed_m_s"]) for r in group])
+        lag = np.array([float(r["max_abs_lag_error_cycles"]) for r in group])
+        out.append(
+            {
+                "run": run,
+                GROUP_KEY: float(group[0][GROUP_KEY]),
+                "episodes": len(group),
+                "speed_m_s": float(speeds.mean()),
+                "speed_std_m_s": float(speeds.std()),
+                "falls": int(sum(bool(r["fell"]) for r in group)),
+                "kept": int(sum(gait_kept(r, str(r["gait"])) for r in group)),
+                "footfall_score": float(np.nanmean([float(r["footfall_score"]) for r in group])),
+                "max_abs_lag_error_cycles": float(np.nanmean(lag)) if np.any(np.isfinite(lag)) else math.nan,
+            }
+        )
+    cpg = [s for s in out if s["run"] == CPG]
+    return cpg + sorted((s for s in out if s["run"] != CPG), key=lambda s: s[GROUP_KEY])
+
+
+def tradeoff_markdown(summary: Sequence[Mapping[str, Any]]) -> str:
+    """The summary as a markdown table, speed gains against the CPG's."""
+    cpg_speed = next((s["speed_m_s"] for s in summary if s["run"] == CPG), math.nan)
+    lines = [
+        "| gait weight | speed (m/s) | vs CPG | falls | kept the gait | footfall score | max \\|lag err\\| (cyc) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in summary:
+        label = "CPG (no residual)" if s["run"] == CPG else f"{s[GROUP_KEY]:g}"
+        gain = 100.0 * (s["speed_m_s"] - cpg_speed) / cpg_speed if cpg_speed else math.nan
+        lines.append(
+            f"| {label} | {s['speed_m_s']:.3f} ± {s['speed_std_m_s']:.3f} | {gain:+.1f} % | "
+            f"{s['falls']}/{s['episodes']} | {s['kept']}/{s['episodes']} | {s['footfall_score']:.3f} | "
+            f"{s['max_abs_lag_error_cycles']:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+def tradeoff_figure(summary: Sequence[Mapping[str, Any]], gait: str) -> Figure:
+    """Speed against footfall score, one point per weight (labelled), the CPG as a reference."""
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.subplots()
+    trained = [s for s in summary if s["run"] != CPG]
+    ax.errorbar(
+        [s["footfall_score"] for s in trained],
+        [s["speed_m_s"] for s in trained],
+        yerr=[s["speed_std_m_s"] for s in trained],
+        fmt="o-",
+        color="tab:blue",
+        label="residual PPO",
+    )
+    for s in trained:
+        ax.annotate(
+            f"w={s[GROUP_KEY]:g} ({s['kept']}/{s['episodes']} kept)",
+            (s["footfall_score"], s["speed_m_s"]),
+            textcoords="offset points",
+            xytext=(6, 4),
+            fontsize=8,
+        )
+    for s in summary:
+        if s["run"] == CPG:
+            ax.plot(s["footfall_score"], s["speed_m_s"], "s", color="black", label="hand-tuned CPG")
+    ax.set_xlabel("footfall score (1: every foot once a cycle at the table's lag)")
+    ax.set_ylabel("forward speed (m/s)")
+    ax.set_title(f"{gait}: speed against footfall fidelity over the gait-reward weight")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,145 @@
+"""Issue 10's agent side: the multi-gait policy's train/install/load path, the residual analysis,
+the multi-gait and gait-weight summaries."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.config import resolve_config, with_overrides
+from agents.gait_tradeoff import tradeoff_markdown, tradeoff_summary
+from agents.multi_gait import MULTI, PER_GAIT, multi_gait_markdown, multi_gait_summary
+from agents.pretrained import (
+    MULTI_GAIT,
+    install_pretrained,
+    list_pretrained,
+    load_pretrained,
+    pretrained_agents,
+)
+from agents.residual_analysis import (
+    ConstantAction,
+    PhaseSchedule,
+    action_spread,
+    observed_phase,
+    phase_bin,
+    phase_binned,
+)
+from agents.residual_ppo import GaitSampler, train
+
+REPO = Path(__file__).resolve().parent.parent
+TINY = {
+    "env": {"n_envs": 1, "time_limit_s": 1.0, "multi_gait": ["trot", "pace", "bound"]},
+    "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+    "train": {
+        "total_timesteps": 64,
+        "checkpoint_every_steps": 64,
+        "log_every_steps": 64,
+        "progress_bar": False,
+        "tensorboard": False,
+    },
+}
+
+
+def test_a_tiny_multi_gait_run_trains_installs_and_reloads_through_load_pretrained(tmp_path):
+    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", overrides=TINY)
+    config = with_overrides(config, {"train": {"run_root": str(tmp_path / "runs")}})
+    run = train(config, command="pytest multi")
+    dest = tmp_path / "pretrained"
+    installed = install_pretrained(run, dest=dest)  # a multi-gait run installs as multi_gait
+    assert installed == dest / MULTI_GAIT and list(list_pretrained(dest)) == [MULTI_GAIT]
+    assert pretrained_agents(root=dest) == {}  # not a gait's own policy
+    policy = load_pretrained(MULTI_GAIT, root=dest)
+    assert policy.config.env.multi_gait == ("trot", "pace", "bound")
+    assert policy.config.env.reward_weights.gait == config.env.reward_weights.gait
+    env = policy.make_env()
+    assert isinstance(env, GaitSampler)
+    drawn = {env.reset(seed=s)[1]["gait"] for s in range(12)}
+    assert drawn == {"trot", "pace", "bound"}
+    fixed = policy.make_env(gait="pace")
+    obs, info = fixed.reset(seed=0)
+    assert info["gait"] == "pace"
+    action, state = policy.predict(obs, deterministic=True)
+    assert action.shape == (8,) and state is None and np.all(np.abs(action) <= 1)
+    with pytest.raises(ValueError, match="trained on 'trot' alone"):
+        single = with_overrides(config, {"env": {"multi_gait": []}, "train": {"exp_name": "single"}})
+        install_pretrained(train(single, command="pytest single"), MULTI_GAIT, dest=dest)
+
+
+def test_the_shipped_config_turns_the_gait_term_on_for_residual_runs_only():
+    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", gait="trot")
+    assert config.env.reward_weights.gait > 0
+    direct = resolve_config(
+        REPO / "configs" / "ppo_residual.yaml", gait="trot", overrides={"env": {"action_mode": "direct"}}
+    )
+    assert direct.env.reward_weights.gait == 0.0
+
+
+def test_action_spread_credits_the_phase_with_a_phase_schedule_and_not_with_noise():
+    rng = np.random.default_rng(0)
+    phases = rng.uniform(0, 2 * math.pi, 4000)
+    actions = np.zeros((4000, 8))
+    actions[:, 0] = 0.5 * np.sin(phases)  # a pure phase schedule
+    actions[:, 1] = rng.normal(0.2, 0.3, 4000)  # noise that has nothing to do with the phase
+    spread = action_spread(phases, actions, n_bins=20)
+    assert spread[0].phase_r2 > 0.98
+    assert abs(spread[1].phase_r2) < 0.02 and spread[1].mean == pytest.approx(0.2, abs=0.02)
+    assert math.isnan(spread[2].phase_r2) and spread[2].std == 0.0  # never varies
+    table = phase_binned(phases, actions, 20)
+    assert table.shape == (20, 8)
+    assert table[5, 0] == pytest.approx(0.5 * np.sin(2 * math.pi * 5.5 / 20), abs=0.03)
+
+
+def test_the_replay_agents_send_the_constant_and_the_observed_phase_bin():
+    obs = np.zeros(54)
+    obs[32], obs[33] = math.cos(2.0), math.sin(2.0)
+    assert observed_phase(obs) == pytest.approx(2.0)
+    assert phase_bin(2.0, 20) == 6 and phase_bin(2 * math.pi - 1e-12, 20) == 19
+    table = np.arange(20 * 8, dtype=float).reshape(20, 8)
+    np.testing.assert_array_equal(PhaseSchedule(table).predict(obs)[0], table[6])
+    np.testing.assert_array_equal(
+        ConstantAction(np.full(8, 0.3)).predict(obs)[0], np.full(8, 0.3, np.float32)
+    )
+
+
+def _row(agent, gait, speed, entrained=1.0, fell=False, duty=0.6, score=0.95):
+    row = {"agent": agent, "gait": gait, "mean_speed_m_s": speed, "fell": float(fell), "entrained": entrained}
+    return row | {f"duty_{leg}": duty for leg in ("LF", "LH", "RH", "RF")} | {"footfall_score": score}
+
+
+def test_multi_gait_verdicts_need_the_gait_kept_wherever_the_per_gait_policy_keeps_it():
+    rows = []
+    for _ in range(5):
+        rows += [_row(MULTI, "trot", 0.95), _row(PER_GAIT, "trot", 1.0), _row("cpg", "trot", 0.8)]
+        # pace: per-gait keeps it, multi-gait does not (and is slower)
+        rows += [
+            _row(MULTI, "pace", 0.5, entrained=0.0),
+            _row(PER_GAIT, "pace", 0.8),
+            _row("cpg", "pace", 0.6),
+        ]
+        # bound: no per-gait policy kept it, so the multi-gait one is not judged on it
+        rows += [_row(MULTI, "bound", 0.7, entrained=0.0), _row(PER_GAIT, "bound", 0.7, entrained=0.0)]
+    summary = multi_gait_summary(rows, ["trot", "pace", "bound"])
+    by_gait = {s["gait"]: s for s in summary}
+    assert by_gait["trot"]["entrained_where_per_gait_is"] is True and by_gait["trot"]["within_tolerance"]
+    assert by_gait["pace"]["entrained_where_per_gait_is"] is False and not by_gait["pace"]["within_tolerance"]
+    assert by_gait["bound"]["entrained_where_per_gait_is"] is None and by_gait["bound"]["speed_ratio"] == 1.0
+    text = multi_gait_markdown(summary)
+    assert "1/2 gaits (missed: pace): not met" in text
+    assert "on 2 gaits (trot, bound; target ≥ 6): not met" in text
+
+
+def test_tradeoff_summary_orders_by_weight_and_counts_the_kept_episodes():
+    rows = []
+    for weight, speed, entrained in ((1.0, 1.0, 1.0), (0.0, 1.2, 0.0), (math.nan, 0.8, 1.0)):
+        run = "cpg" if math.isnan(weight) else f"w{weight}"
+        for _ in range(4):
+            rows.append(
+                _row("x", "pace", speed, entrained)
+                | {"gait_weight": weight, "run": run, "max_abs_lag_error_cycles": 0.05}
+            )
+    summary = tradeoff_summary(rows)
+    assert [s["run"] for s in summary] == ["cpg", "w0.0", "w1.0"]
+    assert [s["kept"] for s in summary] == [4, 0, 4]
+    text = tradeoff_markdown(summary)
+    assert "| 0 | 1.200 ± 0.000 | +50.0 % | 0/4 | 0/4 |" in text
