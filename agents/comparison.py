@@ -48,7 +48,7 @@ from cpg_env.evaluation import (
     write_csv,
 )
 from cpg_env.metrics import LEGS
-from cpg_env.plots import save_figure
+from cpg_env.plots import Episode, gait_diagram, save_figure
 
 RESIDUAL = "residual_ppo"
 CPG = CPGBaseline.name
@@ -259,6 +259,8 @@ class ComparisonResult:
     """Agent -> episodes that ended in a fall."""
     kept: dict[str, int]
     """Agent -> episodes that kept the gait (:func:`cpg_env.evaluation.gait_kept`)."""
+    first_episodes: dict[str, Episode]
+    """Agent -> its first seed's (trace, extras), for the footfall diagram."""
     checks: tuple[Check, ...]
 
     def mean(self, agent: str, key: str) -> float:
@@ -272,10 +274,11 @@ class ComparisonResult:
 
 
 def percent_change(value: float, reference: float) -> float:
-    """100 * (value - reference) / |reference|; nan where the reference is 0 or not finite."""
-    if not (math.isfinite(reference) and reference != 0.0) or math.isnan(value):
+    """100 * (value - reference) / reference; nan where the reference is not a finite positive
+    number (a gain over a robot that stands still or walks backwards means nothing)."""
+    if not (math.isfinite(reference) and reference > 0.0) or math.isnan(value):
         return math.nan
-    return 100.0 * (value - reference) / abs(reference)
+    return 100.0 * (value - reference) / reference
 
 
 def _evaluation_gait(env_cfg: EnvConfig, gait: str | None, run: Path) -> str:
@@ -461,12 +464,21 @@ def compare(
 
     rows: list[dict[str, Any]] = []
     summary: dict[str, dict[str, tuple[float, float]]] = {}
+    first_episodes: dict[str, Episode] = {}
     for agent, env_kwargs, hook in runs:
         result = evaluate(
-            agent, env_kwargs, len(seeds), seeds, warmup_s=warmup, recorder=hook, on_episode=on_episode
+            agent,
+            env_kwargs,
+            len(seeds),
+            seeds,
+            warmup_s=warmup,
+            recorder=hook,
+            on_episode=on_episode,
+            keep_episodes=True,
         )
         rows.extend(result.rows)
         summary[result.rows[0]["agent"]] = result.summary
+        first_episodes[result.rows[0]["agent"]] = result.episodes[0]
         if recorder is not None:
             # One more run of the first seed: every agent acts deterministically, so it is the
             # table's episode, and the action recorder above keeps seeing only its own.
@@ -502,6 +514,7 @@ def compare(
         ),
         falls=falls,
         kept=kept,
+        first_episodes=first_episodes,
         checks=_checks(summary, falls, kept, len(seeds), sizes, curves, steps, targets),
     )
 
@@ -1030,6 +1043,11 @@ def write_outputs(
             out / "learning_curves.png",
         )
         paths["residuals"] = save_figure(residual_size_figure(result.residual_sizes), out / "residuals.png")
+        # the feet of every agent on the first seed: judge the gait by them, not by the numbers
+        footfalls = {name: ep for name, ep in result.first_episodes.items() if name != SINE}
+        paths["footfalls"] = save_figure(
+            gait_diagram(footfalls, result.gait, start_s=result.warmup_s), out / "footfalls.png"
+        )
     return paths
 
 

@@ -38,7 +38,7 @@ from cpg_env.gaits import gait_names
 from cpg_env.mapping import HipMapping, load_mapping
 
 SECTIONS: tuple[str, ...] = ("env", "ppo", "train")
-LAYERS: tuple[str, ...] = ("defaults", "gaits", "direct")
+LAYERS: tuple[str, ...] = ("defaults", "gaits", "multi_gait", "direct")
 
 
 class ConfigError(ValueError):
@@ -301,9 +301,9 @@ def resolve_config(
 ) -> Config:
     """Resolve a layered config file for ``gait`` (None: the file's default gait).
 
-    Layers: ``defaults``, then ``gaits[gait]`` (skipped for multi-gait runs, whose gaits share one
-    policy), then ``direct`` if the resulting ``env.action_mode`` is ``"direct"``, then
-    ``overrides`` (nested ``{"train": {"seed": 1}, ...}``), which always win.
+    Layers: ``defaults``, then ``gaits[gait]`` for a single-gait run or ``multi_gait`` for a run
+    whose gaits share one policy, then ``direct`` if the resulting ``env.action_mode`` is
+    ``"direct"``, then ``overrides`` (nested ``{"train": {"seed": 1}, ...}``), which always win.
     """
     where = str(path)
     data = read_yaml(path)
@@ -330,13 +330,17 @@ def resolve_config(
         _check_keys(_mapping(layer, f"{where}: gaits.{name}"), Config, f"{where}: gaits.{name}")
     direct = _mapping(layered.get("direct"), f"{where}: direct")
     _check_keys(direct, Config, f"{where}: direct")
+    multi = _mapping(layered.get("multi_gait"), f"{where}: multi_gait")
+    _check_keys(multi, Config, f"{where}: multi_gait")
 
     layers = [defaults]
     if gait is not None:
         layers.append({"env": {"gait": gait}})
     peek = _merge(*layers, overrides)
     env_peek = peek.get("env", {})
-    if not env_peek.get("multi_gait"):
+    if env_peek.get("multi_gait"):
+        layers.append(multi)
+    else:
         chosen = env_peek.get("gait", EnvConfig.gait)
         layers.append(per_gait.get(chosen) or {})
     if _merge(*layers, overrides).get("env", {}).get("action_mode") == "direct":

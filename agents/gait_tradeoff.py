@@ -112,33 +112,28 @@ def tradeoff_markdown(summary: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def tradeoff_figure(summary: Sequence[Mapping[str, Any]], gait: str) -> Figure:
-    """Speed against footfall score, one point per weight (labelled), the CPG as a reference."""
-    fig = Figure(figsize=(6.4, 4.4))
+def tradeoff_figure(summaries: Mapping[str, Sequence[Mapping[str, Any]]]) -> Figure:
+    """Speed against the share of episodes that kept the gait, one line per gait through its
+    weights (labelled), and the hand-tuned CPG as a hollow marker of the gait's colour.
+
+    Speeds, not gains: a gain over a CPG that marches in place (rotary gallop, 0.004 m/s) would
+    dwarf every other line."""
+    fig = Figure(figsize=(7.0, 4.6))
     ax = fig.subplots()
-    trained = [s for s in summary if s["run"] != CPG]
-    ax.errorbar(
-        [s["footfall_score"] for s in trained],
-        [s["speed_m_s"] for s in trained],
-        yerr=[s["speed_std_m_s"] for s in trained],
-        fmt="o-",
-        color="tab:blue",
-        label="residual PPO",
-    )
-    for s in trained:
-        ax.annotate(
-            f"w={s[GROUP_KEY]:g} ({s['kept']}/{s['episodes']} kept)",
-            (s["footfall_score"], s["speed_m_s"]),
-            textcoords="offset points",
-            xytext=(6, 4),
-            fontsize=8,
-        )
-    for s in summary:
-        if s["run"] == CPG:
-            ax.plot(s["footfall_score"], s["speed_m_s"], "s", color="black", label="hand-tuned CPG")
-    ax.set_xlabel("footfall score (1: every foot once a cycle at the table's lag)")
+    for k, (gait, summary) in enumerate(summaries.items()):
+        color = f"C{k}"
+        cpg = next(s for s in summary if s["run"] == CPG)
+        trained = [s for s in summary if s["run"] != CPG]
+        kept = [100.0 * s["kept"] / s["episodes"] for s in trained]
+        speed = [s["speed_m_s"] for s in trained]
+        ax.plot(kept, speed, "o-", color=color, label=gait)
+        ax.plot(100.0 * cpg["kept"] / cpg["episodes"], cpg["speed_m_s"], "o", mfc="none", color=color)
+        for s, x, y in zip(trained, kept, speed, strict=True):
+            ax.annotate(f"w={s[GROUP_KEY]:g}", (x, y), textcoords="offset points", xytext=(5, 3), fontsize=8)
+    ax.set_xlabel("episodes that kept the gait (%)")
     ax.set_ylabel("forward speed (m/s)")
-    ax.set_title(f"{gait}: speed against footfall fidelity over the gait-reward weight")
+    ax.set_title("Residual PPO over the gait-reward weight w (hollow: the hand-tuned CPG)")
+    ax.set_xlim(-5, 112)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()

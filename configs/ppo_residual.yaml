@@ -1,7 +1,8 @@
 # Residual PPO on CPGQuad-v0 (agents/config.py documents every field).
 #
-# Layers, applied in order: `defaults`, then `gaits.<gait>` (the gait being trained; skipped for
-# multi-gait runs), then `direct` when env.action_mode is "direct", then the command line.
+# Layers, applied in order: `defaults`, then `gaits.<gait>` (the gait being trained) or
+# `multi_gait` (a run whose gaits share one policy), then `direct` when env.action_mode is
+# "direct", then the command line.
 # Unknown keys at any level are errors. A run's resolved config.yaml is a valid --config too.
 #
 # Budget: 300k env steps, the budget of the shipped per-gait policies (agents/pretrained/; the
@@ -48,12 +49,27 @@ defaults:
     log_every_steps: 20000
     run_root: runs
 
-# Per-gait overrides (same sections as `defaults`). None tuned yet: every gait starts from the
-# defaults, with its own frequency and hip mapping from configs/mapping.yaml.
+# Per-gait overrides (same sections as `defaults`). Every gait runs on its own frequency and hip
+# mapping from configs/mapping.yaml, which the run pins in its config.yaml.
 gaits:
-  trot: {}
-  pace: {}
-  bound: {}
+  # walk_lateral: 300k keeps the walk on 9/10 fresh episodes at +15 %; 600k runs +33 % but keeps
+  # it on only 4/10 (the left hind foot starts to double-step), so the shipped one is the 300k run.
+  rotary_gallop:
+    env:
+      reward_weights:
+        gait: 2.0                 # at 0.5 the policy kept the gait on 3/10 episodes, at 2.0 on 10/10
+
+# One policy for every gait (--multi-gait ...): the gait is drawn at each reset. 16 envs of 128
+# steps put many gaits into every 2048-step rollout; 4 envs of 512 steps held only 2-4, and the
+# policy trained that way (2M steps) kept pace on 0 of 10 episodes.
+# Tried and not kept: [256, 256] with gait weight 1.0 (3M steps) kept no gait and fell in pronk.
+multi_gait:
+  env:
+    n_envs: 16
+  ppo:
+    n_steps: 128                  # x 16 envs = 2048 steps per rollout, as for one gait
+  train:
+    total_timesteps: 3000000
 
 # PPO from scratch on the four hip targets: no hand-tuned gait to stay near, so it explores
 # widely from the start. Same budget as the residual runs, so their learning curves compare.

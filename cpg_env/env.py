@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from cpg_env.cpg import ZERO_LAG_MODES, ZeroLagMode, check_positive_finite
 from cpg_env.gait_keeping import FootfallScore
-from cpg_env.gaits import LEGS, Gait, GaitSpec, resolve_gait
+from cpg_env.gaits import LEGS, Gait, GaitSpec, gait_min_duty, resolve_gait
 from cpg_env.generators import CPG_STARTS, GENERATORS, make_generator
 from cpg_env.mapping import HipMapping, load_mapping
 from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S
@@ -177,7 +177,8 @@ class CPGQuadEnv(gym.Env):
     - ``reward_yaw``: ``-yaw * heading^2``;
     - ``reward_gait``: ``gait * S``, S in [-1, 1] the feet's footfall score against the gait table
       on the CPG's cycle (:mod:`cpg_env.gait_keeping`: 1 when every foot lands once a cycle at the
-      table's lag, about 0 when the feet double-step). Its weight is 0 by default; it needs the
+      table's lag, and in the walks stays down at least their ``min_duty``; about 0 when the feet
+      double-step). Its weight is 0 by default; it needs the
       CPG's cycle, so ``action_mode="direct"`` refuses a non-zero one.
 
     ``reward`` is the sum of the ``reward_*`` terms in this order.
@@ -381,7 +382,9 @@ class CPGQuadEnv(gym.Env):
         _, _, height, _, heading = self.robot.torso_pose()
         contacts = self.robot.foot_contacts()
         if self._footfall is not None:
-            self._footfall.reset(gait.phases, self.generator.oscillator_phase, contacts)
+            self._footfall.reset(
+                gait.phases, self.generator.oscillator_phase, contacts, gait_min_duty(gait.name)
+            )
         self._get_obs(contacts, height, heading, self.generator.oscillator_phase)
         return self._obs.copy(), self._info()
 
@@ -500,7 +503,7 @@ class CPGQuadEnv(gym.Env):
             if entry.gait is not None:
                 self._target_table = entry.gait.as_dict()
                 if self._footfall is not None:
-                    self._footfall.set_table(entry.gait.phases)
+                    self._footfall.set_table(entry.gait.phases, gait_min_duty(entry.gait.name))
             commanded = None if entry.gait is None else self.mapping.commanded(entry.gait)
             self.generator.switch(commanded, entry.frequency_hz)
             self._next_switch += 1

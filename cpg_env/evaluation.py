@@ -267,7 +267,12 @@ def _mean_footfall_score(
     scored window: what ``reward_gait / weight`` would have paid, per step, on the raw contacts."""
     table = [extras.gait_table[leg] for leg in LEGS]
     scores = footfall_score_trace(
-        trace.contacts, trace.oscillator_phase_rad, table, extras.control_dt_s, contact_debounce_s
+        trace.contacts,
+        trace.oscillator_phase_rad,
+        table,
+        extras.control_dt_s,
+        contact_debounce_s,
+        gait_min_duty(extras.gait),
     )
     steady = trace.t_s[1:] >= trace.t_s[0] + warmup_s
     if not np.any(steady) or np.ptp(np.unwrap(trace.oscillator_phase_rad)) == 0:
@@ -471,6 +476,8 @@ def _per_leg(
 
 
 def _entrained_count(rows: Sequence[Mapping[str, Any]]) -> str:
+    if all("cycles" in row for row in rows) and np.all(np.isnan(_values(rows, "cycles"))):
+        return "–"  # no CPG cycle to count footfalls on (direct hip targets): not scored, not 0
     return f"{round(_values(rows, 'entrained').sum())}/{len(rows)}"
 
 

@@ -18,7 +18,12 @@ Each touchdown of leg ``i`` at cycle ``c`` gets a score in [-1, 1]:
 * **lag** (not LF), ``cos(2 pi (lag - table lag))`` with ``lag = (c - c_LF) mod 1``, ``c_LF`` LF's
   latest touchdown: 1 at the table's lag, -1 half a cycle off.
 
-LF's score is its rhythm; every other leg's is the mean of its rhythm and its lag. A leg *holds*
+* **duty** (only for a gait with a ``min_duty``, the walks: no flight phase),
+  ``clip(1 - 2 (min_duty - duty) / DUTY_TOLERANCE, -1, 1)`` over the stride that this touchdown
+  ends: 1 at or above the least duty, -1 for a foot ``DUTY_TOLERANCE`` short of it.
+
+LF's score is the mean of its rhythm (and duty); every other leg's the mean of its rhythm, its
+lag (and its duty). A leg *holds*
 its latest touchdown's score until it lands again, and one that has not landed for
 ``MISSING_AFTER_CYCLES`` cycles holds -1 (a foot that never lands or never lifts). The per-step
 value is the mean held score of the four legs, so a perfectly entrained gait earns 1 per step and
@@ -36,6 +41,8 @@ from cpg_env.metrics import debounce_samples
 
 MISSING_AFTER_CYCLES = 1.5
 """A leg with no touchdown for this many cycles holds a score of -1."""
+DUTY_TOLERANCE = 0.1
+"""How far below a walk's ``min_duty`` a stride's duty may fall before its duty score is -1."""
 _TWO_PI = 2.0 * math.pi
 
 
@@ -52,9 +59,12 @@ class FootfallScore:
         self._confirm = debounce_samples(control_dt_s, debounce_s) + 1
         self.reset((0.0, 0.0, 0.0, 0.0), 0.0, (False,) * 4)
 
-    def reset(self, table: Sequence[float], phase_rad: float, contacts: Sequence[bool]) -> None:
-        """Start an episode on ``table`` (each leg's footfall lag behind LF, LEGS order)."""
-        self.set_table(table)
+    def reset(
+        self, table: Sequence[float], phase_rad: float, contacts: Sequence[bool], min_duty: float = 0.0
+    ) -> None:
+        """Start an episode on ``table`` (each leg's footfall lag behind LF, LEGS order); ``min_duty``
+        > 0 also scores each stride's duty factor (the walks')."""
+        self.set_table(table, min_duty)
         self._phase = float(phase_rad)
         self.cycle = 0.0
         """Unwrapped oscillator cycles since reset."""
@@ -66,15 +76,19 @@ class FootfallScore:
         """(sample, cycle) where a contact run that may become a touchdown began, gaps of at most
         the debounce window inside it filled, as debounce_contacts fills them."""
         self._last = [-math.inf] * 4
+        self._stance = [0.0] * 4  # cycles in (debounced) contact since the leg's last touchdown
         self.held = [0.0, 0.0, 0.0, 0.0]
         """Each leg's latest touchdown score (what it earns per step until it lands again)."""
 
-    def set_table(self, table: Sequence[float]) -> None:
-        """Score against a new table from now on (a gait switch)."""
+    def set_table(self, table: Sequence[float], min_duty: float = 0.0) -> None:
+        """Score against a new table (and least duty) from now on (a gait switch)."""
         lags = [float(v) for v in table]
         if len(lags) != 4 or not all(math.isfinite(v) for v in lags):
             raise ValueError(f"table must be 4 finite footfall lags in LEGS order, got {list(table)!r}")
+        if not (math.isfinite(min_duty) and 0.0 <= min_duty < 1.0):
+            raise ValueError(f"min_duty must be in [0, 1), got {min_duty!r}")
         self._target = [v - lags[0] for v in lags]  # lags behind LF, as the fidelity metric takes them
+        self._min_duty = float(min_duty)
 
     def update(self, contacts: Sequence[bool], phase_rad: float) -> float:
         """Take one control step's foot contacts and oscillator phase; return the step's score."""
@@ -85,6 +99,8 @@ class FootfallScore:
         self._sample += 1
         n, confirm = self._sample, self._confirm
         for leg in range(4):
+            if self._down[leg]:
+                self._stance[leg] += step / _TWO_PI
             if contacts[leg]:
                 self._gap[leg] = 0
                 if not self._down[leg]:
@@ -106,15 +122,21 @@ class FootfallScore:
 
     def _touchdown(self, leg: int, at: float) -> None:
         previous = self._last[leg]
-        rhythm = math.cos(math.pi * min(1.0, max(-1.0, at - previous - 1.0))) if previous > -math.inf else 0.0
-        if leg == 0:
-            score = rhythm
-        else:
+        known = previous > -math.inf
+        parts = [math.cos(math.pi * min(1.0, max(-1.0, at - previous - 1.0))) if known else 0.0]
+        if leg != 0:
             lf = self._last[0]
-            lag_score = math.cos(_TWO_PI * (at - lf - self._target[leg])) if lf > -math.inf else 0.0
-            score = 0.5 * (rhythm + lag_score)
+            parts.append(math.cos(_TWO_PI * (at - lf - self._target[leg])) if lf > -math.inf else 0.0)
+        if self._min_duty > 0.0:
+            interval = at - previous if known else 0.0
+            if interval > 0.0:
+                short = max(0.0, self._min_duty - self._stance[leg] / interval)
+                parts.append(max(-1.0, 1.0 - 2.0 * short / DUTY_TOLERANCE))
+            else:
+                parts.append(0.0)  # the first stride's duty is unknown
         self._last[leg] = at
-        self.held[leg] = score
+        self._stance[leg] = 0.0
+        self.held[leg] = sum(parts) / len(parts)
 
 
 def footfall_score_trace(
@@ -123,6 +145,7 @@ def footfall_score_trace(
     table: Sequence[float],
     control_dt_s: float,
     debounce_s: float,
+    min_duty: float = 0.0,
 ) -> np.ndarray:
     """The per-step scores :class:`FootfallScore` pays over a recorded (N, 4) contact sequence."""
     c = np.asarray(contacts, dtype=bool)
@@ -130,5 +153,5 @@ def footfall_score_trace(
     if c.ndim != 2 or c.shape[1] != 4 or phase.shape != (c.shape[0],):
         raise ValueError(f"contacts must be (N, 4) and phases (N,), got {c.shape} and {phase.shape}")
     score = FootfallScore(control_dt_s, debounce_s)
-    score.reset(table, float(phase[0]), c[0])
+    score.reset(table, float(phase[0]), c[0], min_duty)
     return np.array([score.update(c[k], float(phase[k])) for k in range(1, c.shape[0])])

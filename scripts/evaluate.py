@@ -7,7 +7,8 @@
 
 Evaluates every agent on the same gait and seeds (100, 101, ...) and writes into --out (default
 results/evaluate/<run name>/): comparison.md (the table and the target lines, also printed),
-comparison.csv (one row per episode), residuals.csv, learning_curves.png and residuals.png.
+comparison.csv (one row per episode), residuals.csv, learning_curves.png, residuals.png and footfalls.png
+(the first seed's footfall diagram of the residual policy, the CPG and PPO from scratch).
 --checkpoint-curve also evaluates every saved step checkpoint of the runs, deterministically on the
 first --checkpoint-seeds seeds, into checkpoint_curve.csv, a comparison.md section and markers on
 learning_curves.png (progress.csv's curve is of stochastic training episodes).

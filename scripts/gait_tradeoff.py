@@ -1,13 +1,14 @@
-"""Speed against footfall fidelity over the gait-keeping reward's weight (one gait).
+"""Speed against footfall fidelity over the gait-keeping reward's weight.
 
     for w in 0 0.5 1 2; do
-        python scripts/train.py --gait trot --gait-weight $w --total-timesteps 300000 \
-            --exp-name g$w --run-root runs/tradeoff
+        python scripts/train.py --gait trot --gait-weight $w --exp-name g$w --run-root runs/tradeoff
     done
-    python scripts/gait_tradeoff.py runs/tradeoff/*trot* --out results/tradeoff/trot
+    python scripts/gait_tradeoff.py runs/tradeoff/CPGQuad-v0__* --out results/tradeoff
 
-Evaluates every run and the hand-tuned CPG on the same seeds (deterministic actions) and writes
-tradeoff.md (the table, also printed), tradeoff.csv (one row per episode) and tradeoff.png.
+Groups the runs by the gait they were trained on, evaluates every run and the hand-tuned CPG on
+the same seeds (deterministic actions) and writes tradeoff.md (a table per gait, also printed),
+tradeoff.csv (one row per episode) and tradeoff.png (speed gain against the episodes that kept
+the gait, a line per gait through its weights).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from tqdm import tqdm
 
 from agents.config import ConfigError
 from agents.gait_tradeoff import tradeoff_figure, tradeoff_markdown, tradeoff_rows, tradeoff_summary
+from agents.pretrained import load_policy_folder
 from cpg_env.evaluation import write_csv
 from cpg_env.plots import save_figure
 
@@ -41,23 +43,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--seeds must be >= 1 and --episode-s > 0")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     try:
-        with tqdm(total=(len(args.runs) + 1) * args.seeds, desc="tradeoff", unit="ep") as bar:
-            rows = tradeoff_rows(args.runs, seeds, args.episode_s, on_episode=lambda _: bar.update())
+        by_gait: dict[str, list[Path]] = {}
+        for run in args.runs:
+            by_gait.setdefault(load_policy_folder(run).config.env.gait, []).append(run)
+        rows = []
+        with tqdm(total=(len(args.runs) + len(by_gait)) * args.seeds, desc="tradeoff", unit="ep") as bar:
+            for runs in by_gait.values():
+                rows += tradeoff_rows(runs, seeds, args.episode_s, on_episode=lambda _: bar.update())
     except (ConfigError, FileNotFoundError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    summary = tradeoff_summary(rows)
-    gait = str(rows[0]["gait"])
-    table = tradeoff_markdown(summary)
+    summaries = {gait: tradeoff_summary([r for r in rows if r["gait"] == gait]) for gait in by_gait}
+    text = "\n\n".join(f"## {gait}\n\n{tradeoff_markdown(summary)}" for gait, summary in summaries.items())
     args.out.mkdir(parents=True, exist_ok=True)
     header = (
-        f"# {gait}: speed against footfall fidelity over the gait-reward weight\n\n"
+        "# Speed against footfall fidelity over the gait-reward weight\n\n"
         f"{args.seeds} seeds ({seeds.start}–{seeds.stop - 1}) × {args.episode_s:g} s, deterministic actions.\n\n"
     )
-    (args.out / "tradeoff.md").write_text(header + table + "\n")
+    (args.out / "tradeoff.md").write_text(header + text + "\n")
     write_csv(rows, args.out / "tradeoff.csv")
-    save_figure(tradeoff_figure(summary, gait), args.out / "tradeoff.png")
-    print(table)
+    save_figure(tradeoff_figure(summaries), args.out / "tradeoff.png")
+    print(text)
     print(f"wrote {args.out}/", file=sys.stderr)
     return 0
 

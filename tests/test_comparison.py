@@ -176,9 +176,10 @@ def test_steps_to_reach_is_the_first_rollout_at_or_above_the_speed():
     assert steps_to_reach(curve, 0.5) is None
 
 
-def test_percent_change_is_undefined_against_zero_or_infinite_reference():
+def test_percent_change_is_undefined_against_zero_negative_or_infinite_reference():
     assert percent_change(1.2, 1.0) == pytest.approx(20.0)
-    assert percent_change(-0.5, -1.0) == pytest.approx(50.0)
+    # a gain over a CPG that walks backwards (canter: -0.022 m/s) is no figure at all
+    assert math.isnan(percent_change(0.27, -0.022)) and math.isnan(percent_change(-0.5, -1.0))
     assert math.isnan(percent_change(1.0, 0.0)) and math.isnan(percent_change(1.0, math.inf))
 
 

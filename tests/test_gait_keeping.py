@@ -148,3 +148,32 @@ def test_nested_arguments_take_plain_mappings_and_refuse_bad_values():
         ValueError, match="health_limits must be a HealthLimits, a mapping of its fields or None"
     ):
         CPGQuadEnv(health_limits=0.5)
+
+
+def test_a_walk_scores_each_strides_duty_against_its_least_duty():
+    walk = phase_vector("walk_lateral")
+    on_ground = steady_score(*feet(walk, duty=0.6), table=walk)
+    contacts, phase = feet(walk, duty=0.6)
+    scores = footfall_score_trace(contacts, phase, walk, DT, DEBOUNCE, min_duty=0.5)
+    assert scores[len(scores) // 2 :].mean() == pytest.approx(on_ground, abs=1e-9) == pytest.approx(1.0)
+    # 0.2 short of the least duty (more than DUTY_TOLERANCE): each leg's duty part is -1, so LF
+    # holds (1 - 1) / 2 and the others (1 + 1 - 1) / 3
+    contacts, phase = feet(walk, duty=0.3)
+    short = footfall_score_trace(contacts, phase, walk, DT, DEBOUNCE, min_duty=0.5)
+    assert short[len(short) // 2 :].mean() == pytest.approx(0.25 * (0.0 + 3 / 3), abs=1e-9)
+    # a little short is penalised a little
+    contacts, phase = feet(walk, duty=0.45)
+    nearly = footfall_score_trace(contacts, phase, walk, DT, DEBOUNCE, min_duty=0.5)
+    assert 0.25 < nearly[len(nearly) // 2 :].mean() < 0.95
+    # a trot at the same duty has no least duty to miss
+    assert steady_score(*feet(TROT, duty=0.45)) == pytest.approx(1.0, abs=1e-9)
+    with pytest.raises(ValueError, match=r"min_duty must be in \[0, 1\), got 1.5"):
+        FootfallScore(DT, DEBOUNCE).set_table(walk, 1.5)
+
+
+def test_the_env_scores_the_walks_duty_and_no_other_gaits():
+    walk = CPGQuadEnv(gait="walk_lateral", reward_weights={"gait": 1.0})
+    assert walk.reset(seed=0) and walk._footfall._min_duty == 0.5
+    trot = CPGQuadEnv(gait="trot", reward_weights={"gait": 1.0})
+    trot.reset(seed=0)
+    assert trot._footfall._min_duty == 0.0

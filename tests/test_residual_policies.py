@@ -143,3 +143,13 @@ def test_tradeoff_summary_orders_by_weight_and_counts_the_kept_episodes():
     assert [s["kept"] for s in summary] == [4, 0, 4]
     text = tradeoff_markdown(summary)
     assert "| 0 | 1.200 ± 0.000 | +50.0 % | 0/4 | 0/4 |" in text
+
+
+def test_the_multi_gait_layer_puts_many_gaits_into_every_rollout():
+    shipped = REPO / "configs" / "ppo_residual.yaml"
+    multi = resolve_config(shipped, overrides={"env": {"multi_gait": ["trot", "pace"]}})
+    single = resolve_config(shipped, gait="trot")
+    assert (multi.env.n_envs, multi.ppo.n_steps) == (16, 128)
+    # the same 2048 steps per rollout, spread over four times as many episodes
+    assert multi.env.n_envs * multi.ppo.n_steps == single.env.n_envs * single.ppo.n_steps
+    assert (single.env.n_envs, single.ppo.n_steps) == (4, 512)

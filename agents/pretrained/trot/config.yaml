@@ -1,17 +1,15 @@
 # Resolved CPGQuad residual-PPO config (agents/config.py); every field is spelled out.
-# env.frequency_hz and env.mapping pin the per-gait set this policy was trained on (configs/mapping.yaml
-# at revision 5a5206e), so re-tuning mapping.yaml does not change the gait under it.
 env:
   env_id: CPGQuad-v0
   gait: trot
   multi_gait: []
-  frequency_hz: 1.7956
+  frequency_hz: 1.8231
   mapping:
-    front_offset_rad: 0.3424
-    front_scale_rad: 0.7003
-    hind_offset_rad: 0.5584
-    hind_scale_rad: 0.3729
-    hind_delay_cycles: 0.0
+    front_offset_rad: 0.3449
+    front_scale_rad: 0.8583
+    hind_offset_rad: 0.5025
+    hind_scale_rad: 0.2894
+    hind_delay_cycles: -0.2427
   generator: cpg
   action_mode: residual
   max_offset_rad: 0.15
@@ -25,6 +23,7 @@ env:
     drift: 0.5
     yaw: 0.5
     tracking_sigma_m_s: 0.25
+    gait: 0.5
   target_speed: null
   terminate_when_unhealthy: true
   health_limits:
@@ -61,11 +60,11 @@ ppo:
   device: cpu
 train:
   exp_name: ppo_residual
-  total_timesteps: 500000
+  total_timesteps: 300000
   seed: 0
   checkpoint_every_steps: 100000
   log_every_steps: 20000
-  run_root: runs
+  run_root: runs/ship
   progress_bar: false
   tensorboard: true
   stats_window_episodes: 20

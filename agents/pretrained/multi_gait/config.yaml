@@ -1,17 +1,19 @@
 # Resolved CPGQuad residual-PPO config (agents/config.py); every field is spelled out.
-# env.frequency_hz and env.mapping pin the per-gait set this policy was trained on (configs/mapping.yaml
-# at revision 5a5206e), so re-tuning mapping.yaml does not change the gait under it.
 env:
   env_id: CPGQuad-v0
-  gait: bound
-  multi_gait: []
-  frequency_hz: 1.4757
-  mapping:
-    front_offset_rad: -0.0281
-    front_scale_rad: 0.2057
-    hind_offset_rad: 0.0758
-    hind_scale_rad: 0.7696
-    hind_delay_cycles: 0.0
+  gait: trot
+  multi_gait:
+  - walk_lateral
+  - walk_diagonal
+  - trot
+  - pace
+  - bound
+  - pronk
+  - transverse_gallop
+  - rotary_gallop
+  - canter
+  frequency_hz: null
+  mapping: null
   generator: cpg
   action_mode: residual
   max_offset_rad: 0.15
@@ -25,6 +27,7 @@ env:
     drift: 0.5
     yaw: 0.5
     tracking_sigma_m_s: 0.25
+    gait: 0.5
   target_speed: null
   terminate_when_unhealthy: true
   health_limits:
@@ -33,7 +36,7 @@ env:
   reset_noise_scale: 0.01
   spine_target_rad: 0.0
   time_limit_s: 20.0
-  n_envs: 4
+  n_envs: 16
   vec_env: dummy
   norm_obs: true
   norm_reward: true
@@ -41,7 +44,7 @@ env:
 ppo:
   learning_rate: 0.0003
   anneal_lr: false
-  n_steps: 512
+  n_steps: 128
   batch_size: 256
   n_epochs: 10
   gamma: 0.99
@@ -60,12 +63,12 @@ ppo:
   zero_init_action_mean: true
   device: cpu
 train:
-  exp_name: ppo_residual
-  total_timesteps: 500000
+  exp_name: ppo_residual_v2
+  total_timesteps: 3000000
   seed: 0
   checkpoint_every_steps: 100000
   log_every_steps: 20000
-  run_root: runs
+  run_root: runs/ship
   progress_bar: false
   tensorboard: true
   stats_window_episodes: 20
