@@ -26,6 +26,10 @@ ACTION_MODES: tuple[str, ...] = ("residual", "direct")
 RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
 RENDER_MODES: tuple[str, ...] = ("rgb_array", "human")
 DEFAULT_CONTROL_DT_S = 0.02
+MAX_FREQUENCY_HZ = 10.0
+"""The highest stride frequency the env takes. The CPG is advanced at the 2 ms physics step, so
+far above this its oscillator is under-sampled (at 1e21-1e40 Hz it stuck at its rest point, at
+1e50 Hz it gave NaN observations); the hips' servos cannot follow a tenth of it anyway."""
 DEFAULT_TIME_LIMIT_S = 20.0
 _DIVERGENCE_WARNINGS = [
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
@@ -97,6 +101,14 @@ class ScheduleEntry:
     frequency_hz: float | None = None
 
 
+def check_frequency(value: object) -> float:
+    """A stride frequency in (0, MAX_FREQUENCY_HZ] Hz, or a ValueError naming the bad value."""
+    frequency = check_positive_finite("frequency_hz", value)
+    if frequency > MAX_FREQUENCY_HZ:
+        raise ValueError(f"frequency_hz must be at most {MAX_FREQUENCY_HZ:g} Hz, got {value!r}")
+    return frequency
+
+
 def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry, ...]:
     """Validate ``[{"time_s": 5, "gait": "trot", "frequency_hz": 1.5}, ...]`` (times increasing)."""
     entries, last = [], -math.inf
@@ -117,7 +129,11 @@ def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry
         last = time_s
         gait = resolve_gait(item["gait"]) if item.get("gait") is not None else None
         frequency = item.get("frequency_hz")
-        frequency = check_positive_finite("frequency_hz", frequency) if frequency is not None else None
+        frequency = check_frequency(frequency) if frequency is not None else None
+        if gait is None and frequency is None:
+            raise ValueError(
+                f"schedule entry {item!r} switches nothing: give it a gait and/or a frequency_hz"
+            )
         entries.append(ScheduleEntry(time_s, gait, frequency))
     return tuple(entries)
 
@@ -195,10 +211,12 @@ class CPGQuadEnv(gym.Env):
     non-finite physics state (the last finite observation is returned).
     ``info["termination_reason"]`` names which: ``"upright"``, ``"body_height"``,
     ``"body_contact"`` or ``"non_finite"``. Truncated after ``time_limit_s`` simulated seconds.
+    After a ``"non_finite"`` end the physics is back at the standing pose, so ``step`` refuses to
+    go on until ``reset``.
 
     ## Arguments
-    ``gait`` (name or leg -> phase table), ``frequency_hz`` (None: the gait's tuned frequency in
-    configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``, ``mapping`` (a
+    ``gait`` (name or leg -> phase table), ``frequency_hz`` (in (0, ``MAX_FREQUENCY_HZ`` = 10] Hz;
+    None: the gait's tuned frequency in configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``, ``mapping`` (a
     :class:`HipMapping`, or None for configs/mapping.yaml), ``generator`` ("cpg" | "sine" | "cpg_reset": the CPG with phase resetting at LF
     touchdown, opt-in sensory feedback),
     ``cpg_start`` ("settled" | "cold": the seed's start, whose transient is where g acts),
@@ -260,9 +278,7 @@ class CPGQuadEnv(gym.Env):
             _check_choice("render_mode", render_mode, RENDER_MODES)
         self._default_gait = resolve_gait(gait)
         self._gait_name = gait if isinstance(gait, str) else None
-        self._default_frequency_hz = (
-            None if frequency_hz is None else check_positive_finite("frequency_hz", frequency_hz)
-        )
+        self._default_frequency_hz = None if frequency_hz is None else check_frequency(frequency_hz)
         self.g = check_positive_finite("g", g)
         self.r0 = check_positive_finite("r0", r0)
         self.max_offset_rad = _non_negative("max_offset_rad", max_offset_rad)
@@ -294,6 +310,8 @@ class CPGQuadEnv(gym.Env):
         self.model = load_model(xml_file)
         self.data = mujoco.MjData(self.model)
         self.robot = GhostDog(self.model, self.data)
+        if not math.isfinite(float(spine_target_rad)):
+            raise ValueError(f"spine_target_rad must be a finite angle in rad, got {spine_target_rad!r}")
         self.robot.set_spine_target(float(spine_target_rad))
         self.n_substeps = round(self.control_dt / self.model.opt.timestep)
         if self.n_substeps < 1 or not math.isclose(
@@ -332,6 +350,8 @@ class CPGQuadEnv(gym.Env):
         self._obs_gait: Gait | None = None
         """The gait whose encoding obs[38:46] holds (it is only rewritten when the gait changes)."""
         self._warning_counts = self.data.warning.number  # a view into data
+        self._diverged = False
+        """Set by a non-finite termination, cleared by reset: stepping on from there is refused."""
         self._action_shape = self.action_space.shape
 
     # --- episode --------------------------------------------------------------------------
@@ -339,6 +359,12 @@ class CPGQuadEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Stand the robot, settle the generator on this episode's gait, return (obs, info)."""
         super().reset(seed=seed)
+        self._diverged = False
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(
+                f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}; "
+                f"valid keys are {list(RESET_OPTIONS)}"
+            )
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
         if unknown:
@@ -357,7 +383,7 @@ class CPGQuadEnv(gym.Env):
         frequency = options.get("frequency_hz", self._default_frequency_hz)
         if frequency is None:
             frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
-        frequency = check_positive_finite("frequency_hz", frequency)
+        frequency = check_frequency(frequency)
 
         # the feet should land on the table; the CPG runs it less the hind legs' measured delay
         self._target_table = gait.as_dict()
@@ -390,6 +416,12 @@ class CPGQuadEnv(gym.Env):
 
     def step(self, action):
         """Hold the residual for one control step while the generator drives every substep."""
+        if self._diverged:
+            # the physics was put back to the standing pose: a step from there is no episode's
+            raise RuntimeError(
+                "the episode ended on a non-finite physics state (termination_reason 'non_finite'); "
+                "call reset() before stepping again"
+            )
         action = self._check_action(action)
         self._apply_schedule()
         robot = self.robot
@@ -403,6 +435,7 @@ class CPGQuadEnv(gym.Env):
             info = self._info(x_after, y_after) | {"termination_reason": "non_finite"}
             info |= dict.fromkeys(REWARD_NAMES, 0.0)
             robot.reset_to_stand()
+            self._diverged = True
             self._warnings_at_reset = self._divergence_warnings()
             return self._obs.copy(), 0.0, True, False, info
 

@@ -61,7 +61,10 @@ def _load_tables(path: Path) -> dict[str, Gait]:
 @functools.cache
 def _raw_tables(path: Path) -> dict:
     # shared by every caller: only read, never changed
-    return yaml.safe_load(path.read_text())
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"gait table {path} is not valid YAML: {error}") from error
 
 
 def gait_names() -> tuple[str, ...]:

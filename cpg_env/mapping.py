@@ -112,7 +112,10 @@ def load_mapping(gait_name: str | None = None, path: Path = MAPPING_FILE) -> Tun
     The file is read on every call, so an edit is picked up at once, but each distinct text is
     parsed only once: parsing mapping.yaml takes ~20 ms, and the env loads it on every reset.
     """
-    raw = _parsed(Path(path).read_text())
+    try:
+        raw = _parsed(Path(path).read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"mapping file {path} is not valid YAML: {error}") from error
     entry = raw.get("gaits", {}).get(gait_name) if gait_name else None
     if entry is None:
         return TunedGait(HipMapping.from_config(raw["shared"]), raw["shared"].get("frequency_hz"))

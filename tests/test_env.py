@@ -359,6 +359,41 @@ def test_non_finite_physics_ends_the_episode_without_nan_observations():
     obs, reward, terminated, _, info = env.step(np.zeros(8))
     assert terminated and info["termination_reason"] == "non_finite"
     assert np.all(np.isfinite(obs)) and reward == 0.0
+    # the physics was put back to standing: stepping on would report a fresh robot as this episode
+    with pytest.raises(RuntimeError, match=r"non-finite physics state .* call reset\(\)"):
+        env.step(np.zeros(8))
+    env.reset(seed=1)
+    assert not env.step(np.zeros(8))[2]
+
+
+def test_hostile_inputs_get_errors_that_name_the_value():
+    with pytest.raises(
+        ValueError, match=r"reset options must be a mapping .* got 'trot'; valid keys are \['gait'"
+    ):
+        CPGQuadEnv().reset(options="trot")
+    with pytest.raises(ValueError, match=r"frequency_hz must be at most 10 Hz, got 1e\+50"):
+        CPGQuadEnv(frequency_hz=1e50)
+    with pytest.raises(ValueError, match=r"frequency_hz must be at most 10 Hz, got 1e\+21"):
+        CPGQuadEnv().reset(options={"frequency_hz": 1e21})
+    with pytest.raises(ValueError, match=r"schedule entry \{'time_s': 5\} switches nothing"):
+        CPGQuadEnv().reset(options={"schedule": [{"time_s": 5}]})
+    with pytest.raises(ValueError, match="frequency_hz must be at most 10 Hz"):
+        CPGQuadEnv().reset(options={"schedule": [{"time_s": 5, "frequency_hz": 1e40}]})
+    with pytest.raises(ValueError, match="spine_target_rad must be a finite angle in rad, got nan"):
+        CPGQuadEnv(spine_target_rad=float("nan"))
+    CPGQuadEnv(frequency_hz=10.0).reset(seed=0)  # the bound itself is allowed
+
+
+def test_malformed_yaml_names_the_file(tmp_path):
+    from agents.config import ConfigError, read_yaml
+    from cpg_env.mapping import load_mapping
+
+    bad = tmp_path / "broken.yaml"
+    bad.write_text("shared: [front_offset_rad: 0.1\n")
+    with pytest.raises(ValueError, match=r"mapping file .*broken.yaml is not valid YAML"):
+        load_mapping(None, path=bad)
+    with pytest.raises(ConfigError, match=r"config file .*broken.yaml is not valid YAML"):
+        read_yaml(bad)
 
 
 # --- acceptance on the real physics ----------------------------------------------------------
