@@ -36,10 +36,10 @@ from agents.residual_ppo import CONFIG_FILE, ResidualPolicyAgent
 from cpg_env.evaluation import (
     AGENT_FIXED_KEYS,
     BENCHMARK_COLUMNS,
-    DEFAULT_WARMUP_S,
     Column,
     NamedAgent,
     Recorder,
+    default_warmup_s,
     enough_seeds,
     evaluate,
     gait_kept,
@@ -439,7 +439,7 @@ def compare(
         raise ValueError("compare needs at least one evaluation seed")
     if episode_s <= 0:
         raise ValueError(f"episode_s must be > 0, got {episode_s}")
-    warmup = min(DEFAULT_WARMUP_S, episode_s / 4) if warmup_s is None else float(warmup_s)
+    warmup = default_warmup_s(episode_s) if warmup_s is None else float(warmup_s)
 
     residual = load_trained(residual_run, "residual", device)
     residual_env = residual.config.env
@@ -608,7 +608,7 @@ def checkpoint_curve(
     if not seeds:
         raise ValueError("checkpoint_curve needs at least one evaluation seed")
     gait = _evaluation_gait(config.env, gait, folder)
-    warmup = min(DEFAULT_WARMUP_S, episode_s / 4) if warmup_s is None else float(warmup_s)
+    warmup = default_warmup_s(episode_s) if warmup_s is None else float(warmup_s)
     episode = {"gait": gait, "time_limit_s": float(episode_s)}
     mode = config.env.action_mode
     name = RESIDUAL if mode == "residual" else DIRECT

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from agents.baselines import CPGBaseline
 from agents.comparison import CPG, baseline_env_kwargs, load_trained
 from agents.pretrained import as_agent
-from cpg_env.evaluation import DEFAULT_WARMUP_S, evaluate, gait_kept
+from cpg_env.evaluation import default_warmup_s, evaluate, gait_kept
 
 GROUP_KEY = "gait_weight"
 
@@ -43,7 +43,7 @@ def tradeoff_rows(
         raise ValueError(f"every run must be trained on the same single gait, got {sorted(gaits)}")
     gait = gaits.pop()
     episode = {"gait": gait, "time_limit_s": float(episode_s)}
-    warmup = min(DEFAULT_WARMUP_S, episode_s / 4)
+    warmup = default_warmup_s(episode_s)
     rows: list[dict[str, Any]] = []
     first_env = policies[0][1].config.env
     cpg = evaluate(

@@ -18,7 +18,7 @@ from agents.baselines import CPGBaseline
 from agents.comparison import CPG, baseline_env_kwargs
 from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, as_agent, list_pretrained, load_policy_folder
 from agents.residual_ppo import ResidualPolicyAgent
-from cpg_env.evaluation import DEFAULT_WARMUP_S, enough_seeds, evaluate, gait_kept
+from cpg_env.evaluation import default_warmup_s, enough_seeds, evaluate, gait_kept
 
 MULTI = MULTI_GAIT
 """The multi-gait policy's agent name in the rows."""
@@ -45,7 +45,7 @@ def multi_gait_rows(
             f"the multi-gait policy was not trained on {unknown}; it knows {list(multi.config.env.multi_gait)}"
         )
     shipped = {name: path for name, path in list_pretrained(root).items() if name != MULTI_GAIT}
-    warmup = min(DEFAULT_WARMUP_S, episode_s / 4)
+    warmup = default_warmup_s(episode_s)
     rows: list[dict[str, Any]] = []
     for gait in gaits:
         episode = {"gait": gait, "time_limit_s": float(episode_s)}

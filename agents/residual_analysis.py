@@ -18,6 +18,7 @@ as a fraction of the policy's own gain.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -31,10 +32,17 @@ from agents.baselines import CPGBaseline
 from agents.comparison import CPG, baseline_env_kwargs
 from agents.pretrained import as_agent
 from agents.residual_ppo import ResidualPolicyAgent
-from cpg_env.evaluation import DEFAULT_WARMUP_S, NamedAgent, evaluate, gait_kept
+from cpg_env.env import OBSERVATION_PARTS
+from cpg_env.evaluation import NamedAgent, default_warmup_s, evaluate, gait_kept
 
-PHASE_ROWS = (32, 33)
-"""Observation rows holding cos and sin of the LF-oscillator phase."""
+_PHASE_START = sum(
+    size
+    for name, size in itertools.takewhile(
+        lambda part: part[0] != "oscillator_phase_cos_sin", OBSERVATION_PARTS
+    )
+)
+PHASE_ROWS = (_PHASE_START, _PHASE_START + 1)
+"""Observation rows holding cos and sin of the LF-oscillator phase (``CPGQuadEnv.observation_slices``)."""
 ACTION_NAMES: tuple[str, ...] = tuple(
     f"{kind}_{leg}" for kind in ("offset", "scale") for leg in ("LF", "LH", "RH", "RF")
 )
@@ -196,7 +204,7 @@ def analyse_residual(
         gait = env_cfg.gait
     seeds = tuple(int(s) for s in seeds)
     episode = {"gait": gait, "time_limit_s": float(episode_s)}
-    warmup = min(DEFAULT_WARMUP_S, episode_s / 4)
+    warmup = default_warmup_s(episode_s)
     pinned = env_cfg.env_kwargs()
 
     def run(agent: Any, kwargs: Mapping[str, Any], recorder: PhaseActionRecorder | None = None) -> list[dict]:

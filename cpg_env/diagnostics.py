@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from cpg_env.env import CPGQuadEnv
-from cpg_env.evaluation import DEFAULT_CONTACT_DEBOUNCE_S, DEFAULT_WARMUP_S, rollout
+from cpg_env.evaluation import DEFAULT_CONTACT_DEBOUNCE_S, default_warmup_s, rollout
 from cpg_env.mapping import HipMapping
 from cpg_env.metrics import LEGS, debounce_contacts, debounce_samples
 from cpg_env.robot import FOOT_RADIUS_M, GhostDog, load_model
@@ -141,7 +141,7 @@ def gait_body(
     finally:
         env.close()
     dt = extras.control_dt_s
-    steady = trace.t_s >= trace.t_s[0] + min(DEFAULT_WARMUP_S, episode_s / 4)
+    steady = trace.t_s >= trace.t_s[0] + default_warmup_s(episode_s)
     contacts = debounce_contacts(trace.contacts, debounce_samples(dt, DEFAULT_CONTACT_DEBOUNCE_S))[steady]
     forces = np.asarray(recorder.forces)[steady]
     feet_z = np.asarray(recorder.feet_z)[steady]

@@ -38,6 +38,22 @@ _DIVERGENCE_WARNINGS = [
 ]
 _divergence_counts = operator.itemgetter(*_DIVERGENCE_WARNINGS)
 _FLOAT64 = np.dtype(np.float64)
+OBSERVATION_PARTS: tuple[tuple[str, int], ...] = (
+    ("gravity_in_torso", 3),
+    ("torso_linear_velocity", 3),
+    ("torso_angular_velocity", 3),
+    ("torso_height", 1),
+    ("heading_cos_sin", 2),
+    ("hip_angles", 4),
+    ("knee_angles", 4),
+    ("hip_velocities", 4),
+    ("knee_velocities", 4),
+    ("foot_contacts", 4),
+    ("oscillator_phase_cos_sin", 2),
+    ("leg_outputs", 4),
+    ("gait_encoding", 8),
+)
+"""The observation's parts in order, with their sizes (the previous action follows them)."""
 REWARD_NAMES: tuple[str, ...] = tuple(
     f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw", "gait")
 )
@@ -472,6 +488,21 @@ class CPGQuadEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._obs.copy(), float(reward), terminated, truncated, info
+
+    @property
+    def observation_structure(self) -> dict[str, int]:
+        """Each part of the observation and its size, in order, as Gymnasium's MuJoCo envs
+        publish it (``previous_action`` is 8 in residual mode, 4 in direct)."""
+        return dict(OBSERVATION_PARTS) | {"previous_action": self.action_space.shape[0]}
+
+    @property
+    def observation_slices(self) -> dict[str, slice]:
+        """Each part of the observation as a slice into it (``obs[env.observation_slices["foot_contacts"]]``)."""
+        out, start = {}, 0
+        for name, size in self.observation_structure.items():
+            out[name] = slice(start, start + size)
+            start += size
+        return out
 
     # --- the parts ------------------------------------------------------------------------
 

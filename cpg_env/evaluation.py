@@ -37,6 +37,14 @@ from cpg_env.robot import LEG_LENGTH_M
 
 DEFAULT_WARMUP_S = 2.0
 """Start-up time left out of the gait statistics (duty, stride, phases)."""
+
+
+def default_warmup_s(episode_s: float) -> float:
+    """The start-up time left out of an episode's gait statistics: ``DEFAULT_WARMUP_S``, or a
+    quarter of a shorter episode (so that three quarters are always scored)."""
+    return min(DEFAULT_WARMUP_S, episode_s / 4)
+
+
 AGENT_FIXED_KEYS: tuple[str, ...] = ("generator", "action_mode")
 """Env settings an agent's ``env_kwargs`` pins: the caller may repeat them but not change them."""
 LABEL_KEYS: tuple[str, ...] = ("agent", "gait", "generator", "seed", "termination_reason")

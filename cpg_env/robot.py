@@ -179,11 +179,6 @@ class GhostDog:
         """Actuator indices of the four hip servos, LEGS order (for raw ``data.ctrl`` loops)."""
         return self._hip_act.copy()
 
-    @property
-    def timestep_s(self) -> float:
-        """The physics timestep."""
-        return float(self.model.opt.timestep)
-
     # Layout of the state, for readers that gather many quantities in one go (the observation).
 
     QPOS_QVEL = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
@@ -367,21 +362,9 @@ class GhostDog:
         """Hip angles (positive swings the foot forward), (4,)."""
         return self.data.qpos[self._hip_qpos].copy()
 
-    def hip_velocities(self) -> np.ndarray:
-        """Hip angular velocities, (4,)."""
-        return self.data.qvel[self._hip_dof].copy()
-
     def knee_angles(self) -> np.ndarray:
         """Knee bend angles (rest at ``KNEE_REST_RAD``, larger is more bent), (4,)."""
         return self.data.qpos[self._knee_qpos].copy()
-
-    def knee_velocities(self) -> np.ndarray:
-        """Knee angular velocities, (4,)."""
-        return self.data.qvel[self._knee_dof].copy()
-
-    def hip_torques(self) -> np.ndarray:
-        """Hip actuator torques now, N m, (4,)."""
-        return self.data.actuator_force[self._hip_act].copy()
 
     def mechanical_power(self) -> float:
         """Sum of |torque x joint speed| over the four hips and the spine, watts."""

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from cpg_env.evaluation import DEFAULT_WARMUP_S, evaluate, group_rows, write_csv
+from cpg_env.evaluation import default_warmup_s, evaluate, group_rows, write_csv
 from cpg_env.tuning import OpenLoop, check_gaits
 
 SWEEP_PARAMS: tuple[str, ...] = ("frequency_hz", "r0", "g")
@@ -92,7 +92,7 @@ def sweep_episode(
     of transport)."""
     gait, value, seed = task
     kwargs = dict(env_kwargs) | {"gait": gait, "time_limit_s": episode_s, param: value}
-    (row,) = evaluate(OpenLoop(), kwargs, 1, [seed], warmup_s=min(DEFAULT_WARMUP_S, episode_s / 4)).rows
+    (row,) = evaluate(OpenLoop(), kwargs, 1, [seed], warmup_s=default_warmup_s(episode_s)).rows
     return {
         "gait": gait,
         "param": param,

@@ -40,7 +40,7 @@ from cpg_env.env import CPGQuadEnv
 from cpg_env.evaluation import (
     ACCEPT_SPEED_M_S,
     DEFAULT_CONTACT_DEBOUNCE_S,
-    DEFAULT_WARMUP_S,
+    default_warmup_s,
     enough_seeds,
     evaluate,
     gait_kept,
@@ -271,7 +271,7 @@ class Objective:
     @property
     def warmup_s(self) -> float:
         """Start-up left out of the footfall scoring (the benchmark's rule)."""
-        return min(DEFAULT_WARMUP_S, self.episode_s / 4)
+        return default_warmup_s(self.episode_s)
 
     def __call__(self, unit: np.ndarray) -> float:
         """The mean score of the candidate at ``unit`` (normalised coordinates)."""
@@ -738,9 +738,7 @@ def validate(
         "mapping": mapping,
         "time_limit_s": float(episode_s),
     }
-    result = evaluate(
-        OpenLoop(), kwargs, len(seeds), list(seeds), warmup_s=min(DEFAULT_WARMUP_S, episode_s / 4)
-    )
+    result = evaluate(OpenLoop(), kwargs, len(seeds), list(seeds), warmup_s=default_warmup_s(episode_s))
     return Validation(
         gait=gait,
         mapping=mapping,

@@ -37,6 +37,7 @@ from cpg_env.evaluation import (
     NamedAgent,
     TransitionPlan,
     acceptance_markdown,
+    default_warmup_s,
     gait_acceptance,
     markdown_table,
     record_video,
@@ -107,7 +108,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         args.first_seed = FULL_FIRST_SEED if args.full else QUICK_FIRST_SEED
     if args.seeds < 1 or args.episode_s <= 0 or args.first_seed < 0:
         p.error("--seeds must be >= 1, --episode-s > 0 and --first-seed >= 0")
-    args.warmup_s = args.warmup_s if args.warmup_s is not None else min(2.0, args.episode_s / 4)
+    args.warmup_s = args.warmup_s if args.warmup_s is not None else default_warmup_s(args.episode_s)
     return args
 
 

@@ -62,6 +62,21 @@ def test_spaces_and_observation_layout():
     assert direct.action_space.shape == (4,) and direct.reset(seed=0)[0].shape == (50,)
 
 
+@pytest.mark.parametrize("action_mode", ["residual", "direct"])
+def test_observation_structure_covers_the_observation_in_the_documented_rows(action_mode):
+    env = CPGQuadEnv(action_mode=action_mode)
+    obs, _ = env.reset(seed=0)
+    assert sum(env.observation_structure.values()) == obs.shape[0] == env.observation_space.shape[0]
+    rows = env.observation_slices
+    assert rows["foot_contacts"] == slice(28, 32) and rows["oscillator_phase_cos_sin"] == slice(32, 34)
+    assert rows["gait_encoding"] == slice(38, 46) and rows["previous_action"].start == 46
+    np.testing.assert_array_equal(obs[rows["foot_contacts"]], env.robot.foot_contacts().astype(np.float32))
+    phase = env.generator.oscillator_phase
+    np.testing.assert_allclose(
+        obs[rows["oscillator_phase_cos_sin"]], [np.cos(phase), np.sin(phase)], atol=1e-6
+    )
+
+
 @pytest.mark.parametrize("r0", [1.0, 0.9])
 def test_every_observation_row_is_what_its_accessor_reads(r0):
     # the observation is gathered in one go from a buffer; check each row against the named
