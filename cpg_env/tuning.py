@@ -36,6 +36,7 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
+from cpg_env.baselines import ZeroResidual
 from cpg_env.env import CPGQuadEnv
 from cpg_env.evaluation import (
     ACCEPT_SPEED_M_S,
@@ -615,26 +616,9 @@ def tune(
 # ---------------------------------------------------------------------------------------------
 
 
-class OpenLoop:
-    """The zero residual: the rhythm generator and the mapping alone drive the hips."""
-
-    name = "cpg_tuned"
-
-    @property
-    def env_kwargs(self) -> dict[str, str]:
-        """The setting a zero residual is only meaningful with (a fresh dict each call); the
-        generator is the env's (the seed's CPG unless the caller names another)."""
-        return {"action_mode": "residual"}
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Eight zeros."""
-        return np.zeros(8, dtype=np.float32), state
+def OpenLoop() -> ZeroResidual:
+    """The zero residual on the env's own generator, named as the tuner's rows name it."""
+    return ZeroResidual(name="cpg_tuned")
 
 
 @dataclass(frozen=True)
