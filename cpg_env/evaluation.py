@@ -21,8 +21,9 @@ import gymnasium as gym
 import numpy as np
 
 from cpg_env import ENV_ID
+from cpg_env.env import ScheduleEntry, parse_schedule
 from cpg_env.gait_keeping import footfall_score_trace
-from cpg_env.gaits import gait_min_duty, resolve_gait
+from cpg_env.gaits import gait_min_duty
 from cpg_env.metrics import (
     DEFAULT_CONTACT_DEBOUNCE_S,
     LEGS,
@@ -634,15 +635,6 @@ def write_csv(
 
 
 @dataclass(frozen=True)
-class Switch:
-    """At ``time_s``, switch to ``gait`` at ``frequency_hz`` (None keeps the frequency)."""
-
-    time_s: float
-    gait: str
-    frequency_hz: float | None = None
-
-
-@dataclass(frozen=True)
 class TransitionPlan:
     """An episode that starts in one gait and switches at set times.
 
@@ -652,13 +644,20 @@ class TransitionPlan:
 
     start_gait: str = "walk_lateral"
     start_frequency_hz: float = 1.4
-    switches: tuple[Switch, ...] = (Switch(5.0, "trot", 1.85), Switch(10.0, "transverse_gallop", 2.2))
+    switches: tuple[ScheduleEntry, ...] = parse_schedule(
+        [
+            {"time_s": 5.0, "gait": "trot", "frequency_hz": 1.85},
+            {"time_s": 10.0, "gait": "transverse_gallop", "frequency_hz": 2.2},
+        ]
+    )
+    """The env's own schedule entries (:func:`cpg_env.env.parse_schedule` builds them from dicts);
+    each must name a gait."""
     duration_s: float = 15.0
 
     def reset_options(self) -> dict[str, Any]:
         """The env's ``reset(options=...)`` for this plan."""
         schedule = [
-            {"time_s": s.time_s, "gait": s.gait, "frequency_hz": s.frequency_hz} for s in self.switches
+            {"time_s": s.time_s, "gait": s.gait.name, "frequency_hz": s.frequency_hz} for s in self.switches
         ]
         return {"gait": self.start_gait, "frequency_hz": self.start_frequency_hz, "schedule": schedule}
 
@@ -728,7 +727,7 @@ def switch_report(
                 "time_s": switch.time_s,
                 "next_time_s": later,
                 "from": f"{prev_gait} {prev_hz:g} Hz",
-                "to": f"{switch.gait} {to_hz:g} Hz",
+                "to": f"{switch.gait.name} {to_hz:g} Hz",
                 "max_hip_step_at_switch_rad": jump,
                 "max_hip_step_ordinary_rad": ordinary,
                 "jump_ratio": jump / ordinary if ordinary > 0 else math.nan,
@@ -741,14 +740,14 @@ def switch_report(
                     trace.t_s,
                     trace.contacts,
                     trace.oscillator_phase_rad,
-                    resolve_gait(switch.gait).phases,
+                    switch.gait.phases,
                     switch.time_s,
                     min(later, float(trace.t_s[-1])),
                     debounce_samples=debounce,
                 ),
             }
         )
-        prev_gait, prev_hz = switch.gait, to_hz
+        prev_gait, prev_hz = switch.gait.name, to_hz
     return rows
 
 

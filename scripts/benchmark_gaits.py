@@ -255,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         write_csv(rows, out / "transitions.csv")
         schedule = " → ".join(
             [f"{plan.start_gait} {plan.start_frequency_hz:g} Hz"]
-            + [f"{s.gait} {s.frequency_hz:g} Hz at {s.time_s:g} s" for s in plan.switches]
+            + [f"{s.gait.name} {s.frequency_hz:g} Hz at {s.time_s:g} s" for s in plan.switches]
         )
         report += [
             "",

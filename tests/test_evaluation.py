@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from agents.baselines import CPGBaseline, SineBaseline
+from cpg_env.env import parse_schedule
 from cpg_env.evaluation import (
     NamedAgent,
-    Switch,
     TransitionPlan,
     debounce_contacts,
     evaluate,
@@ -201,7 +201,10 @@ def test_run_benchmark_covers_every_gait_and_agent():
 
 
 TINY_PLAN = TransitionPlan(
-    start_gait="walk_lateral", start_frequency_hz=1.0, switches=(Switch(1.25, "trot", 1.0),), duration_s=2.0
+    start_gait="walk_lateral",
+    start_frequency_hz=1.0,
+    switches=parse_schedule([{"time_s": 1.25, "gait": "trot", "frequency_hz": 1.0}]),
+    duration_s=2.0,
 )
 
 
