@@ -153,3 +153,40 @@ def test_the_multi_gait_layer_puts_many_gaits_into_every_rollout():
     # the same 2048 steps per rollout, spread over four times as many episodes
     assert multi.env.n_envs * multi.ppo.n_steps == single.env.n_envs * single.ppo.n_steps
     assert (single.env.n_envs, single.ppo.n_steps) == (4, 512)
+
+
+class _ConstantTeacher:
+    """A stand-in per-gait policy: one fixed action whatever it sees."""
+
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.full(8, self.value, np.float32), state
+
+
+def test_distillation_learns_each_gaits_teacher_and_installs_as_multi_gait(tmp_path):
+    from agents.distill import DISTILL_FILE, DistillSettings, distill
+
+    overrides = {
+        "env": {"multi_gait": ["trot", "pace"], "n_envs": 1, "time_limit_s": 1.0},
+        "ppo": {"n_steps": 64, "batch_size": 64},
+        "train": {"exp_name": "distilled", "run_root": str(tmp_path / "runs")},
+    }
+    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", overrides=overrides)
+    teachers = {"trot": _ConstantTeacher(0.3), "pace": None}  # None: the zero residual
+    settings = DistillSettings(rounds=2, episodes_per_gait=1, episode_s=1.0, epochs=60, learning_rate=3e-3)
+    with pytest.raises(ValueError, match=r"no teacher for \['pace'\]"):
+        distill(config, {"trot": teachers["trot"]}, settings, log=lambda _: None)
+    run = distill(config, teachers, settings, command="pytest distill", log=lambda _: None)
+    # 2 gaits x 1 episode x 50 steps a round, aggregated over the rounds
+    log = (run / DISTILL_FILE).read_text()
+    assert "round 1/2: 100 samples" in log and "round 2/2: 200 samples" in log
+    installed = install_pretrained(run, dest=tmp_path / "pretrained")
+    student = load_pretrained(MULTI_GAIT, root=tmp_path / "pretrained")
+    assert installed.name == MULTI_GAIT and student.config.env.multi_gait == ("trot", "pace")
+    # on each gait it acts as that gait's teacher, told apart by the gait encoding alone
+    for gait, want in (("trot", 0.3), ("pace", 0.0)):
+        obs, _ = student.make_env(gait=gait).reset(seed=9)
+        action, _ = student.predict(obs, deterministic=True)
+        np.testing.assert_allclose(action, want, atol=0.05)

@@ -56,20 +56,20 @@ ppo:
   target_kl: null
   log_std_init: -1.6
   net_arch:
-  - 64
-  - 64
+  - 256
+  - 256
   activation: tanh
   ortho_init: true
   zero_init_action_mean: true
   device: cpu
 train:
-  exp_name: ppo_residual_v2
+  exp_name: distilled
   total_timesteps: 3000000
   seed: 0
   checkpoint_every_steps: 100000
   log_every_steps: 20000
-  run_root: runs/ship
-  progress_bar: false
+  run_root: runs/distill
+  progress_bar: true
   tensorboard: true
   stats_window_episodes: 20
   torch_threads: 1
