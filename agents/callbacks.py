@@ -116,6 +116,9 @@ def save_checkpoint(
         zip_path, vecnorm_path = checkpoint_files(checkpoint_dir, tag)
         temps: list[tuple[Path, Path]] = []
         try:
+            # Both files carry the step count, so a pair torn by a kill between the two renames is
+            # told apart from a whole one (checkpoint_is_whole) and never resumed from.
+            vec_normalize.cpgquad_num_timesteps = int(model.num_timesteps)
             # VecNormalize.save is pickle.dump(self) to a path; dumping to our file keeps it atomic.
             temps.append((write_temp(vecnorm_path, lambda f: pickle.dump(vec_normalize, f)), vecnorm_path))
             temps.append((write_temp(zip_path, model.save), zip_path))
@@ -129,6 +132,21 @@ def save_checkpoint(
         _fsync_dir(checkpoint_dir)
         written.append(zip_path)
     return written
+
+
+def checkpoint_is_whole(model: BaseAlgorithm, vec_normalize: VecNormalize) -> bool:
+    """Whether a loaded (model, statistics) pair was saved together (a pair saved before the step
+    count was recorded has none and is taken as whole)."""
+    saved = getattr(vec_normalize, "cpgquad_num_timesteps", None)
+    return saved is None or saved == model.num_timesteps
+
+
+def remove_orphan_temps(checkpoint_dir: Path) -> list[Path]:
+    """Delete the temporary files a killed save left in ``checkpoint_dir``; return them."""
+    orphans = sorted(checkpoint_dir.glob(".*.tmp")) if checkpoint_dir.is_dir() else []
+    for path in orphans:
+        path.unlink(missing_ok=True)
+    return orphans
 
 
 def load_vec_normalize(path: Path) -> VecNormalize:

@@ -51,7 +51,9 @@ from agents.callbacks import (
     CheckpointCallback,
     ProgressCallback,
     checkpoint_files,
+    checkpoint_is_whole,
     load_vec_normalize,
+    remove_orphan_temps,
     save_checkpoint,
     step_tag,
 )
@@ -259,6 +261,43 @@ def _check_resumable(saved: Config, config: Config) -> None:
         raise ConfigError("cannot resume with another train.seed or train.exp_name: they name the run")
 
 
+def _newest_whole_checkpoint(run_dir: Path, config: Config) -> tuple[PPO, VecNormalize]:
+    """The newest checkpoint of a run that loads and whose two files belong together: ``latest``,
+    then the step checkpoints from the newest down. Says which one when it is not ``latest``."""
+    checkpoint_dir = run_dir / CHECKPOINT_DIR
+    steps = (
+        sorted((p.stem for p in checkpoint_dir.glob("step_*.zip")), reverse=True)
+        if checkpoint_dir.is_dir()
+        else []
+    )
+    skipped: list[str] = []
+    for tag in (LATEST, *steps):
+        zip_path, vecnorm_path = checkpoint_files(checkpoint_dir, tag)
+        if not (zip_path.is_file() and vecnorm_path.is_file()):
+            skipped.append(f"{tag}: incomplete")
+            continue
+        try:
+            vec_normalize = load_vec_normalize(vecnorm_path)
+            vec_normalize.set_venv(make_vec_env(config.env, seed=None))
+            # Passing the env to load() lets n_envs differ from the saved run's (buffers are rebuilt).
+            model = PPO.load(zip_path, env=vec_normalize, device=config.ppo.device)
+        except Exception as error:  # a truncated or corrupt file: SB3 and pickle raise many kinds
+            skipped.append(f"{tag}: unreadable ({type(error).__name__}: {error})")
+            continue
+        if not checkpoint_is_whole(model, vec_normalize):
+            skipped.append(f"{tag}: model and statistics from different saves")
+            continue
+        if skipped:
+            print(
+                f"[{run_dir.name}] resuming from {zip_path.name}, the newest intact checkpoint; skipped "
+                + "; ".join(skipped)
+            )
+        return model, vec_normalize
+    raise FileNotFoundError(
+        f"no intact checkpoint to resume from in {checkpoint_dir}: " + ("; ".join(skipped) or "none saved")
+    )
+
+
 def checkpoint_paths(path: str | Path) -> tuple[Path, Path]:
     """(model zip, VecNormalize pickle) from a run folder, its checkpoints/ folder or a .zip."""
     path = Path(path)
@@ -303,7 +342,6 @@ def train(
         saved = load_config(run_dir / CONFIG_FILE)
         config = saved if config is None else pin_gait_settings(config)
         _check_resumable(saved, config)
-        zip_path, vecnorm_path = checkpoint_paths(run_dir)
     elif config is None:
         raise ValueError("train() needs a config, or resume= a run folder")
     else:
@@ -311,15 +349,14 @@ def train(
         run_dir = Path(run_dir) if run_dir is not None else new_run_dir(config)
         run_dir.mkdir(parents=True, exist_ok=True)
     checkpoint_dir = run_dir / CHECKPOINT_DIR
-    _record_session(run_dir, config, command)
+    orphans = remove_orphan_temps(checkpoint_dir)
+    if orphans:
+        print(f"[{run_dir.name}] removed {len(orphans)} temporary file(s) a killed save left behind")
     torch.set_num_threads(config.train.torch_threads)
 
     if resume is not None:
-        vec_normalize = load_vec_normalize(vecnorm_path)
-        vec_normalize.set_venv(make_vec_env(config.env, seed=None))
+        model, vec_normalize = _newest_whole_checkpoint(run_dir, config)
         vec_normalize.training, vec_normalize.norm_reward = True, config.env.norm_reward
-        # Passing the env to load() lets n_envs differ from the saved run's (buffers are rebuilt).
-        model = PPO.load(zip_path, env=vec_normalize, device=config.ppo.device)
         # Fresh episodes for the resumed session, still reproducible from the checkpoint.
         seed = config.train.seed + model.num_timesteps
         model.set_random_seed(seed)
@@ -327,6 +364,8 @@ def train(
         seed = config.train.seed
         vec_normalize = normalize(make_vec_env(config.env, seed=seed), config)
         model = build_model(config, vec_normalize, seed=seed)
+    # only once the run is known to go on: a resume that failed leaves its folder as it was
+    _record_session(run_dir, config, command)
 
     start_steps = model.num_timesteps
     remaining = config.train.total_timesteps - start_steps

@@ -138,6 +138,47 @@ def test_resume_continues_timestep_count_and_vecnormalize_stats(trained_run, tmp
     assert (run / "checkpoints" / "step_000000256.zip").is_file()
 
 
+def test_resume_falls_back_to_the_newest_intact_checkpoint_and_says_so(trained_run, tmp_path, capsys):
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    (run / "checkpoints" / "latest.zip").write_bytes(b"not a zip")  # a corrupt latest
+    config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
+    train(config, resume=run, command="pytest resume")
+    out = capsys.readouterr().out
+    assert "resuming from step_000000128.zip, the newest intact checkpoint; skipped latest: unreadable" in out
+    assert load_policy(run)[0].num_timesteps == 192  # 128 from the step checkpoint, then 64 more
+
+
+def test_a_torn_checkpoint_pair_is_never_resumed_from(trained_run, tmp_path, capsys):
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    ckpt = run / "checkpoints"
+    # a kill between the two renames of a save: the statistics of one save beside another's model
+    shutil.copyfile(ckpt / "step_000000064_vecnormalize.pkl", ckpt / "latest_vecnormalize.pkl")
+    config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
+    train(config, resume=run, command="pytest resume")
+    assert "skipped latest: model and statistics from different saves" in capsys.readouterr().out
+
+
+def test_a_failed_resume_leaves_the_run_folder_as_it_was(trained_run, tmp_path):
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    for path in (run / "checkpoints").glob("*.zip"):
+        path.write_bytes(b"truncated")
+    before = {name: (run / name).read_text() for name in ("config.yaml", "command.txt", "git_revision.txt")}
+    config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
+    with pytest.raises(FileNotFoundError, match=r"no intact checkpoint to resume from .* latest: unreadable"):
+        train(config, resume=run, command="pytest resume")
+    assert {name: (run / name).read_text() for name in before} == before
+
+
+def test_the_next_run_removes_temporary_files_a_killed_save_left(trained_run, tmp_path, capsys):
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    for name in (".latest.zip.abc.tmp", ".latest_vecnormalize.pkl.def.tmp"):
+        (run / "checkpoints" / name).write_bytes(b"half")
+    config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
+    train(config, resume=run, command="pytest resume")
+    assert "removed 2 temporary file(s) a killed save left behind" in capsys.readouterr().out
+    assert not list((run / "checkpoints").glob(".*.tmp"))
+
+
 def test_resume_refuses_a_changed_env(trained_run, tmp_path):
     run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
     changed = with_overrides(load_config(run / "config.yaml"), {"env": {"max_offset_rad": 0.3}})
