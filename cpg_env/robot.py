@@ -11,6 +11,7 @@ splay outward; hips mounted near the bottom of the body keep the belly off the f
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -19,6 +20,19 @@ import numpy as np
 from mujoco import rollout
 
 from cpg_env.gaits import LEGS
+
+MUJOCO_LOGGER = logging.getLogger("cpg_env.mujoco")
+"""Where MuJoCo's warnings go (as WARNING records), instead of a MUJOCO_LOG.TXT in the working directory."""
+
+
+def _mujoco_warning(message: str) -> None:
+    MUJOCO_LOGGER.warning("MuJoCo: %s", message.strip())
+
+
+# MuJoCo's default handler prints a warning and appends it to MUJOCO_LOG.TXT in whatever directory
+# the user runs from. A process-wide setting, so one that a caller has installed is left alone.
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_mujoco_warning)
 
 FRONT_LEGS: tuple[int, ...] = (0, 3)
 """Indices of LF and RF in :data:`LEGS`."""

@@ -381,6 +381,17 @@ def test_non_finite_physics_ends_the_episode_without_nan_observations():
     assert not env.step(np.zeros(8))[2]
 
 
+def test_mujoco_warnings_are_logged_not_written_into_the_working_directory(tmp_path, monkeypatch, caplog):
+    monkeypatch.chdir(tmp_path)
+    env = CPGQuadEnv()
+    env.reset(seed=0)
+    env.data.qvel[:] = 1e30
+    with caplog.at_level("WARNING", logger="cpg_env.mujoco"):
+        assert env.step(np.zeros(8))[4]["termination_reason"] == "non_finite"
+    assert any("MuJoCo: Nan, Inf or huge value in QVEL" in r.getMessage() for r in caplog.records)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
 def test_hostile_inputs_get_errors_that_name_the_value():
     with pytest.raises(
         ValueError, match=r"reset options must be a mapping .* got 'trot'; valid keys are \['gait'"
