@@ -423,7 +423,14 @@ def train(
 def load_policy(path: str | Path, device: str = "cpu") -> tuple[PPO, VecNormalize]:
     """The model and its frozen VecNormalize statistics from a run folder or a checkpoint .zip."""
     zip_path, vecnorm_path = checkpoint_paths(path)
-    return PPO.load(zip_path, device=device), load_vec_normalize(vecnorm_path)
+    model, vec_normalize = PPO.load(zip_path, device=device), load_vec_normalize(vecnorm_path)
+    if not checkpoint_is_whole(model, vec_normalize):
+        raise ValueError(
+            f"{zip_path} ({model.num_timesteps} steps) and {vecnorm_path.name} "
+            f"({vec_normalize.cpgquad_num_timesteps} steps) are from different saves (one was killed "
+            "between its two renames); load a step checkpoint instead"
+        )
+    return model, vec_normalize
 
 
 class ResidualPolicyAgent:

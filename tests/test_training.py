@@ -154,6 +154,11 @@ def test_a_torn_checkpoint_pair_is_never_resumed_from(trained_run, tmp_path, cap
     # a kill between the two renames of a save: the statistics of one save beside another's model
     shutil.copyfile(ckpt / "step_000000064_vecnormalize.pkl", ckpt / "latest_vecnormalize.pkl")
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
+    with pytest.raises(
+        ValueError,
+        match=r"latest.zip \(128 steps\) and latest_vecnormalize.pkl \(64 steps\) are from different saves",
+    ):
+        load_policy(run)  # evaluating it would pair the wrong statistics with the model
     train(config, resume=run, command="pytest resume")
     assert "skipped latest: model and statistics from different saves" in capsys.readouterr().out
 
