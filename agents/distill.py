@@ -28,16 +28,15 @@ import numpy as np
 import torch
 
 from agents.callbacks import save_checkpoint
-from agents.config import Config, to_yaml
+from agents.config import Config
 from agents.residual_ppo import (
-    CONFIG_FILE,
     ResidualPolicyAgent,
     build_model,
-    git_revision,
     make_env,
     make_vec_env,
     new_run_dir,
     normalize,
+    record_session,
 )
 
 DISTILL_FILE = "distill.txt"
@@ -115,9 +114,7 @@ def distill(
         raise ValueError(f"no teacher for {missing}; pass None for the zero residual")
     started = time.perf_counter()
     run_dir = new_run_dir(config)
-    to_yaml(config, run_dir / CONFIG_FILE)
-    (run_dir / "command.txt").write_text(command + "\n")
-    (run_dir / "git_revision.txt").write_text(git_revision() + "\n")
+    record_session(run_dir, config, command)
     # the config's own vectorisation, so that the PPO it builds is the one training would build
     vec_normalize = normalize(make_vec_env(config.env, seed=settings.seed), config)
     vec_normalize.training = False

@@ -20,8 +20,6 @@ from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, as_agent, list_pretrai
 from agents.residual_ppo import ResidualPolicyAgent
 from cpg_env.evaluation import default_warmup_s, enough_seeds, evaluate, gait_kept
 
-MULTI = MULTI_GAIT
-"""The multi-gait policy's agent name in the rows."""
 PER_GAIT = "per_gait"
 SPEED_TOLERANCE = 0.10
 """The multi-gait policy counts as matching a per-gait one within this fraction of its speed."""
@@ -49,7 +47,7 @@ def multi_gait_rows(
     rows: list[dict[str, Any]] = []
     for gait in gaits:
         episode = {"gait": gait, "time_limit_s": float(episode_s)}
-        runs: list[tuple[str, Any, Mapping[str, Any]]] = [(MULTI, as_agent(multi, MULTI), episode)]
+        runs: list[tuple[str, Any, Mapping[str, Any]]] = [(MULTI_GAIT, as_agent(multi, MULTI_GAIT), episode)]
         if gait in shipped:
             own = load_policy_folder(shipped[gait])
             runs.append((PER_GAIT, as_agent(own, PER_GAIT), episode))
@@ -69,7 +67,7 @@ def multi_gait_summary(rows: Sequence[Mapping[str, Any]], gaits: Sequence[str]) 
     out = []
     for gait in gaits:
         entry: dict[str, Any] = {"gait": gait}
-        for agent in (MULTI, PER_GAIT, CPG):
+        for agent in (MULTI_GAIT, PER_GAIT, CPG):
             group = [r for r in rows if r["gait"] == gait and r["agent"] == agent]
             if not group:
                 continue
@@ -80,7 +78,7 @@ def multi_gait_summary(rows: Sequence[Mapping[str, Any]], gaits: Sequence[str]) 
                 "episodes": len(group),
                 "footfall_score": float(np.nanmean([float(r["footfall_score"]) for r in group])),
             }
-        multi, own = entry[MULTI], entry.get(PER_GAIT)
+        multi, own = entry[MULTI_GAIT], entry.get(PER_GAIT)
         if own is not None:
             own_entrained = enough_seeds(own["kept"], own["episodes"])
             entry["entrained_where_per_gait_is"] = (
@@ -112,7 +110,7 @@ def multi_gait_markdown(summary: Sequence[Mapping[str, Any]]) -> str:
     for s in summary:
         ratio = f"{s['speed_ratio']:.2f}" if "speed_ratio" in s else "–"
         lines.append(
-            f"| {s['gait']} | {_cell(s[MULTI])} | {_cell(s.get(PER_GAIT))} | {_cell(s.get(CPG))} | {ratio} |"
+            f"| {s['gait']} | {_cell(s[MULTI_GAIT])} | {_cell(s.get(PER_GAIT))} | {_cell(s.get(CPG))} | {ratio} |"
         )
     judged = [s for s in summary if s.get("entrained_where_per_gait_is") is not None]
     entrained_ok = [s["gait"] for s in judged if s["entrained_where_per_gait_is"]]

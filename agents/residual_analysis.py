@@ -18,7 +18,6 @@ as a fraction of the policy's own gain.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -29,20 +28,14 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from agents.baselines import CPGBaseline
-from agents.comparison import CPG, baseline_env_kwargs
+from agents.comparison import CPG, ActionRecorder, baseline_env_kwargs
 from agents.pretrained import as_agent
 from agents.residual_ppo import ResidualPolicyAgent
-from cpg_env.env import OBSERVATION_PARTS
+from cpg_env.env import OBSERVATION_SLICES
 from cpg_env.evaluation import NamedAgent, default_warmup_s, evaluate, gait_kept
 
-_PHASE_START = sum(
-    size
-    for name, size in itertools.takewhile(
-        lambda part: part[0] != "oscillator_phase_cos_sin", OBSERVATION_PARTS
-    )
-)
-PHASE_ROWS = (_PHASE_START, _PHASE_START + 1)
-"""Observation rows holding cos and sin of the LF-oscillator phase (``CPGQuadEnv.observation_slices``)."""
+PHASE_ROWS = OBSERVATION_SLICES["oscillator_phase_cos_sin"]
+"""Observation rows holding cos and sin of the LF-oscillator phase."""
 ACTION_NAMES: tuple[str, ...] = tuple(
     f"{kind}_{leg}" for kind in ("offset", "scale") for leg in ("LF", "LH", "RH", "RF")
 )
@@ -50,7 +43,8 @@ ACTION_NAMES: tuple[str, ...] = tuple(
 
 def observed_phase(observation: np.ndarray) -> float:
     """The oscillator phase in [0, 2 pi) an observation holds."""
-    return math.atan2(float(observation[PHASE_ROWS[1]]), float(observation[PHASE_ROWS[0]])) % (2.0 * math.pi)
+    cos, sin = observation[PHASE_ROWS]
+    return math.atan2(float(sin), float(cos)) % (2.0 * math.pi)
 
 
 def phase_bin(phase_rad: float, n_bins: int) -> int:
@@ -58,12 +52,13 @@ def phase_bin(phase_rad: float, n_bins: int) -> int:
     return min(int(phase_rad / (2.0 * math.pi) * n_bins), n_bins - 1)
 
 
-class PhaseActionRecorder:
-    """An evaluation Recorder that pairs each action with the phase of the observation it answered."""
+class PhaseActionRecorder(ActionRecorder):
+    """The comparison's action recorder, pairing each action with the phase of the observation it
+    answered (an action answers the observation before its step, not the one after)."""
 
     def __init__(self) -> None:
+        super().__init__()
         self.phases: list[float] = []
-        self.actions: list[np.ndarray] = []
         self._phase = math.nan
 
     def begin_episode(
@@ -81,12 +76,9 @@ class PhaseActionRecorder:
         info: Mapping[str, Any],
     ) -> None:
         """Keep (phase the action was chosen at, action); the next action answers this observation."""
+        super().record_step(env, observation, action, reward, info)
         self.phases.append(self._phase)
-        self.actions.append(np.array(action, dtype=float, copy=True))
         self._phase = observed_phase(observation)
-
-    def end_episode(self, env: gym.Env) -> None:
-        """Nothing to flush."""
 
 
 class ConstantAction:

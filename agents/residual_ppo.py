@@ -239,7 +239,8 @@ def new_run_dir(config: Config, timestamp: str | None = None) -> Path:
             run_dir = base.with_name(f"{base.name}-{n}")
 
 
-def _record_session(run_dir: Path, config: Config, command: str) -> None:
+def record_session(run_dir: Path, config: Config, command: str) -> None:
+    """Write the run's config.yaml and append the session's command line and git revision."""
     to_yaml(config, run_dir / CONFIG_FILE)
     with open(run_dir / "command.txt", "a") as file:
         file.write(command + "\n")
@@ -365,7 +366,7 @@ def train(
         vec_normalize = normalize(make_vec_env(config.env, seed=seed), config)
         model = build_model(config, vec_normalize, seed=seed)
     # only once the run is known to go on: a resume that failed leaves its folder as it was
-    _record_session(run_dir, config, command)
+    record_session(run_dir, config, command)
 
     start_steps = model.num_timesteps
     remaining = config.train.total_timesteps - start_steps
@@ -533,6 +534,7 @@ __all__ = [
     "make_vec_env",
     "new_run_dir",
     "normalize",
+    "record_session",
     "run_episode",
     "train",
 ]

@@ -54,6 +54,13 @@ OBSERVATION_PARTS: tuple[tuple[str, int], ...] = (
     ("gait_encoding", 8),
 )
 """The observation's parts in order, with their sizes (the previous action follows them)."""
+OBSERVATION_SLICES: dict[str, slice] = {
+    name: slice(start - size, start)
+    for (name, size), start in zip(
+        OBSERVATION_PARTS, np.cumsum([size for _, size in OBSERVATION_PARTS]).tolist(), strict=True
+    )
+}
+"""Each part's rows (the previous action's follow them, from ``OBSERVATION_SLICES["gait_encoding"].stop``)."""
 REWARD_NAMES: tuple[str, ...] = tuple(
     f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw", "gait")
 )
@@ -498,11 +505,8 @@ class CPGQuadEnv(gym.Env):
     @property
     def observation_slices(self) -> dict[str, slice]:
         """Each part of the observation as a slice into it (``obs[env.observation_slices["foot_contacts"]]``)."""
-        out, start = {}, 0
-        for name, size in self.observation_structure.items():
-            out[name] = slice(start, start + size)
-            start += size
-        return out
+        start = OBSERVATION_SLICES["gait_encoding"].stop
+        return OBSERVATION_SLICES | {"previous_action": slice(start, start + self.action_space.shape[0])}
 
     # --- the parts ------------------------------------------------------------------------
 

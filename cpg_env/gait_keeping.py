@@ -94,13 +94,14 @@ class FootfallScore:
         """Take one control step's foot contacts and oscillator phase; return the step's score."""
         step = (phase_rad - self._phase + math.pi) % _TWO_PI - math.pi
         self._phase = phase_rad
-        self.cycle += step / _TWO_PI
+        advance = step / _TWO_PI
+        self.cycle += advance
         cycle = self.cycle
         self._sample += 1
         n, confirm = self._sample, self._confirm
         for leg in range(4):
             if self._down[leg]:
-                self._stance[leg] += step / _TWO_PI
+                self._stance[leg] += advance
             if contacts[leg]:
                 self._gap[leg] = 0
                 if not self._down[leg]:

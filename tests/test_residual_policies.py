@@ -9,7 +9,7 @@ import pytest
 
 from agents.config import resolve_config, with_overrides
 from agents.gait_tradeoff import tradeoff_markdown, tradeoff_summary
-from agents.multi_gait import MULTI, PER_GAIT, multi_gait_markdown, multi_gait_summary
+from agents.multi_gait import PER_GAIT, multi_gait_markdown, multi_gait_summary
 from agents.pretrained import (
     MULTI_GAIT,
     install_pretrained,
@@ -110,15 +110,15 @@ def _row(agent, gait, speed, entrained=1.0, fell=False, duty=0.6, score=0.95):
 def test_multi_gait_verdicts_need_the_gait_kept_wherever_the_per_gait_policy_keeps_it():
     rows = []
     for _ in range(5):
-        rows += [_row(MULTI, "trot", 0.95), _row(PER_GAIT, "trot", 1.0), _row("cpg", "trot", 0.8)]
+        rows += [_row(MULTI_GAIT, "trot", 0.95), _row(PER_GAIT, "trot", 1.0), _row("cpg", "trot", 0.8)]
         # pace: per-gait keeps it, multi-gait does not (and is slower)
         rows += [
-            _row(MULTI, "pace", 0.5, entrained=0.0),
+            _row(MULTI_GAIT, "pace", 0.5, entrained=0.0),
             _row(PER_GAIT, "pace", 0.8),
             _row("cpg", "pace", 0.6),
         ]
         # bound: no per-gait policy kept it, so the multi-gait one is not judged on it
-        rows += [_row(MULTI, "bound", 0.7, entrained=0.0), _row(PER_GAIT, "bound", 0.7, entrained=0.0)]
+        rows += [_row(MULTI_GAIT, "bound", 0.7, entrained=0.0), _row(PER_GAIT, "bound", 0.7, entrained=0.0)]
     summary = multi_gait_summary(rows, ["trot", "pace", "bound"])
     by_gait = {s["gait"]: s for s in summary}
     assert by_gait["trot"]["entrained_where_per_gait_is"] is True and by_gait["trot"]["within_tolerance"]
