@@ -1,10 +1,11 @@
 """Learning agents for CPGQuad: residual PPO on the hand-tuned CPG gait (and PPO from scratch).
 
-``agents.config`` holds the typed, YAML-loaded configuration; ``agents.residual_ppo`` trains and
-loads policies (it imports torch, so it is loaded only when one of its names is asked for)::
+``agents.config`` holds the typed, YAML-loaded configuration; ``agents.residual_ppo`` trains
+policies and ``agents.runs`` lays out their run folders and loads them (both import torch, so they
+are loaded only when one of their names is asked for)::
 
-    from agents import ResidualPolicyAgent
-    agent = ResidualPolicyAgent.load("runs/<run folder>")
+    from agents import load_agent
+    agent = load_agent("runs/<run folder>")  # or a checkpoint folder, or agents/pretrained/<gait>
 """
 
 from __future__ import annotations
@@ -22,14 +23,19 @@ from agents.config import (
     to_yaml,
 )
 
-_LAZY = ("ResidualPolicyAgent", "load_policy", "train", "make_vec_env", "run_episode")
+_LAZY = {
+    "ResidualPolicyAgent": "residual_ppo",
+    "train": "residual_ppo",
+    "make_vec_env": "residual_ppo",
+    "load_agent": "runs",
+}
 
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
-        from agents import residual_ppo
+        import importlib
 
-        return getattr(residual_ppo, name)
+        return getattr(importlib.import_module(f"agents.{_LAZY[name]}"), name)
     raise AttributeError(f"module 'agents' has no attribute {name!r}")
 
 
@@ -40,11 +46,10 @@ __all__ = [
     "PPOConfig",
     "ResidualPolicyAgent",
     "TrainConfig",
+    "load_agent",
     "load_config",
-    "load_policy",
     "make_vec_env",
     "resolve_config",
-    "run_episode",
     "to_yaml",
     "train",
 ]

@@ -1,10 +1,6 @@
-"""Checkpoint files and the training callbacks (checkpoints, progress bar, progress.csv).
+"""The training callbacks: checkpoints, progress bar and progress.csv, and Ctrl-C as a stop request.
 
-A checkpoint is a pair of files in ``<run>/checkpoints/``: ``<tag>.zip`` (the SB3 model) and
-``<tag>_vecnormalize.pkl`` (the observation/reward statistics). Tags are ``latest`` and
-``step_<num_timesteps:09d>``. Every file is written to a temporary file in the same folder,
-fsynced and moved into place with ``os.replace``, so a crash never leaves a half-written
-``latest.zip``: it is the previous checkpoint or the new one.
+How a checkpoint is written, and where, is agents/runs.py's.
 """
 
 from __future__ import annotations
@@ -12,26 +8,19 @@ from __future__ import annotations
 import contextlib
 import csv
 import math
-import os
-import pickle
 import signal
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import IO
 
 import numpy as np
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 from tqdm.auto import tqdm
 
-CHECKPOINT_DIR = "checkpoints"
-LATEST = "latest"
-VECNORMALIZE_SUFFIX = "_vecnormalize.pkl"
-PROGRESS_FILE = "progress.csv"
+from agents.runs import PROGRESS_FILE, save_checkpoint
+
 PROGRESS_COLUMNS: tuple[str, ...] = (
     "timesteps",
     "episodes",
@@ -45,129 +34,11 @@ SPEED_KEY = "episode_mean_x_velocity_m_s"
 """Key of an episode's mean forward speed in ``info`` and in SB3's ``ep_info_buffer`` entries."""
 
 
-# --- checkpoint files -----------------------------------------------------------------------
-
-
-def step_tag(num_timesteps: int) -> str:
-    """The tag of the step-numbered checkpoint at ``num_timesteps``."""
-    return f"step_{num_timesteps:09d}"
-
-
-def checkpoint_files(checkpoint_dir: Path, tag: str) -> tuple[Path, Path]:
-    """(model zip, VecNormalize pickle) of checkpoint ``tag``."""
-    return checkpoint_dir / f"{tag}.zip", checkpoint_dir / f"{tag}{VECNORMALIZE_SUFFIX}"
-
-
-def _fsync_dir(directory: Path) -> None:
-    # The rename itself lives in the directory entry; without this a power cut can undo it.
-    with contextlib.suppress(OSError):
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def write_temp(path: Path, write: Callable[[IO[bytes]], None]) -> Path:
-    """Write a fsynced temporary file next to ``path`` (same filesystem, so renaming is atomic)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with open(fd, "wb") as file:
-            write(file)
-            file.flush()
-            os.fsync(file.fileno())
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return Path(tmp)
-
-
-def atomic_write(path: Path, write: Callable[[IO[bytes]], None]) -> None:
-    """Replace ``path`` by what ``write`` writes, all or nothing."""
-    tmp = write_temp(path, write)
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-@contextlib.contextmanager
-def _sigint_deferred() -> Iterator[None]:
-    """Hold Ctrl-C back for a few syscalls, so that a checkpoint's two renames happen together."""
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
-def save_checkpoint(
-    model: BaseAlgorithm, vec_normalize: VecNormalize, checkpoint_dir: Path, tags: tuple[str, ...]
-) -> list[Path]:
-    """Save the model and its VecNormalize statistics under each tag, atomically; return the zips.
-
-    Both files of a tag are written to temporary files first; only then are they renamed into
-    place, so an exception while writing leaves every existing checkpoint as it was.
-    """
-    checkpoint_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for tag in tags:
-        zip_path, vecnorm_path = checkpoint_files(checkpoint_dir, tag)
-        temps: list[tuple[Path, Path]] = []
-        try:
-            # Both files carry the step count, so a pair torn by a kill between the two renames is
-            # told apart from a whole one (checkpoint_is_whole) and never resumed from.
-            vec_normalize.cpgquad_num_timesteps = int(model.num_timesteps)
-            # VecNormalize.save is pickle.dump(self) to a path; dumping to our file keeps it atomic.
-            temps.append((write_temp(vecnorm_path, lambda f: pickle.dump(vec_normalize, f)), vecnorm_path))
-            temps.append((write_temp(zip_path, model.save), zip_path))
-        except BaseException:
-            for tmp, _ in temps:
-                tmp.unlink(missing_ok=True)
-            raise
-        with _sigint_deferred():
-            for tmp, final in temps:
-                os.replace(tmp, final)
-        _fsync_dir(checkpoint_dir)
-        written.append(zip_path)
-    return written
-
-
-def checkpoint_is_whole(model: BaseAlgorithm, vec_normalize: VecNormalize) -> bool:
-    """Whether a loaded (model, statistics) pair was saved together (a pair saved before the step
-    count was recorded has none and is taken as whole)."""
-    saved = getattr(vec_normalize, "cpgquad_num_timesteps", None)
-    return saved is None or saved == model.num_timesteps
-
-
-def remove_orphan_temps(checkpoint_dir: Path) -> list[Path]:
-    """Delete the temporary files a killed save left in ``checkpoint_dir``; return them."""
-    orphans = sorted(checkpoint_dir.glob(".*.tmp")) if checkpoint_dir.is_dir() else []
-    for path in orphans:
-        path.unlink(missing_ok=True)
-    return orphans
-
-
-def load_vec_normalize(path: Path) -> VecNormalize:
-    """Unpickle saved VecNormalize statistics without an env, frozen for evaluation.
-
-    Only load files you wrote: this is ``pickle``.
-    """
-    with open(path, "rb") as file:
-        vec_normalize = pickle.load(file)
-    if not isinstance(vec_normalize, VecNormalize):
-        raise ValueError(f"{path} does not hold VecNormalize statistics (got {type(vec_normalize).__name__})")
-    vec_normalize.training = False
-    vec_normalize.norm_reward = False
-    return vec_normalize
-
-
 # --- callbacks ------------------------------------------------------------------------------
 
 
 class CheckpointCallback(BaseCallback):
-    """Every ``every_steps`` env steps, save ``latest`` and a step-numbered checkpoint.
+    """Every ``every_steps`` env steps, save a checkpoint (agents.runs.save_checkpoint).
 
     Saves at the start of a rollout, right after the update, so that a checkpoint's weights
     have been trained on exactly its ``num_timesteps`` steps.
@@ -185,13 +56,53 @@ class CheckpointCallback(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         if self.num_timesteps >= self._next_save:
-            save_checkpoint(
-                self.model, self.vec_normalize, self.checkpoint_dir, (LATEST, step_tag(self.num_timesteps))
-            )
+            save_checkpoint(self.model, self.vec_normalize, self.checkpoint_dir)
             self._next_save = (self.num_timesteps // self.every_steps + 1) * self.every_steps
 
     def _on_step(self) -> bool:
         return True
+
+
+class StopRequest:
+    """Ctrl-C as a request to stop: the first asks training to end at its next env step (so that
+    the run saves its final checkpoint from a whole update); a second raises KeyboardInterrupt."""
+
+    def __init__(self, label: str = "", print_fn: Callable[[str], None] = print) -> None:
+        self.label = label
+        self.print_fn = print_fn
+        self.requested = False
+
+    @contextlib.contextmanager
+    def handling_sigint(self) -> Iterator[None]:
+        """Take over Ctrl-C (SIGINT) inside the block (only the main thread can: elsewhere, no-op)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = signal.signal(signal.SIGINT, self._on_sigint)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
+
+    def _on_sigint(self, signum: int, frame: object) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        self.print_fn(
+            f"\n[{self.label}] Ctrl-C: stopping at the next env step to save a final checkpoint "
+            "(Ctrl-C again to abort)"
+        )
+
+
+class StopOnRequest(BaseCallback):
+    """Ends training at the first env step after a :class:`StopRequest`."""
+
+    def __init__(self, stop: StopRequest) -> None:
+        super().__init__()
+        self.stop = stop
+
+    def _on_step(self) -> bool:
+        return not self.stop.requested
 
 
 class ProgressCallback(BaseCallback):
@@ -300,16 +211,10 @@ def _last_wall_time(csv_path: Path) -> float:
 
 
 __all__ = [
-    "CHECKPOINT_DIR",
-    "LATEST",
     "PROGRESS_COLUMNS",
-    "PROGRESS_FILE",
     "SPEED_KEY",
     "CheckpointCallback",
     "ProgressCallback",
-    "atomic_write",
-    "checkpoint_files",
-    "load_vec_normalize",
-    "save_checkpoint",
-    "step_tag",
+    "StopOnRequest",
+    "StopRequest",
 ]

@@ -33,9 +33,9 @@ from typing import Any, Literal
 
 import yaml
 
-from cpg_env.env import HealthLimits, RewardWeights
+from cpg_env.env_config import CPGQuadConfig
 from cpg_env.gaits import gait_names
-from cpg_env.mapping import HipMapping, load_mapping
+from cpg_env.mapping import load_mapping
 
 SECTIONS: tuple[str, ...] = ("env", "ppo", "train")
 LAYERS: tuple[str, ...] = ("defaults", "gaits", "multi_gait", "direct")
@@ -46,45 +46,17 @@ class ConfigError(ValueError):
 
 
 @dataclass(frozen=True)
-class EnvConfig:
-    """The environment: ``CPGQuad-v0`` keyword arguments plus the vectorisation around it."""
+class EnvConfig(CPGQuadConfig):
+    """The environment: the env's own settings (:class:`cpg_env.env_config.CPGQuadConfig`, every
+    field and default inherited from there) plus the vectorisation around it."""
 
+    gait: str = "trot"
+    """Gait name from configs/gaits.yaml (a run's gait is a name, so that its config.yaml says
+    which; the gait of every episode unless ``multi_gait`` is set)."""
     env_id: str = "CPGQuad-v0"
     """Gymnasium id of the environment."""
-    gait: str = "trot"
-    """Gait name from configs/gaits.yaml (the gait of every episode unless ``multi_gait`` is set)."""
     multi_gait: tuple[str, ...] = ()
     """If not empty, each episode's gait is drawn uniformly from these names at reset."""
-    frequency_hz: float | None = None
-    """Stride frequency; None takes the gait's tuned frequency from configs/mapping.yaml."""
-    mapping: HipMapping | None = None
-    """Hip mapping (offsets, scales, hind footfall delay); None takes the gait's tuned set from
-    configs/mapping.yaml. A policy pins the set it was trained on here, so a later re-tuning of
-    mapping.yaml does not change the gait under it."""
-    generator: Literal["cpg", "sine", "cpg_reset"] = "cpg"
-    """Backbone: the seed's open-loop CPG, the procedural sine gait, or the CPG with phase resetting at LF touchdown."""
-    action_mode: Literal["residual", "direct"] = "residual"
-    """``residual``: 8 offset/scale residuals on the CPG; ``direct``: 4 hip targets (from scratch)."""
-    max_offset_rad: float = 0.15
-    """Hip offset shift at a residual action of +-1."""
-    max_scale_frac: float = 0.25
-    """Relative hip amplitude change at a residual action of +-1."""
-    control_dt: float = 0.02
-    """Seconds per agent step (a whole number of physics steps)."""
-    reward_weights: RewardWeights = field(default_factory=RewardWeights)
-    """Weights of the reward terms (the env's own dataclass)."""
-    target_speed: float | None = None
-    """Forward speed to track in m/s; None rewards speed itself."""
-    terminate_when_unhealthy: bool = True
-    """End the episode when the robot falls."""
-    health_limits: HealthLimits = field(default_factory=HealthLimits)
-    """When the robot counts as fallen (the env's own dataclass)."""
-    reset_noise_scale: float = 0.01
-    """Uniform noise on the joint angles and velocities at reset."""
-    spine_target_rad: float = 0.0
-    """Spine servo target."""
-    time_limit_s: float = 20.0
-    """Simulated seconds per episode before the env truncates it."""
     n_envs: int = 4
     """Environments stepped per policy call."""
     vec_env: Literal["auto", "dummy", "subproc"] = "dummy"
@@ -104,16 +76,20 @@ class EnvConfig:
         for name in (self.gait, *self.multi_gait):
             if name not in known:
                 raise ConfigError(f"env: unknown gait {name!r}; valid gaits are {list(known)}")
+        try:
+            super().__post_init__()
+        except ValueError as error:
+            raise ConfigError(f"env: {error}") from error
         _check("env.n_envs", self.n_envs >= 1, "must be >= 1", self.n_envs)
-        _check("env.time_limit_s", self.time_limit_s > 0, "must be > 0", self.time_limit_s)
         _check("env.clip_obs", self.clip_obs > 0, "must be > 0", self.clip_obs)
 
+    def settings(self) -> CPGQuadConfig:
+        """The env's own settings, without the vectorisation."""
+        return CPGQuadConfig(**{f.name: getattr(self, f.name) for f in dataclasses.fields(CPGQuadConfig)})
+
     def env_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for ``gym.make(env_id, **kwargs)``."""
-        vectorisation = {"env_id", "multi_gait", "n_envs", "vec_env", "norm_obs", "norm_reward", "clip_obs"}
-        return {
-            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in vectorisation
-        }
+        """Keyword arguments for ``gym.make(env_id, **kwargs)``: the env's settings."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(CPGQuadConfig)}
 
 
 @dataclass(frozen=True)

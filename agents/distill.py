@@ -27,17 +27,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from agents.callbacks import save_checkpoint
 from agents.config import Config
 from agents.residual_ppo import (
     ResidualPolicyAgent,
     build_model,
     make_env,
     make_vec_env,
-    new_run_dir,
     normalize,
-    record_session,
 )
+from agents.runs import checkpoint_dir, new_run_dir, record_session, save_checkpoint
 
 DISTILL_FILE = "distill.txt"
 
@@ -155,7 +153,7 @@ def distill(
         line = f"round {round_ + 1}/{settings.rounds}: {len(x):,} samples, mse {loss:.5f}, {time.perf_counter() - started:.0f} s"
         lines.append(line)
         log(f"[{run_dir.name}] {line}")
-    save_checkpoint(model, vec_normalize, run_dir / "checkpoints", ("latest",))
+    save_checkpoint(model, vec_normalize, checkpoint_dir(run_dir))  # step_000000000: it took no env steps
     (run_dir / DISTILL_FILE).write_text("\n".join(lines) + "\n")
     env.close()
     vec_normalize.close()

@@ -18,9 +18,13 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from agents.baselines import CPGBaseline
-from agents.comparison import CPG, baseline_env_kwargs, load_trained
+from agents.comparison import CPG, baseline_env_kwargs
 from agents.pretrained import as_agent
-from cpg_env.evaluation import default_warmup_s, evaluate, gait_kept
+from agents.runs import load_agent
+from cpg_env.benchmark import gait_kept
+from cpg_env.evaluation import evaluate
+from cpg_env.reporting import Column, formatted, from_row, markdown_table
+from cpg_env.rollout import default_warmup_s
 
 GROUP_KEY = "gait_weight"
 
@@ -35,7 +39,7 @@ def tradeoff_rows(
 
     Every run must be trained on the same single gait; the CPG runs in the first run's env settings.
     """
-    policies = [(Path(run), load_trained(Path(run), "residual", "cpu")) for run in runs]
+    policies = [(Path(run), load_agent(run, action_mode="residual")) for run in runs]
     if not policies:
         raise ValueError("tradeoff_rows needs at least one run")
     gaits = {policy.config.env.gait for _, policy in policies if not policy.config.env.multi_gait}
@@ -97,19 +101,23 @@ def tradeoff_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 def tradeoff_markdown(summary: Sequence[Mapping[str, Any]]) -> str:
     """The summary as a markdown table, speed gains against the CPG's."""
     cpg_speed = next((s["speed_m_s"] for s in summary if s["run"] == CPG), math.nan)
-    lines = [
-        "| gait weight | speed (m/s) | vs CPG | falls | kept the gait | footfall score | max \\|lag err\\| (cyc) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for s in summary:
-        label = "CPG (no residual)" if s["run"] == CPG else f"{s[GROUP_KEY]:g}"
-        gain = 100.0 * (s["speed_m_s"] - cpg_speed) / cpg_speed if cpg_speed else math.nan
-        lines.append(
-            f"| {label} | {s['speed_m_s']:.3f} ± {s['speed_std_m_s']:.3f} | {gain:+.1f} % | "
-            f"{s['falls']}/{s['episodes']} | {s['kept']}/{s['episodes']} | {s['footfall_score']:.3f} | "
-            f"{s['max_abs_lag_error_cycles']:.3f} |"
-        )
-    return "\n".join(lines)
+
+    def gain(s: Mapping[str, Any]) -> str:
+        percent = 100.0 * (s["speed_m_s"] - cpg_speed) / cpg_speed if cpg_speed else math.nan
+        return f"{percent:+.1f} %"
+
+    columns = (
+        Column(
+            "gait weight", from_row(lambda s: "CPG (no residual)" if s["run"] == CPG else f"{s[GROUP_KEY]:g}")
+        ),
+        Column("speed (m/s)", from_row(lambda s: f"{s['speed_m_s']:.3f} ± {s['speed_std_m_s']:.3f}")),
+        Column("vs CPG", from_row(gain)),
+        Column("falls", from_row(lambda s: f"{s['falls']}/{s['episodes']}")),
+        Column("kept the gait", from_row(lambda s: f"{s['kept']}/{s['episodes']}")),
+        Column("footfall score", formatted("footfall_score", ".3f")),
+        Column("max \\|lag err\\| (cyc)", formatted("max_abs_lag_error_cycles", ".3f")),
+    )
+    return markdown_table(summary, columns)
 
 
 def tradeoff_figure(summaries: Mapping[str, Sequence[Mapping[str, Any]]]) -> Figure:

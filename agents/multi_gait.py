@@ -16,9 +16,13 @@ import numpy as np
 
 from agents.baselines import CPGBaseline
 from agents.comparison import CPG, baseline_env_kwargs
-from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, as_agent, list_pretrained, load_policy_folder
+from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, as_agent, list_pretrained
 from agents.residual_ppo import ResidualPolicyAgent
-from cpg_env.evaluation import default_warmup_s, enough_seeds, evaluate, gait_kept
+from agents.runs import load_agent
+from cpg_env.benchmark import enough_seeds, gait_kept
+from cpg_env.evaluation import evaluate
+from cpg_env.reporting import MISSING, Column, column, from_row, markdown_table
+from cpg_env.rollout import default_warmup_s
 
 PER_GAIT = "per_gait"
 SPEED_TOLERANCE = 0.10
@@ -49,7 +53,7 @@ def multi_gait_rows(
         episode = {"gait": gait, "time_limit_s": float(episode_s)}
         runs: list[tuple[str, Any, Mapping[str, Any]]] = [(MULTI_GAIT, as_agent(multi, MULTI_GAIT), episode)]
         if gait in shipped:
-            own = load_policy_folder(shipped[gait])
+            own = load_agent(shipped[gait])
             runs.append((PER_GAIT, as_agent(own, PER_GAIT), episode))
             # the CPG in the per-gait policy's settings: its pinned mapping is the gait's tuned one
             runs.append((CPG, CPGBaseline(), baseline_env_kwargs(own.config.env) | episode))
@@ -92,26 +96,37 @@ def multi_gait_summary(rows: Sequence[Mapping[str, Any]], gaits: Sequence[str]) 
     return out
 
 
-def _cell(stats: Mapping[str, Any] | None) -> str:
-    if stats is None:
-        return "–"
-    return (
-        f"{stats['speed_m_s']:.3f} m/s, kept {stats['kept']}/{stats['episodes']}, "
-        f"falls {stats['falls']}, score {stats['footfall_score']:.2f}"
-    )
+def _agent_cell(agent: str) -> Callable[[Mapping[str, Any]], str]:
+    """Formats one agent's figures in a :func:`multi_gait_summary` entry (– where it did not run)."""
+
+    def fmt(entry: Mapping[str, Any]) -> str:
+        stats = entry.get(agent)
+        if stats is None:
+            return MISSING
+        return (
+            f"{stats['speed_m_s']:.3f} m/s, kept {stats['kept']}/{stats['episodes']}, "
+            f"falls {stats['falls']}, score {stats['footfall_score']:.2f}"
+        )
+
+    return fmt
+
+
+MULTI_GAIT_COLUMNS: tuple[Column, ...] = (
+    column("gait", "gait"),
+    Column("multi-gait policy", from_row(_agent_cell(MULTI_GAIT))),
+    Column("per-gait policy", from_row(_agent_cell(PER_GAIT))),
+    Column("hand-tuned CPG", from_row(_agent_cell(CPG))),
+    Column(
+        "multi / per-gait speed",
+        from_row(lambda s: f"{s['speed_ratio']:.2f}" if "speed_ratio" in s else MISSING),
+    ),
+)
+"""The :func:`multi_gait_summary` table: one line per gait."""
 
 
 def multi_gait_markdown(summary: Sequence[Mapping[str, Any]]) -> str:
     """The per-gait table and the two target lines."""
-    lines = [
-        "| gait | multi-gait policy | per-gait policy | hand-tuned CPG | multi / per-gait speed |",
-        "|---|---|---|---|---|",
-    ]
-    for s in summary:
-        ratio = f"{s['speed_ratio']:.2f}" if "speed_ratio" in s else "–"
-        lines.append(
-            f"| {s['gait']} | {_cell(s[MULTI_GAIT])} | {_cell(s.get(PER_GAIT))} | {_cell(s.get(CPG))} | {ratio} |"
-        )
+    lines = [markdown_table(summary, MULTI_GAIT_COLUMNS)]
     judged = [s for s in summary if s.get("entrained_where_per_gait_is") is not None]
     entrained_ok = [s["gait"] for s in judged if s["entrained_where_per_gait_is"]]
     missed = [s["gait"] for s in judged if not s["entrained_where_per_gait_is"]]

@@ -1,15 +1,17 @@
 """Residual-PPO policies shipped with the repository, one per gait, under ``agents/pretrained/<gait>/``.
 
-Each gait's folder holds what evaluating the policy needs, and where it came from::
+Each gait's folder is one checkpoint folder (agents/runs.py) with the rest of what evaluating the
+policy needs, and where it came from::
 
-    model.zip          the SB3 PPO checkpoint (the run's latest)
+    model.zip          the SB3 PPO model (the run's newest checkpoint's)
     vecnormalize.pkl   its frozen observation statistics
     config.yaml        the run's resolved config (agents.config.load_config reads it)
     progress.csv       the run's learning curve
     comparison.md      scripts/evaluate.py's report on it (when installed from there)
     command.txt, git_revision.txt, source.txt   how and from which run it was trained
 
-``load_pretrained("trot")`` gives a :class:`~agents.residual_ppo.ResidualPolicyAgent`;
+``load_pretrained("trot")`` gives a :class:`~agents.residual_ppo.ResidualPolicyAgent` (through
+:func:`agents.runs.load_agent`, which also takes the folder's path);
 ``install_pretrained(run_dir, "trot")`` copies a run into place. The policy trained on every gait
 lives under ``multi_gait/``: ``load_pretrained("multi_gait")``, whose ``.make_env()`` draws the
 gait at each reset and ``.make_env(gait="pace")`` holds one.
@@ -22,34 +24,34 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-from stable_baselines3 import PPO
-
-from agents.callbacks import PROGRESS_FILE, load_vec_normalize
 from agents.config import load_config
-from agents.residual_ppo import CONFIG_FILE, ResidualPolicyAgent, checkpoint_paths
-from cpg_env.evaluation import NamedAgent
+from agents.residual_ppo import ResidualPolicyAgent
+from agents.runs import (
+    COMMAND_FILE,
+    CONFIG_FILE,
+    GIT_REVISION_FILE,
+    MODEL_FILE,
+    PROGRESS_FILE,
+    VECNORMALIZE_FILE,
+    find_checkpoint,
+    is_checkpoint,
+    load_agent,
+)
 from cpg_env.gaits import gait_names
+from cpg_env.rollout import NamedAgent
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 """Where the shipped policies live (a folder per gait)."""
 MULTI_GAIT = "multi_gait"
 """The folder (and ``load_pretrained`` name) of a policy trained on several gaits."""
-MODEL_FILE = "model.zip"
-VECNORMALIZE_FILE = "vecnormalize.pkl"
 COMPARISON_FILE = "comparison.md"
 SOURCE_FILE = "source.txt"
-PROVENANCE_FILES: tuple[str, ...] = ("command.txt", "git_revision.txt")
+PROVENANCE_FILES: tuple[str, ...] = (COMMAND_FILE, GIT_REVISION_FILE)
 """Run-folder files copied along when present: the command lines and git revisions of its sessions."""
 
 
 class PretrainedNotFoundError(FileNotFoundError):
     """No shipped policy for the asked gait (the message lists the gaits there are)."""
-
-
-def is_policy_folder(path: str | Path) -> bool:
-    """Whether ``path`` is a folder in the shipped layout (model.zip + vecnormalize.pkl + config.yaml)."""
-    path = Path(path)
-    return all((path / name).is_file() for name in (MODEL_FILE, VECNORMALIZE_FILE, CONFIG_FILE))
 
 
 def list_pretrained(root: str | Path = PRETRAINED_DIR) -> dict[str, Path]:
@@ -61,21 +63,8 @@ def list_pretrained(root: str | Path = PRETRAINED_DIR) -> dict[str, Path]:
     return {
         p.name: p
         for p in sorted(root.iterdir())
-        if p.is_dir() and not p.name.startswith(".") and is_policy_folder(p)
+        if p.is_dir() and not p.name.startswith(".") and is_checkpoint(p) and (p / CONFIG_FILE).is_file()
     }
-
-
-def load_policy_folder(path: str | Path, device: str = "cpu") -> ResidualPolicyAgent:
-    """A policy from a shipped-layout folder, or from anything ``ResidualPolicyAgent.load`` takes."""
-    path = Path(path)
-    if not (path.is_dir() and is_policy_folder(path)):
-        return ResidualPolicyAgent.load(path, device=device)
-    # ResidualPolicyAgent.load expects checkpoints/latest*.{zip,pkl} beside a config.yaml two
-    # levels up; the shipped folder is flat, so put the agent together from its three files.
-    model = PPO.load(path / MODEL_FILE, device=device)
-    return ResidualPolicyAgent(
-        model, load_vec_normalize(path / VECNORMALIZE_FILE), load_config(path / CONFIG_FILE)
-    )
 
 
 def load_pretrained(gait: str, root: str | Path = PRETRAINED_DIR, device: str = "cpu") -> ResidualPolicyAgent:
@@ -89,7 +78,7 @@ def load_pretrained(gait: str, root: str | Path = PRETRAINED_DIR, device: str = 
             "Install one with agents.pretrained.install_pretrained(run_dir, gait) "
             "or scripts/evaluate.py RUN_DIR --install-pretrained"
         )
-    return load_policy_folder(available[gait], device=device)
+    return load_agent(available[gait], device=device)
 
 
 def as_agent(policy: ResidualPolicyAgent, name: str) -> NamedAgent:
@@ -117,7 +106,7 @@ def install_pretrained(
     dest: str | Path = PRETRAINED_DIR,
     comparison_md: str | Path | None = None,
 ) -> Path:
-    """Copy a run's latest checkpoint, statistics, config and progress.csv to ``dest/<gait>/``.
+    """Copy a run's newest checkpoint (model and statistics), config and progress.csv to ``dest/<gait>/``.
 
     ``gait`` defaults to the run's trained gait, or to ``"multi_gait"`` for a run trained on several
     gaits. An existing folder is replaced whole, so no file of an older policy is left beside the new one.
@@ -135,15 +124,15 @@ def install_pretrained(
         )
     if gait not in (*gait_names(), MULTI_GAIT):
         raise ValueError(f"unknown gait {gait!r}; valid names are {[*gait_names(), MULTI_GAIT]}")
-    zip_path, vecnorm_path = checkpoint_paths(run_dir)
+    checkpoint = find_checkpoint(run_dir)
 
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     # Fill a sibling temporary folder first, so a failed copy never leaves a half-installed gait.
     staging = Path(tempfile.mkdtemp(prefix=f".{gait}.", dir=dest))
     try:
-        shutil.copyfile(zip_path, staging / MODEL_FILE)
-        shutil.copyfile(vecnorm_path, staging / VECNORMALIZE_FILE)
+        shutil.copyfile(checkpoint / MODEL_FILE, staging / MODEL_FILE)
+        shutil.copyfile(checkpoint / VECNORMALIZE_FILE, staging / VECNORMALIZE_FILE)
         shutil.copyfile(config_path, staging / CONFIG_FILE)
         for name in (PROGRESS_FILE, *PROVENANCE_FILES):
             if (run_dir / name).is_file():
@@ -151,7 +140,7 @@ def install_pretrained(
         if comparison_md is not None:
             shutil.copyfile(comparison_md, staging / COMPARISON_FILE)
         (staging / SOURCE_FILE).write_text(
-            f"run: {run_dir.resolve().name}\ncheckpoint: {zip_path.relative_to(run_dir)}\n"
+            f"run: {run_dir.resolve().name}\ncheckpoint: {checkpoint.relative_to(run_dir)}\n"
         )
         target = dest / gait
         if target.exists():
@@ -169,9 +158,7 @@ __all__ = [
     "PretrainedNotFoundError",
     "as_agent",
     "install_pretrained",
-    "is_policy_folder",
     "list_pretrained",
-    "load_policy_folder",
     "load_pretrained",
     "pretrained_agents",
 ]

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -31,8 +31,11 @@ from agents.baselines import CPGBaseline
 from agents.comparison import CPG, ActionRecorder, baseline_env_kwargs
 from agents.pretrained import as_agent
 from agents.residual_ppo import ResidualPolicyAgent
+from cpg_env.benchmark import gait_kept
 from cpg_env.env import OBSERVATION_SLICES
-from cpg_env.evaluation import NamedAgent, default_warmup_s, evaluate, gait_kept
+from cpg_env.evaluation import evaluate
+from cpg_env.reporting import MISSING, Column, column, formatted, from_row, markdown_table
+from cpg_env.rollout import NamedAgent, default_warmup_s
 
 PHASE_ROWS = OBSERVATION_SLICES["oscillator_phase_cos_sin"]
 """Observation rows holding cos and sin of the LF-oscillator phase."""
@@ -216,22 +219,35 @@ def analyse_residual(
     return ResidualAnalysis(gait, seeds, rows, action_spread(phases, actions, n_bins), mean_action, table)
 
 
+REPLAY_COLUMNS: tuple[Column, ...] = (
+    column("agent", "agent"),
+    Column("speed (m/s)", formatted("speed_m_s", ".3f")),
+    Column(
+        "share of the policy's gain",
+        from_row(
+            lambda s: MISSING if s["agent"] in ("policy", CPG) else f"{100 * s['share_of_gain']:+.0f} %"
+        ),
+    ),
+    Column("falls", from_row(lambda s: f"{s['falls']}/{s['episodes']}")),
+    Column("kept the gait", from_row(lambda s: f"{s['kept']}/{s['episodes']}")),
+    Column("footfall score", formatted("footfall_score", ".3f")),
+)
+"""The replays against the policy (:meth:`ResidualAnalysis.summary`), one line per agent."""
+SPREAD_COLUMNS: tuple[Column, ...] = (
+    column("dimension", "name"),
+    Column("mean a", formatted("mean", "+.3f")),
+    Column("std a", formatted("std", ".3f")),
+    Column("variance explained by the phase", formatted("phase_r2", ".2f")),
+)
+"""The per-dimension spread (:class:`ActionSpread`), one line per action dimension."""
+
+
 def analysis_markdown(analysis: ResidualAnalysis) -> str:
     """The two tables: replays against the policy, and the per-dimension spread."""
-    lines = [
-        "| agent | speed (m/s) | share of the policy's gain | falls | kept the gait | footfall score |",
-        "|---|---|---|---|---|---|",
-    ]
-    for s in analysis.summary():
-        share = "–" if s["agent"] in ("policy", CPG) else f"{100 * s['share_of_gain']:+.0f} %"
-        lines.append(
-            f"| {s['agent']} | {s['speed_m_s']:.3f} | {share} | {s['falls']}/{s['episodes']} | "
-            f"{s['kept']}/{s['episodes']} | {s['footfall_score']:.3f} |"
-        )
-    lines += ["", "| dimension | mean a | std a | variance explained by the phase |", "|---|---|---|---|"]
-    for d in analysis.spread:
-        lines.append(f"| {d.name} | {d.mean:+.3f} | {d.std:.3f} | {d.phase_r2:.2f} |")
-    return "\n".join(lines)
+    spread = [asdict(d) for d in analysis.spread]
+    return (
+        markdown_table(analysis.summary(), REPLAY_COLUMNS) + "\n\n" + markdown_table(spread, SPREAD_COLUMNS)
+    )
 
 
 def analysis_figure(analysis: ResidualAnalysis) -> Figure:

@@ -10,26 +10,16 @@ The wrapper stack, innermost first::
     CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> Monitor      (one per env)
     -> DummyVecEnv | SubprocVecEnv (env.vec_env) -> VecNormalize
 
-A run folder ``<run_root>/<env>__<exp>_<gait>__<seed>__<YYYYmmdd-HHMMSS>/`` holds::
-
-    config.yaml          resolved config (agents.config.load_config reads it back)
-    command.txt          the command line of each session (one per line; resumes append)
-    git_revision.txt     the git revision of each session ("unknown" outside git)
-    progress.csv         timesteps, episode reward, forward speed, wall time per rollout
-    tensorboard/         SB3's TensorBoard logs
-    checkpoints/         latest.zip + latest_vecnormalize.pkl, and step_<n>.zip/.pkl pairs
+A run's folder, its checkpoints and the loader of trained policies are agents/runs.py's.
 """
 
 from __future__ import annotations
 
-import math
 import shlex
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -43,29 +33,26 @@ from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import cpg_env  # noqa: F401  (registers CPGQuad-v0, also in subprocess workers)
-from agents.callbacks import (
-    CHECKPOINT_DIR,
-    LATEST,
-    SPEED_KEY,
-    VECNORMALIZE_SUFFIX,
-    CheckpointCallback,
-    ProgressCallback,
-    checkpoint_files,
-    checkpoint_is_whole,
-    load_vec_normalize,
+from agents.callbacks import SPEED_KEY, CheckpointCallback, ProgressCallback, StopOnRequest, StopRequest
+from agents.config import Config, ConfigError, EnvConfig, load_config, pin_gait_settings
+from agents.runs import (
+    CONFIG_FILE,
+    TENSORBOARD_DIR,
+    checkpoint_dir,
+    new_run_dir,
+    newest_checkpoint,
+    record_session,
     remove_orphan_temps,
+    resume_checkpoint,
     save_checkpoint,
-    step_tag,
 )
-from agents.config import Config, ConfigError, EnvConfig, load_config, pin_gait_settings, to_yaml
+from cpg_env.env_config import CPGQuadConfig
 
 ACTIVATIONS: dict[str, type[torch.nn.Module]] = {
     "tanh": torch.nn.Tanh,
     "relu": torch.nn.ReLU,
     "elu": torch.nn.ELU,
 }
-CONFIG_FILE = "config.yaml"
-REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
 # --- environments ---------------------------------------------------------------------------
@@ -120,7 +107,10 @@ def make_env(env_cfg: EnvConfig, **env_overrides: Any) -> gym.Env:
 
     Multi-gait configs draw the gait at each reset, unless ``gait`` is given here.
     """
-    env = gym.make(env_cfg.env_id, **(env_cfg.env_kwargs() | env_overrides))
+    kwargs = env_cfg.env_kwargs() | env_overrides
+    # the TimeLimit truncates where the env does (1000 steps only for 20 s of 20 ms steps)
+    steps = CPGQuadConfig.from_kwargs(**kwargs).max_episode_steps
+    env = gym.make(env_cfg.env_id, max_episode_steps=steps, **kwargs)
     if env_cfg.multi_gait and "gait" not in env_overrides:
         env = GaitSampler(env, env_cfg.multi_gait)
     return env
@@ -206,48 +196,6 @@ def build_model(config: Config, env: VecEnv, seed: int | None = None) -> PPO:
 # --- run folders ----------------------------------------------------------------------------
 
 
-def git_revision(repo: Path = REPO_ROOT) -> str:
-    """``<sha>`` of HEAD, ``<sha>-dirty`` with uncommitted changes to tracked files, else "unknown"."""
-    try:
-        sha = subprocess.run(
-            ["git", "-C", str(repo), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=10,
-        ).stdout.strip()
-        status = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True, text=True, check=True, timeout=10,
-        ).stdout.strip()  # fmt: skip
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return f"{sha}-dirty" if status else sha
-
-
-def new_run_dir(config: Config, timestamp: str | None = None) -> Path:
-    """Create ``<run_root>/<env>__<exp>_<gait>__<seed>__<timestamp>`` (suffixed if it exists)."""
-    timestamp = timestamp or time.strftime("%Y%m%d-%H%M%S")
-    base = Path(config.train.run_root) / config.run_name(timestamp)
-    run_dir, n = base, 0
-    while True:
-        try:
-            run_dir.mkdir(parents=True, exist_ok=False)
-            return run_dir
-        except FileExistsError:
-            n += 1
-            run_dir = base.with_name(f"{base.name}-{n}")
-
-
-def record_session(run_dir: Path, config: Config, command: str) -> None:
-    """Write the run's config.yaml and append the session's command line and git revision."""
-    to_yaml(config, run_dir / CONFIG_FILE)
-    with open(run_dir / "command.txt", "a") as file:
-        file.write(command + "\n")
-    with open(run_dir / "git_revision.txt", "a") as file:
-        file.write(git_revision() + "\n")
-
-
 def _check_resumable(saved: Config, config: Config) -> None:
     """A resumed run may change its budget and logging, not its env or algorithm."""
     saved_d, new_d = saved.to_dict(), config.to_dict()
@@ -260,65 +208,6 @@ def _check_resumable(saved: Config, config: Config) -> None:
                 )
     if saved.train.seed != config.train.seed or saved.train.exp_name != config.train.exp_name:
         raise ConfigError("cannot resume with another train.seed or train.exp_name: they name the run")
-
-
-def _newest_whole_checkpoint(run_dir: Path, config: Config) -> tuple[PPO, VecNormalize]:
-    """The newest checkpoint of a run that loads and whose two files belong together: ``latest``,
-    then the step checkpoints from the newest down. Says which one when it is not ``latest``."""
-    checkpoint_dir = run_dir / CHECKPOINT_DIR
-    steps = (
-        sorted((p.stem for p in checkpoint_dir.glob("step_*.zip")), reverse=True)
-        if checkpoint_dir.is_dir()
-        else []
-    )
-    skipped: list[str] = []
-    for tag in (LATEST, *steps):
-        zip_path, vecnorm_path = checkpoint_files(checkpoint_dir, tag)
-        if not (zip_path.is_file() and vecnorm_path.is_file()):
-            skipped.append(f"{tag}: incomplete")
-            continue
-        try:
-            vec_normalize = load_vec_normalize(vecnorm_path)
-            vec_normalize.set_venv(make_vec_env(config.env, seed=None))
-            # Passing the env to load() lets n_envs differ from the saved run's (buffers are rebuilt).
-            model = PPO.load(zip_path, env=vec_normalize, device=config.ppo.device)
-        except Exception as error:  # a truncated or corrupt file: SB3 and pickle raise many kinds
-            skipped.append(f"{tag}: unreadable ({type(error).__name__}: {error})")
-            continue
-        if not checkpoint_is_whole(model, vec_normalize):
-            skipped.append(f"{tag}: model and statistics from different saves")
-            continue
-        if skipped:
-            print(
-                f"[{run_dir.name}] resuming from {zip_path.name}, the newest intact checkpoint; skipped "
-                + "; ".join(skipped)
-            )
-        return model, vec_normalize
-    raise FileNotFoundError(
-        f"no intact checkpoint to resume from in {checkpoint_dir}: " + ("; ".join(skipped) or "none saved")
-    )
-
-
-def checkpoint_paths(path: str | Path) -> tuple[Path, Path]:
-    """(model zip, VecNormalize pickle) from a run folder, its checkpoints/ folder or a .zip."""
-    path = Path(path)
-    if path.is_dir():
-        checkpoint_dir = path / CHECKPOINT_DIR if (path / CHECKPOINT_DIR).is_dir() else path
-        zip_path, vecnorm_path = checkpoint_files(checkpoint_dir, LATEST)
-    else:
-        zip_path = path if path.suffix == ".zip" else path.with_name(path.name + ".zip")
-        vecnorm_path = zip_path.with_name(zip_path.stem + VECNORMALIZE_SUFFIX)
-    if not zip_path.is_file():
-        raise FileNotFoundError(f"no checkpoint at {zip_path}")
-    if not vecnorm_path.is_file():
-        raise FileNotFoundError(f"checkpoint {zip_path} has no VecNormalize statistics at {vecnorm_path}")
-    return zip_path, vecnorm_path
-
-
-def _run_config_for(zip_path: Path) -> Config | None:
-    """The config.yaml of the run a checkpoint belongs to, if there is one."""
-    candidate = zip_path.parent.parent / CONFIG_FILE
-    return load_config(candidate) if candidate.is_file() else None
 
 
 # --- training -------------------------------------------------------------------------------
@@ -334,8 +223,12 @@ def train(
 
     ``resume``: a run folder to continue from its latest checkpoint, keeping ``num_timesteps``
     and the VecNormalize statistics, until ``config.train.total_timesteps`` (``config`` None
-    takes the run's own config.yaml). Ctrl-C saves a final checkpoint, then re-raises
-    ``KeyboardInterrupt``.
+    takes the run's own config.yaml; the newest intact checkpoint is taken, and a skipped newer
+    one named).
+
+    Ctrl-C asks the run to stop at the next env step; it then saves a final checkpoint, says
+    so and raises ``KeyboardInterrupt``. A second Ctrl-C during that save abandons it (the
+    checkpoint is written whole or not at all), names the last whole checkpoint and raises.
     """
     command = command or shlex.join([Path(sys.executable).name, *sys.argv])
     if resume is not None:
@@ -349,14 +242,16 @@ def train(
         config = pin_gait_settings(config)
         run_dir = Path(run_dir) if run_dir is not None else new_run_dir(config)
         run_dir.mkdir(parents=True, exist_ok=True)
-    checkpoint_dir = run_dir / CHECKPOINT_DIR
-    orphans = remove_orphan_temps(checkpoint_dir)
+    checkpoints = checkpoint_dir(run_dir)
+    orphans = remove_orphan_temps(checkpoints)
     if orphans:
-        print(f"[{run_dir.name}] removed {len(orphans)} temporary file(s) a killed save left behind")
+        print(f"[{run_dir.name}] removed {len(orphans)} temporary checkpoint(s) a killed save left behind")
     torch.set_num_threads(config.train.torch_threads)
 
     if resume is not None:
-        model, vec_normalize = _newest_whole_checkpoint(run_dir, config)
+        model, vec_normalize, _ = resume_checkpoint(
+            run_dir, lambda: make_vec_env(config.env, seed=None), device=config.ppo.device
+        )
         vec_normalize.training, vec_normalize.norm_reward = True, config.env.norm_reward
         # Fresh episodes for the resumed session, still reproducible from the checkpoint.
         seed = config.train.seed + model.num_timesteps
@@ -379,12 +274,13 @@ def train(
         return run_dir
 
     model.set_logger(
-        configure(str(run_dir / "tensorboard"), ["tensorboard"])
+        configure(str(run_dir / TENSORBOARD_DIR), ["tensorboard"])
         if config.train.tensorboard
         else Logger(None, [])
     )
+    stop = StopRequest(label)
     callbacks = [
-        CheckpointCallback(checkpoint_dir, vec_normalize, config.train.checkpoint_every_steps),
+        CheckpointCallback(checkpoints, vec_normalize, config.train.checkpoint_every_steps),
         ProgressCallback(
             run_dir,
             config.train.total_timesteps,
@@ -392,22 +288,26 @@ def train(
             config.train.progress_bar,
             label,
         ),
+        StopOnRequest(stop),
     ]
     print(
         f"[{label}] {'resuming at' if resume else 'starting at'} {start_steps:,} steps; training "
         f"{remaining:,} more with {config.env.n_envs} env(s)"
     )
     started = time.perf_counter()
+    interrupted = False
     try:
-        model.learn(remaining, callback=callbacks, reset_num_timesteps=resume is None, progress_bar=False)
-    except KeyboardInterrupt:
-        save_checkpoint(model, vec_normalize, checkpoint_dir, (LATEST, step_tag(model.num_timesteps)))
-        print(
-            f"\n[{label}] interrupted at {model.num_timesteps:,} steps; checkpoint saved. Resume with --resume {run_dir}"
-        )
-        raise
-    else:
-        save_checkpoint(model, vec_normalize, checkpoint_dir, (LATEST, step_tag(model.num_timesteps)))
+        try:
+            with stop.handling_sigint():
+                model.learn(
+                    remaining, callback=callbacks, reset_num_timesteps=resume is None, progress_bar=False
+                )
+        except KeyboardInterrupt:  # raised, not signalled (or a second Ctrl-C before the stop landed)
+            interrupted = True
+        interrupted = interrupted or stop.requested
+        _final_save(model, vec_normalize, run_dir, interrupted)
+        if interrupted:
+            raise KeyboardInterrupt
         elapsed = time.perf_counter() - started
         sps = (model.num_timesteps - start_steps) / max(elapsed, 1e-9)
         print(
@@ -418,26 +318,40 @@ def train(
     return run_dir
 
 
-# --- evaluation -----------------------------------------------------------------------------
-
-
-def load_policy(path: str | Path, device: str = "cpu") -> tuple[PPO, VecNormalize]:
-    """The model and its frozen VecNormalize statistics from a run folder or a checkpoint .zip."""
-    zip_path, vecnorm_path = checkpoint_paths(path)
-    model, vec_normalize = PPO.load(zip_path, device=device), load_vec_normalize(vecnorm_path)
-    if not checkpoint_is_whole(model, vec_normalize):
-        raise ValueError(
-            f"{zip_path} ({model.num_timesteps} steps) and {vecnorm_path.name} "
-            f"({vec_normalize.cpgquad_num_timesteps} steps) are from different saves (one was killed "
-            "between its two renames); load a step checkpoint instead"
+def _final_save(model: PPO, vec_normalize: VecNormalize, run_dir: Path, interrupted: bool) -> Path:
+    """Save the session's last checkpoint; a Ctrl-C during it names the last whole one and re-raises."""
+    label = run_dir.name
+    try:
+        saved = save_checkpoint(model, vec_normalize, checkpoint_dir(run_dir))
+    except KeyboardInterrupt:
+        last = newest_checkpoint(run_dir)
+        print(
+            f"\n[{label}] interrupted {'again ' if interrupted else ''}during the final save at "
+            f"{model.num_timesteps:,} steps; "
+            + (
+                f"the last whole checkpoint is {last.name}. Resume with --resume {run_dir}"
+                if last is not None
+                else "no whole checkpoint was saved"
+            ),
+            flush=True,
         )
-    return model, vec_normalize
+        raise
+    if interrupted:
+        print(
+            f"\n[{label}] interrupted at {model.num_timesteps:,} steps; checkpoint {saved.name} saved. "
+            f"Resume with --resume {run_dir}",
+            flush=True,
+        )
+    return saved
+
+
+# --- evaluation -----------------------------------------------------------------------------
 
 
 class ResidualPolicyAgent:
     """A trained policy that acts on raw env observations (it applies the saved normalisation).
 
-    ``ResidualPolicyAgent.load("runs/<run>")`` (or a checkpoint .zip), then
+    ``agents.runs.load_agent("runs/<run>")`` (or a checkpoint or shipped policy folder), then
     ``action, _ = agent.predict(obs)`` for an observation from a plain ``gym.make`` env.
     """
 
@@ -449,13 +363,6 @@ class ResidualPolicyAgent:
         if obs_normalizer is not None:
             obs_normalizer.training = False  # evaluation never moves the statistics
         self.config = config
-
-    @classmethod
-    def load(cls, path: str | Path, device: str = "cpu") -> ResidualPolicyAgent:
-        """Load from a run folder, its checkpoints/ folder, or a checkpoint .zip."""
-        zip_path, _ = checkpoint_paths(path)
-        model, vec_normalize = load_policy(path, device=device)
-        return cls(model, vec_normalize, _run_config_for(zip_path))
 
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
         """The observation as the policy saw it in training."""
@@ -480,61 +387,14 @@ class ResidualPolicyAgent:
         return make_env(self.config.env, **env_overrides)
 
 
-@dataclass(frozen=True)
-class EpisodeSummary:
-    """What one evaluation episode did."""
-
-    total_reward: float
-    """Sum of rewards."""
-    steps: int
-    """Control steps taken."""
-    mean_x_velocity_m_s: float
-    """Mean forward speed."""
-    termination_reason: str | None
-    """Why it ended early (None: time limit or max_steps)."""
-
-
-def run_episode(
-    env: gym.Env,
-    agent: ResidualPolicyAgent | None = None,
-    seed: int | None = None,
-    max_steps: int | None = None,
-    deterministic: bool = True,
-    options: dict[str, Any] | None = None,
-) -> EpisodeSummary:
-    """Roll out one episode with ``agent`` (None: the zero action, i.e. the hand-tuned gait)."""
-    obs, _ = env.reset(seed=seed, options=options)
-    total, steps, speed_sum, reason = 0.0, 0, 0.0, None
-    while max_steps is None or steps < max_steps:
-        if agent is None:
-            action = np.zeros(env.action_space.shape, dtype=np.float32)
-        else:
-            action, _ = agent.predict(obs, deterministic=deterministic)
-        obs, reward, terminated, truncated, info = env.step(action)
-        total += float(reward)
-        steps += 1
-        speed_sum += float(info.get("x_velocity", 0.0))
-        if terminated or truncated:
-            reason = info.get("termination_reason")
-            break
-    return EpisodeSummary(total, steps, speed_sum / steps if steps else math.nan, reason)
-
-
 __all__ = [
     "EpisodeSpeed",
-    "EpisodeSummary",
     "GaitSampler",
     "ResidualPolicyAgent",
     "build_model",
-    "checkpoint_paths",
-    "git_revision",
-    "load_policy",
     "make_env",
     "make_env_fn",
     "make_vec_env",
-    "new_run_dir",
     "normalize",
-    "record_session",
-    "run_episode",
     "train",
 ]

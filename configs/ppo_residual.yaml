@@ -11,23 +11,9 @@
 # about 2.2 min per 300k run.
 
 defaults:
-  env:
-    gait: trot
-    multi_gait: []
-    frequency_hz: null            # the gait's tuned frequency from configs/mapping.yaml
-    generator: cpg
-    action_mode: residual
-    max_offset_rad: 0.15
-    max_scale_frac: 0.25
-    control_dt: 0.02
-    time_limit_s: 20.0
-    reset_noise_scale: 0.01
+  env:                            # the env's own defaults (cpg_env/env_config.py) unless set here
     reward_weights:
       gait: 0.5                   # the gait-keeping term; 0.5 from the measured trade-off (README)
-    n_envs: 4
-    vec_env: dummy                # a 0.3 ms env step is cheaper than a subprocess round trip
-    norm_obs: true
-    norm_reward: true
   ppo:
     learning_rate: 3.0e-4
     n_steps: 512                  # x 4 envs = 2048 steps per rollout (~2 episodes of 20 s)

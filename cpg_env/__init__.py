@@ -18,6 +18,20 @@ from gymnasium.envs.registration import register, registry
 ENV_ID = "CPGQuad-v0"
 
 if ENV_ID not in registry:
-    # No max_episode_steps: the env truncates itself after time_limit_s (20 s) of simulated time,
-    # whatever control_dt is.
-    register(id=ENV_ID, entry_point="cpg_env.env:CPGQuadEnv")
+    # 1000 steps of 20 ms: the env's own default time_limit_s (20 s), so that both truncate at the
+    # same step. For other episode lengths, pass max_episode_steps too, or use cpg_env.make(),
+    # which matches it to time_limit_s / control_dt.
+    register(id=ENV_ID, entry_point="cpg_env.env:CPGQuadEnv", max_episode_steps=1000)
+
+
+def make(**kwargs):
+    """``gym.make("CPGQuad-v0", **kwargs)`` with ``max_episode_steps`` matched to the settings'
+    ``time_limit_s`` and ``control_dt`` (unless given), so the TimeLimit and the env agree."""
+    import gymnasium as gym
+
+    from cpg_env.env_config import CPGQuadConfig
+
+    if "max_episode_steps" not in kwargs:
+        settings = {k: v for k, v in kwargs.items() if k in CPGQuadConfig.__dataclass_fields__}
+        kwargs["max_episode_steps"] = CPGQuadConfig(**settings).max_episode_steps
+    return gym.make(ENV_ID, **kwargs)

@@ -10,7 +10,7 @@ Four measurements, each a reason a foot can miss its one footfall per CPG cycle:
 * **hip servo tracking lag**: how far the hip angle trails its target, in cycles of the gait;
 * **front/hind load split**: the share of the weight on the front feet, standing and during the gait.
 
-The gait figures come from the benchmark's own rollout (:func:`cpg_env.evaluation.rollout`) with a
+The gait figures come from the benchmark's own rollout (:func:`cpg_env.rollout.rollout`) with a
 recorder that reads what the trace does not hold.
 """
 
@@ -24,12 +24,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from cpg_env.baselines import ZeroResidual
 from cpg_env.env import CPGQuadEnv
-from cpg_env.evaluation import DEFAULT_CONTACT_DEBOUNCE_S, default_warmup_s, rollout
 from cpg_env.mapping import HipMapping
-from cpg_env.metrics import LEGS, debounce_contacts, debounce_samples
+from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S, LEGS, debounce_contacts, debounce_samples
 from cpg_env.robot import FOOT_RADIUS_M, GhostDog, load_model
-from cpg_env.tuning import OpenLoop
+from cpg_env.rollout import default_warmup_s, rollout
 
 STAND_SETTLE_S = 1.5
 """How long the robot stands with its hips at the mapping's offsets before it is measured."""
@@ -137,7 +137,7 @@ def gait_body(
     )
     recorder = _BodyRecorder()
     try:
-        trace, extras = rollout(env, OpenLoop(), seed, recorder=recorder)
+        trace, extras = rollout(env, ZeroResidual(name="cpg_tuned"), seed, recorder=recorder)
     finally:
         env.close()
     dt = extras.control_dt_s

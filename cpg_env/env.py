@@ -6,31 +6,35 @@ import math
 import operator
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
-from typing import Any, ClassVar, Literal
+from dataclasses import asdict, dataclass
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from cpg_env.cpg import ZERO_LAG_MODES, ZeroLagMode, check_positive_finite
+from cpg_env.env_config import (
+    DEFAULT_CONTROL_DT_S,
+    MAX_FREQUENCY_HZ,
+    CPGQuadConfig,
+    HealthLimits,
+    RewardWeights,
+    check_choice,
+    check_frequency,
+)
 from cpg_env.gait_keeping import FootfallScore
-from cpg_env.gaits import LEGS, Gait, GaitSpec, gait_min_duty, resolve_gait
-from cpg_env.generators import CPG_STARTS, GENERATORS, make_generator
-from cpg_env.mapping import HipMapping, load_mapping
+from cpg_env.gaits import LEGS, Gait, gait_min_duty, resolve_gait
+from cpg_env.generators import make_generator
+from cpg_env.mapping import TunedGait, load_mapping_table
 from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S
-from cpg_env.robot import DEFAULT_XML, HIP_RANGE_RAD, GhostDog, load_model
+from cpg_env.robot import HIP_RANGE_RAD, GhostDog, load_model
 
-ACTION_MODES: tuple[str, ...] = ("residual", "direct")
 RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
-RENDER_MODES: tuple[str, ...] = ("rgb_array", "human")
-DEFAULT_CONTROL_DT_S = 0.02
-MAX_FREQUENCY_HZ = 10.0
-"""The highest stride frequency the env takes. The CPG is advanced at the 2 ms physics step, so
-far above this its oscillator is under-sampled (at 1e21-1e40 Hz it stuck at its rest point, at
-1e50 Hz it gave NaN observations); the hips' servos cannot follow a tenth of it anyway."""
-DEFAULT_TIME_LIMIT_S = 20.0
+HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+RENDER_MODES: tuple[str, ...] = ("rgb_array", "depth_array") + (("human",) if HAS_DISPLAY else ())
+"""The render modes this machine can serve: ``human`` needs a display, so a headless machine does
+not advertise it (then Gymnasium's ``check_env`` checks every advertised mode, headless too)."""
 _DIVERGENCE_WARNINGS = [
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
@@ -38,6 +42,8 @@ _DIVERGENCE_WARNINGS = [
 ]
 _divergence_counts = operator.itemgetter(*_DIVERGENCE_WARNINGS)
 _FLOAT64 = np.dtype(np.float64)
+DEFAULT_CAMERA = "track"
+"""The MJCF's camera that follows the torso."""
 OBSERVATION_PARTS: tuple[tuple[str, int], ...] = (
     ("gravity_in_torso", 3),
     ("torso_linear_velocity", 3),
@@ -61,58 +67,14 @@ OBSERVATION_SLICES: dict[str, slice] = {
     )
 }
 """Each part's rows (the previous action's follow them, from ``OBSERVATION_SLICES["gait_encoding"].stop``)."""
+_RHYTHM_PARTS = ("oscillator_phase_cos_sin", "leg_outputs", "gait_encoding")
+DIRECT_OBSERVATION_PARTS: tuple[tuple[str, int], ...] = tuple(
+    part for part in OBSERVATION_PARTS if part[0] not in _RHYTHM_PARTS
+)
+"""Direct mode's parts: the body's only (there is no rhythm generator to observe); rows 0-31."""
 REWARD_NAMES: tuple[str, ...] = tuple(
     f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw", "gait")
 )
-
-
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights of the reward terms; each term is in ``info`` as ``reward_<name>``, with its sign."""
-
-    forward: float = 2.0
-    """Per m/s of forward (world +x) speed, or the peak of the speed-tracking kernel."""
-    healthy: float = 0.5
-    """Per control step while not fallen."""
-    energy: float = 0.002
-    """Per watt of mechanical power sum |tau * qdot| (hips and spine)."""
-    action: float = 0.02
-    """Per unit of the squared action norm."""
-    drift: float = 0.5
-    """Per (m/s)^2 of lateral (world y) velocity."""
-    yaw: float = 0.5
-    """Per rad^2 of heading away from +x."""
-    tracking_sigma_m_s: float = 0.25
-    """Width of the exp(-(v - v*)^2 / sigma^2) tracking kernel, when ``target_speed`` is set."""
-    gait: float = 0.0
-    """Per control step, times the feet's footfall score in [-1, 1] against the gait table
-    (:class:`cpg_env.gait_keeping.FootfallScore`: 1 when every foot lands once a cycle at the
-    table's lag). 0 leaves the other terms' rewards exactly as they are."""
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise ValueError(f"RewardWeights.{f.name} must be a finite number, got {value!r}")
-        if self.tracking_sigma_m_s <= 0:
-            raise ValueError(f"RewardWeights.tracking_sigma_m_s must be > 0, got {self.tracking_sigma_m_s!r}")
-
-
-@dataclass(frozen=True)
-class HealthLimits:
-    """When the robot counts as fallen."""
-
-    min_upright: float = 0.5
-    """Smallest z of the torso's up axis (1 = upright, 0 = on its side)."""
-    min_body_height_m: float = 0.10
-    """Lowest torso height."""
-
-    def __post_init__(self) -> None:
-        # a nan limit would compare False every step and silently disable the fall check
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise ValueError(f"HealthLimits.{f.name} must be a finite number, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -122,14 +84,6 @@ class ScheduleEntry:
     time_s: float
     gait: Gait | None = None
     frequency_hz: float | None = None
-
-
-def check_frequency(value: object) -> float:
-    """A stride frequency in (0, MAX_FREQUENCY_HZ] Hz, or a ValueError naming the bad value."""
-    frequency = check_positive_finite("frequency_hz", value)
-    if frequency > MAX_FREQUENCY_HZ:
-        raise ValueError(f"frequency_hz must be at most {MAX_FREQUENCY_HZ:g} Hz, got {value!r}")
-    return frequency
 
 
 def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry, ...]:
@@ -180,11 +134,13 @@ class CPGQuadEnv(gym.Env):
     | 4-7   | scale factor of LF, LH, RH, RF              | scale_i * (1 + a_i * max_scale_frac) |
 
     ``action_mode="direct"``: ``Box(-1, 1, (4,), float32)``, the four hip targets as a fraction of
-    their range (a * pi/2), for PPO from scratch; the generator is not used.
+    their range (a * pi/2), for PPO from scratch; no generator is run.
     Out-of-range actions are clipped; NaN or infinite actions raise ``ValueError``.
 
     ## Observation Space
-    ``Box(-inf, inf, (54,), float32)`` in residual mode, ``(50,)`` in direct mode:
+    ``Box(-inf, inf, (54,), float32)`` in residual mode, ``(36,)`` in direct mode (rows 0-31, then
+    the previous action at 32-35); ``env.observation_structure`` and ``env.observation_slices``
+    name the parts:
 
     | index  | observation                                           | unit        |
     |--------|-------------------------------------------------------|-------------|
@@ -201,7 +157,7 @@ class CPGQuadEnv(gym.Env):
     | 32-33  | cos, sin of the oscillator phase                      |             |
     | 34-37  | leg outputs y_i / r0                                  |             |
     | 38-45  | cos, sin of each leg's commanded CPG phase (LF..RF)   |             |
-    | 46-    | previous action (8 residual, 4 direct)                |             |
+    | 46-53  | previous action (residual; direct: 32-35)             |             |
 
     ## Rewards
     Per control step, with weights from :class:`RewardWeights` (``info`` holds each term with its
@@ -238,17 +194,28 @@ class CPGQuadEnv(gym.Env):
     go on until ``reset``.
 
     ## Arguments
-    ``gait`` (name or leg -> phase table), ``frequency_hz`` (in (0, ``MAX_FREQUENCY_HZ`` = 10] Hz;
-    None: the gait's tuned frequency in configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``, ``mapping`` (a
-    :class:`HipMapping`, or None for configs/mapping.yaml), ``generator`` ("cpg" | "sine" | "cpg_reset": the CPG with phase resetting at LF
-    touchdown, opt-in sensory feedback),
-    ``cpg_start`` ("settled" | "cold": the seed's start, whose transient is where g acts),
-    ``switch_ramp_cycles`` (0: a schedule's gait switch changes the chain lags at once, as in the
-    seed; > 0: they move there linearly over that many cycles; CPG only),
-    ``action_mode`` ("residual" | "direct"), ``max_offset_rad``, ``max_scale_frac``,
+    ``CPGQuadEnv(config=None, *, render_mode=None, width=480, height=360, camera_name=None,
+    camera_id=None, default_camera_config=None, **settings)``: rendering as in Gymnasium's MuJoCo
+    envs (the tracking camera unless a name or id is given; ``camera_id=-1`` is the free camera that
+    ``default_camera_config`` places; a bad camera or a missing GL context is an error here, not at
+    the first ``render()``); the settings are the fields of :class:`cpg_env.env_config.CPGQuadConfig`, where
+    each is documented and checked, given as one ``config``, as keywords (``gym.make("CPGQuad-v0",
+    gait="pace", r0=0.8)``), or both (the keywords change the config's fields). They are ``gait``
+    (name or leg -> phase table), ``frequency_hz`` (in (0, ``MAX_FREQUENCY_HZ`` = 10] Hz; None: the
+    gait's tuned frequency in configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``,
+    ``mapping`` (a :class:`HipMapping`, or None for configs/mapping.yaml, which is read once, when
+    the env is made), ``generator`` ("cpg" | "sine" | "cpg_reset": the CPG with phase resetting at
+    LF touchdown, opt-in sensory feedback), ``cpg_start`` ("settled" | "cold": the seed's start,
+    whose transient is where g acts), ``switch_ramp_cycles`` (0: a schedule's gait switch changes
+    the chain lags at once, as in the seed; > 0: they move there linearly over that many cycles;
+    CPG only), ``action_mode`` ("residual" | "direct"), ``max_offset_rad``, ``max_scale_frac``,
     ``control_dt``, ``reward_weights``, ``target_speed``, ``terminate_when_unhealthy``,
-    ``health_limits``, ``reset_noise_scale``, ``spine_target_rad``, ``time_limit_s``,
-    ``xml_file``, ``render_mode``, ``width``, ``height``, ``camera_name``.
+    ``health_limits``, ``reset_noise_scale``, ``spine_target_rad``, ``time_limit_s`` and
+    ``xml_file``. ``env.config`` holds them, checked.
+
+    In direct mode no rhythm generator is built: the observation is rows 0-31 and the previous
+    action, ``info`` has no ``frequency_hz``, ``oscillator_phase`` or ``mapping``, and ``gait``
+    only labels the episode (``reset`` refuses the ``frequency_hz`` and ``schedule`` options).
 
     The commanded phases are the gait table's with the hind legs moved ``hind_delay_cycles``
     earlier (see :class:`HipMapping`), so that the footfalls, which ``info["gait_table"]`` holds,
@@ -263,106 +230,111 @@ class CPGQuadEnv(gym.Env):
     - v0: initial release.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 50}
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": list(RENDER_MODES),
+        "render_fps": round(1.0 / DEFAULT_CONTROL_DT_S),
+    }
+    """``render_fps`` is the class default's; each env sets its own from its ``dt``."""
 
     def __init__(
         self,
-        gait: GaitSpec = "trot",
-        frequency_hz: float | None = None,
-        g: float = 5.0,
-        r0: float = 1.0,
-        zero_lag: ZeroLagMode = "exact",
-        mapping: HipMapping | None = None,
-        generator: Literal["cpg", "sine", "cpg_reset"] = "cpg",
-        cpg_start: Literal["settled", "cold"] = "settled",
-        switch_ramp_cycles: float = 0.0,
-        action_mode: Literal["residual", "direct"] = "residual",
-        max_offset_rad: float = 0.15,
-        max_scale_frac: float = 0.25,
-        control_dt: float = DEFAULT_CONTROL_DT_S,
-        reward_weights: RewardWeights | None = None,
-        target_speed: float | None = None,
-        terminate_when_unhealthy: bool = True,
-        health_limits: HealthLimits | None = None,
-        reset_noise_scale: float = 0.01,
-        spine_target_rad: float = 0.0,
-        time_limit_s: float = DEFAULT_TIME_LIMIT_S,
-        xml_file: str = DEFAULT_XML,
+        config: CPGQuadConfig | None = None,
+        *,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
-        camera_name: str = "track",
+        camera_name: str | None = None,
+        camera_id: int | None = None,
+        default_camera_config: Mapping[str, Any] | None = None,
+        **settings: Any,
     ) -> None:
-        _check_choice("generator", generator, GENERATORS)
-        _check_choice("cpg_start", cpg_start, CPG_STARTS)
-        _check_choice("action_mode", action_mode, ACTION_MODES)
-        _check_choice("zero_lag", zero_lag, ZERO_LAG_MODES)
+        if config is not None and not isinstance(config, CPGQuadConfig):
+            raise ValueError(
+                f"config must be a CPGQuadConfig or None, got {config!r}; pass single settings as "
+                "keywords, e.g. CPGQuadEnv(gait='trot')"
+            )
+        config = CPGQuadConfig.from_kwargs(config, **settings) if settings else config or CPGQuadConfig()
         if render_mode is not None:
-            _check_choice("render_mode", render_mode, RENDER_MODES)
+            if render_mode == "human" and not HAS_DISPLAY:
+                raise ValueError(
+                    "render_mode='human' needs a display (DISPLAY is not set); on this machine use one of "
+                    f"{RENDER_MODES}"
+                )
+            check_choice("render_mode", render_mode, RENDER_MODES)
+        self.config = config
+        """The env's settings, checked (:class:`cpg_env.env_config.CPGQuadConfig`)."""
+        gait = config.gait
         self._default_gait = resolve_gait(gait)
         self._gait_name = gait if isinstance(gait, str) else None
-        self._default_frequency_hz = None if frequency_hz is None else check_frequency(frequency_hz)
-        self.g = check_positive_finite("g", g)
-        self.r0 = check_positive_finite("r0", r0)
-        self.max_offset_rad = _non_negative("max_offset_rad", max_offset_rad)
-        self.max_scale_frac = _non_negative("max_scale_frac", max_scale_frac)
-        self.control_dt = check_positive_finite("control_dt", control_dt)
-        self.time_limit_s = check_positive_finite("time_limit_s", time_limit_s)
-        self.reset_noise_scale = _non_negative("reset_noise_scale", reset_noise_scale)
-        if target_speed is not None and not math.isfinite(float(target_speed)):
-            raise ValueError(f"target_speed must be a finite speed in m/s or None, got {target_speed!r}")
-        self.target_speed = None if target_speed is None else float(target_speed)
-        self.weights = _dataclass_arg("reward_weights", reward_weights, RewardWeights)
-        self.limits = _dataclass_arg("health_limits", health_limits, HealthLimits)
-        self.terminate_when_unhealthy = bool(terminate_when_unhealthy)
-        self.action_mode = action_mode
-        self.generator_kind = generator
-        if self.weights.gait != 0.0 and action_mode == "direct":
-            raise ValueError(
-                f"reward_weights.gait={self.weights.gait!r} needs the CPG's cycle, which "
-                "action_mode='direct' does not run; use action_mode='residual' or gait=0"
-            )
+        self._default_frequency_hz = config.frequency_hz
+        self.g, self.r0 = config.g, config.r0
+        self.max_offset_rad, self.max_scale_frac = config.max_offset_rad, config.max_scale_frac
+        self.control_dt, self.time_limit_s = config.control_dt, config.time_limit_s
+        self.reset_noise_scale = config.reset_noise_scale
+        self.target_speed = config.target_speed
+        self.weights, self.limits = config.reward_weights, config.health_limits
+        self.terminate_when_unhealthy = config.terminate_when_unhealthy
+        self.action_mode = config.action_mode
+        self.generator_kind = config.generator if self.action_mode == "residual" else None
+        """The rhythm generator's kind; None in direct mode, which runs none."""
         # the gait-keeping term's state, only kept when it is paid (at 0 nothing is computed)
         self._footfall = (
             FootfallScore(self.control_dt, DEFAULT_CONTACT_DEBOUNCE_S) if self.weights.gait != 0.0 else None
         )
-        self._fixed_mapping = mapping
-        if mapping is not None and not isinstance(mapping, HipMapping):
-            raise ValueError(f"mapping must be a HipMapping or None, got {mapping!r}")
+        self._fixed_mapping = config.mapping
+        self._tuned_mappings = load_mapping_table()
+        """configs/mapping.yaml, read once here: each episode's tuned set is looked up, not re-read."""
 
-        self.model = load_model(xml_file)
+        self.model = load_model(config.xml_file)
         self.data = mujoco.MjData(self.model)
         self.robot = GhostDog(self.model, self.data)
-        if not math.isfinite(float(spine_target_rad)):
-            raise ValueError(f"spine_target_rad must be a finite angle in rad, got {spine_target_rad!r}")
-        self.robot.set_spine_target(float(spine_target_rad))
+        self.robot.set_spine_target(config.spine_target_rad)
         self.n_substeps = round(self.control_dt / self.model.opt.timestep)
         if self.n_substeps < 1 or not math.isclose(
             self.n_substeps * self.model.opt.timestep, self.control_dt, rel_tol=1e-6
         ):
             raise ValueError(
-                f"control_dt={control_dt!r} must be a whole multiple of the physics timestep {self.model.opt.timestep}"
+                f"control_dt={config.control_dt!r} must be a whole multiple of the physics timestep {self.model.opt.timestep}"
             )
 
-        self.generator = make_generator(
-            generator,
+        # direct mode drives the hips itself: it builds no generator, and observes no rhythm
+        self.generator = None if self.action_mode == "direct" else make_generator(
+            config.generator,
             self._default_gait,
             1.0,
             self.g,
             self.r0,
-            zero_lag,
-            cpg_start,
-            _non_negative("switch_ramp_cycles", switch_ramp_cycles),
-        )
-        self._generator_takes_feedback = self.generator.takes_feedback
-        n_actions = 8 if action_mode == "residual" else 4
+            config.zero_lag,
+            config.cpg_start,
+            config.switch_ramp_cycles,
+        )  # fmt: skip
+        self._generator_takes_feedback = self.generator is not None and self.generator.takes_feedback
+        n_actions = 8 if self.action_mode == "residual" else 4
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
-        n_obs = 46 + n_actions
+        self._parts = OBSERVATION_PARTS if self.generator is not None else DIRECT_OBSERVATION_PARTS
+        self._n_rows = sum(size for _, size in self._parts)
+        n_obs = self._n_rows + n_actions
         self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
 
         self.render_mode = render_mode
-        self.width, self.height, self.camera_name = int(width), int(height), camera_name
+        self.width, self.height = int(width), int(height)
+        if self.width < 1 or self.height < 1:
+            raise ValueError(f"width and height must be >= 1 pixel, got {width!r} x {height!r}")
+        self.camera_name, self.camera_id = self._resolve_camera(camera_name, camera_id)
+        self.default_camera_config = dict(default_camera_config or {})
+        """Free-camera settings (``distance``, ``azimuth``, ``elevation``, ``lookat``), used when
+        ``camera_id`` is -1, as in Gymnasium's MuJoCo envs."""
+        self._check_camera_config()
+        self.frame_skip = self.n_substeps
+        """Physics steps per control step (Gymnasium's MuJoCo name for it)."""
+        self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.dt)}
         self._renderer: mujoco.Renderer | None = None
+        robot = self.robot
+        robot.reset_to_stand()
+        self.init_qpos, self.init_qvel = self.data.qpos.copy(), self.data.qvel.copy()
+        """The stand keyframe's state, which ``reset`` adds its noise to."""
+        if render_mode in ("rgb_array", "depth_array"):
+            self._renderer = self._make_renderer()  # a missing GL context is an error here, not at render()
         self._viewer = None
         self._prev_action = np.zeros(n_actions)
         self._schedule: tuple[ScheduleEntry, ...] = ()
@@ -396,20 +368,53 @@ class CPGQuadEnv(gym.Env):
         gait_name = options["gait"] if isinstance(options.get("gait"), str) else (
             None if options.get("gait") is not None else self._gait_name
         )  # fmt: skip
+        self._target_table = gait.as_dict()
+        self._gait = gait
+        if self.generator is None:
+            rhythm = sorted(key for key in ("frequency_hz", "schedule") if options.get(key) is not None)
+            if rhythm:
+                raise ValueError(
+                    f"reset options {rhythm} set the rhythm generator, which action_mode='direct' does "
+                    "not run; use action_mode='residual', or only the gait option (a label here)"
+                )
+            self.mapping, self._mapping_info, self._schedule = None, None, ()
+        else:
+            self._reset_rhythm(gait, gait_name, options)
+        self.robot.reset_to_stand()
+        self._add_reset_noise()
+        self._warnings_at_reset = self._divergence_warnings()
+        self.t = 0.0
+        self._prev_action = np.zeros(self.action_space.shape[0])
+        self._last_hip_targets = self._hip_targets_now()
+        _, _, height, _, heading = self.robot.torso_pose()
+        contacts = self.robot.foot_contacts()
+        phase = math.nan
+        if self.generator is not None:
+            self._legs_now = self.generator.leg_outputs
+            self._obs_gait = None  # a new obs buffer content: write the gait encoding afresh
+            phase = self.generator.oscillator_phase
+            if self._footfall is not None:
+                self._footfall.reset(gait.phases, phase, contacts, gait_min_duty(gait.name))
+        self._get_obs(contacts, height, heading, phase)
+        return self._obs.copy(), self._info()
+
+    def _reset_rhythm(self, gait: Gait, gait_name: str | None, options: Mapping[str, Any]) -> None:
+        """Settle the generator on the episode's gait, frequency and mapping, and its schedule."""
         self._schedule = parse_schedule(options.get("schedule") or ())
         self._next_switch = 0
         # The mapping stays fixed through an episode, so one that switches gait gets the shared
         # set, tuned to serve every gait; a per-gait set is only good for its own gait.
         switches_gait = any(entry.gait is not None for entry in self._schedule)
-        tuned = load_mapping(None if switches_gait else gait_name)
+        tuned = self._tuned_set(None if switches_gait else gait_name)
         self.mapping = self._fixed_mapping or tuned.mapping
-        frequency = options.get("frequency_hz", self._default_frequency_hz)
+        frequency = options.get("frequency_hz")
+        if frequency is None:
+            frequency = self._default_frequency_hz
         if frequency is None:
             frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
         frequency = check_frequency(frequency)
 
         # the feet should land on the table; the CPG runs it less the hind legs' measured delay
-        self._target_table = gait.as_dict()
         self.generator.reset(self.mapping.commanded(gait), frequency)
         self._offsets, self._scales = self.mapping.offsets(), self.mapping.scales()
         # the residual as three 8-vector operations, (a * gain + base) * factor: offsets + a_i *
@@ -420,22 +425,10 @@ class CPGQuadEnv(gym.Env):
         self._residual = np.empty((2, 4))
         self._residual_views()
         self._mapping_info = asdict(self.mapping)
-        self.robot.reset_to_stand()
-        self._add_reset_noise()
-        self._warnings_at_reset = self._divergence_warnings()
-        self.t = 0.0
-        self._prev_action = np.zeros(self.action_space.shape[0])
-        self._last_hip_targets = self._hip_targets_now()
-        self._legs_now = self.generator.leg_outputs
-        self._obs_gait = None  # a new obs buffer content: write the gait encoding afresh
-        _, _, height, _, heading = self.robot.torso_pose()
-        contacts = self.robot.foot_contacts()
-        if self._footfall is not None:
-            self._footfall.reset(
-                gait.phases, self.generator.oscillator_phase, contacts, gait_min_duty(gait.name)
-            )
-        self._get_obs(contacts, height, heading, self.generator.oscillator_phase)
-        return self._obs.copy(), self._info()
+
+    def _tuned_set(self, gait_name: str | None) -> TunedGait:
+        """The tuned mapping and frequency for ``gait_name`` (None or a table: the shared set)."""
+        return self._tuned_mappings.for_gait(gait_name)
 
     def step(self, action):
         """Hold the residual for one control step while the generator drives every substep."""
@@ -446,7 +439,8 @@ class CPGQuadEnv(gym.Env):
                 "call reset() before stepping again"
             )
         action = self._check_action(action)
-        self._apply_schedule()
+        if self._schedule:
+            self._apply_schedule()
         robot = self.robot
         x_before, y_before = robot.body_xy()
         energy_j, hip_targets = self._simulate_control_step(action)
@@ -468,7 +462,7 @@ class CPGQuadEnv(gym.Env):
         power_w = energy_j / self.control_dt
         reason = self._fall_reason(upright, height)
         foot_contacts = robot.foot_contacts()  # for the reward, observation, info and the generator
-        phase = self.generator.oscillator_phase
+        phase = self.generator.oscillator_phase if self.generator is not None else math.nan
         terms = self._reward_terms(x_velocity, y_velocity, power_w, action, reason is None, heading)
         if self._footfall is None:
             reward = sum(terms.values())
@@ -500,13 +494,13 @@ class CPGQuadEnv(gym.Env):
     def observation_structure(self) -> dict[str, int]:
         """Each part of the observation and its size, in order, as Gymnasium's MuJoCo envs
         publish it (``previous_action`` is 8 in residual mode, 4 in direct)."""
-        return dict(OBSERVATION_PARTS) | {"previous_action": self.action_space.shape[0]}
+        return dict(self._parts) | {"previous_action": self.action_space.shape[0]}
 
     @property
     def observation_slices(self) -> dict[str, slice]:
         """Each part of the observation as a slice into it (``obs[env.observation_slices["foot_contacts"]]``)."""
-        start = OBSERVATION_SLICES["gait_encoding"].stop
-        return OBSERVATION_SLICES | {"previous_action": slice(start, start + self.action_space.shape[0])}
+        slices = {name: OBSERVATION_SLICES[name] for name, _ in self._parts}  # the body's come first
+        return slices | {"previous_action": slice(self._n_rows, self._n_rows + self.action_space.shape[0])}
 
     # --- the parts ------------------------------------------------------------------------
 
@@ -634,12 +628,15 @@ class CPGQuadEnv(gym.Env):
         Rows 0-37 are gathered from :class:`_ObservationSources` in one go: each small numpy
         call costs about as much as the data it moves, so fewer calls is faster.
         """
-        obs, generator = self._obs, self.generator
-        obs[:38] = self._observer.read(height, heading, foot_contacts, phase, self._legs_now, self.r0)
-        if self._obs_gait is not generator.gait:  # the encoding changes only at gait switches
-            obs[38:46] = self._gait_encoding()
-            self._obs_gait = generator.gait
-        obs[46:] = self._prev_action
+        obs, generator, n = self._obs, self.generator, self._n_rows
+        if generator is None:  # direct: rows 0-31, then the previous action
+            obs[:n] = self._observer.read_body(height, heading, foot_contacts)
+        else:
+            obs[:38] = self._observer.read(height, heading, foot_contacts, phase, self._legs_now, self.r0)
+            if self._obs_gait is not generator.gait:  # the encoding changes only at gait switches
+                obs[38:46] = self._gait_encoding()
+                self._obs_gait = generator.gait
+        obs[n:] = self._prev_action
         return obs
 
     def _gait_encoding(self) -> np.ndarray:
@@ -664,6 +661,16 @@ class CPGQuadEnv(gym.Env):
         generator = self.generator
         if x is None or y is None:
             x, y = self.robot.body_xy()
+        if generator is None:  # direct: the gait only labels the episode, and there is no rhythm
+            return {
+                "t_s": self.t,
+                "gait": self._gait.name,
+                "gait_table": self._target_table.copy(),
+                "x_position": x,
+                "y_position": y,
+                "foot_contacts": self.robot.foot_contacts() if foot_contacts is None else foot_contacts,
+                "hip_targets": self._last_hip_targets.copy(),
+            }
         return {
             "t_s": self.t,
             "gait": generator.gait.name,
@@ -680,23 +687,91 @@ class CPGQuadEnv(gym.Env):
     # --- rendering ------------------------------------------------------------------------
 
     def render(self):
-        """``rgb_array``: an (height, width, 3) uint8 frame from the tracking camera."""
+        """``rgb_array``: an (height, width, 3) uint8 frame from the camera (the tracking one by
+        default); ``depth_array``: an (height, width) float32 depth image in metres."""
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
             return None
         if self.render_mode == "human":
             return self._render_human()
-        if self._renderer is None:
-            try:
-                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
-            except Exception as error:  # MuJoCo raises its own FatalError types here
-                raise RuntimeError(
-                    f"MuJoCo could not create a GL context for rendering ({error}). MuJoCo picks its GL "
-                    "backend when it is first imported: on a headless machine set MUJOCO_GL=egl before "
-                    "importing mujoco (importing cpg_env first does this)"
-                ) from error
-        self._renderer.update_scene(self.data, camera=self.camera_name)
-        return self._renderer.render()
+        if self._renderer is None:  # (unpickled: GL contexts are not pickled)
+            self._renderer = self._make_renderer()
+        renderer = self._renderer
+        renderer.update_scene(self.data, camera=self._camera)
+        return renderer.render()
+
+    @property
+    def dt(self) -> float:
+        """Seconds per ``step``: ``frame_skip`` physics steps (Gymnasium's MuJoCo ``dt``)."""
+        return self.control_dt
+
+    def state_vector(self) -> np.ndarray:
+        """qpos and qvel, concatenated, as in Gymnasium's MuJoCo envs."""
+        return np.concatenate([self.data.qpos.flat, self.data.qvel.flat])
+
+    def set_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Set the physics' qpos and qvel and recompute what follows from them (``mj_forward``), as
+        Gymnasium's MuJoCo envs do; the generator and the episode clock are left alone."""
+        qpos, qvel = np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)
+        if qpos.shape != (self.model.nq,) or qvel.shape != (self.model.nv,):
+            raise ValueError(
+                f"set_state needs qpos of shape ({self.model.nq},) and qvel of shape ({self.model.nv},), "
+                f"got {qpos.shape} and {qvel.shape}"
+            )
+        if not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
+            raise ValueError("set_state needs finite qpos and qvel")
+        self.data.qpos[:], self.data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(self.model, self.data)
+
+    def _resolve_camera(self, camera_name: str | None, camera_id: int | None) -> tuple[str | None, int]:
+        """The camera's name and id: a named camera (by default the tracking one), an id, or -1
+        (the free camera, set by ``default_camera_config``)."""
+        model = self.model
+        cameras = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
+        if camera_name is not None and camera_id is not None:
+            raise ValueError(
+                f"give camera_name or camera_id, not both (got {camera_name!r} and {camera_id!r})"
+            )
+        if camera_id is not None:
+            if not (isinstance(camera_id, int) and -1 <= camera_id < model.ncam):
+                raise ValueError(
+                    f"camera_id must be -1 (free camera) or in 0..{model.ncam - 1}, got {camera_id!r}"
+                )
+            return (cameras[camera_id] if camera_id >= 0 else None), camera_id
+        camera_name = DEFAULT_CAMERA if camera_name is None else camera_name
+        if camera_name not in cameras:
+            raise ValueError(f"camera_name {camera_name!r} is not in the model; its cameras are {cameras}")
+        return camera_name, cameras.index(camera_name)
+
+    def _check_camera_config(self) -> None:
+        valid = ("distance", "azimuth", "elevation", "lookat", "trackbodyid", "type")
+        unknown = sorted(set(self.default_camera_config) - set(valid))
+        if unknown:
+            raise ValueError(f"default_camera_config: unknown keys {unknown}; valid keys are {list(valid)}")
+
+    def _make_renderer(self) -> mujoco.Renderer:
+        try:
+            renderer = mujoco.Renderer(self.model, self.height, self.width)
+        except Exception as error:  # MuJoCo raises its own FatalError types here
+            raise RuntimeError(
+                f"MuJoCo could not create a GL context for rendering ({error}). MuJoCo picks its GL "
+                "backend when it is first imported: on a headless machine set MUJOCO_GL=egl before "
+                "importing mujoco (importing cpg_env first does this)"
+            ) from error
+        if self.render_mode == "depth_array":
+            renderer.enable_depth_rendering()
+        if self.camera_id == -1:
+            camera = mujoco.MjvCamera()
+            mujoco.mjv_defaultFreeCamera(self.model, camera)
+            for key, value in self.default_camera_config.items():
+                if key == "lookat":
+                    camera.lookat[:] = value
+                else:
+                    setattr(camera, key, value)
+            self._camera = camera
+        else:
+            self._camera = self.camera_id
+        return renderer
 
     def _render_human(self) -> None:
         if self._viewer is None:
@@ -724,6 +799,7 @@ class CPGQuadEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None
         state["_viewer"] = None
+        state.pop("_camera", None)  # an MjvCamera: rebuilt with the renderer
         return state
 
     def __setstate__(self, state):
@@ -765,6 +841,7 @@ class _ObservationSources:
             range(legs, legs + 4),  # 34-37 leg outputs / r0
         ]
         self._gather = np.concatenate([np.asarray(r) for r in rows]).astype(np.intp)
+        self._gather_body = self._gather[:32]  # rows 0-31: what direct mode observes
 
     def __getstate__(self) -> dict:
         # views into data and into the buffer: rebuild them (pickling would turn them into copies)
@@ -772,6 +849,19 @@ class _ObservationSources:
 
     def __setstate__(self, state: dict) -> None:
         self.__init__(state["robot"])
+
+    def read_body(self, height: float, heading: float, foot_contacts: np.ndarray) -> np.ndarray:
+        """Rows 0-31 now (the body's, without the rhythm's), (32,) float64."""
+        robot = self._robot
+        robot.read_qpos_qvel(self._qpos_qvel)
+        self._scalars[:9] = (
+            *robot.gravity_and_velocity_in_body(),
+            height,
+            math.cos(heading),
+            math.sin(heading),
+        )
+        self._contacts[...] = foot_contacts
+        return self._buffer[self._gather_body]
 
     def read(
         self,
@@ -797,31 +887,14 @@ class _ObservationSources:
         return self._buffer[self._gather]
 
 
-def _dataclass_arg(name: str, value: object, cls: type):
-    """``value`` as a ``cls``: None gives the defaults, a plain mapping its fields."""
-    if value is None:
-        return cls()
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, Mapping):
-        valid = [f.name for f in fields(cls)]
-        unknown = sorted(set(value) - set(valid))
-        if unknown:
-            raise ValueError(f"{name}: unknown keys {unknown}; valid keys are {valid}")
-        return cls(**value)
-    raise ValueError(f"{name} must be a {cls.__name__}, a mapping of its fields or None, got {value!r}")
-
-
-def _check_choice(name: str, value: object, valid: tuple[str, ...]) -> None:
-    if value not in valid:
-        raise ValueError(f"{name} must be one of {valid}, got {value!r}")
-
-
-def _non_negative(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return value
-
-
-__all__ = ["LEGS", "CPGQuadEnv", "HealthLimits", "RewardWeights", "ScheduleEntry", "parse_schedule"]
+__all__ = [
+    "LEGS",
+    "MAX_FREQUENCY_HZ",
+    "CPGQuadConfig",
+    "CPGQuadEnv",
+    "HealthLimits",
+    "RewardWeights",
+    "ScheduleEntry",
+    "check_frequency",
+    "parse_schedule",
+]

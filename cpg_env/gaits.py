@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,6 +70,20 @@ def _raw_tables(path: Path) -> dict:
 def gait_names() -> tuple[str, ...]:
     """Names of the gaits in ``configs/gaits.yaml``, in file order."""
     return tuple(_load_tables(GAITS_FILE))
+
+
+def check_gaits(gaits: Sequence[str]) -> tuple[str, ...]:
+    """Gait names (one name or several), validated against ``configs/gaits.yaml``."""
+    if isinstance(gaits, str):
+        gaits = [gaits]
+    names = tuple(gaits)
+    if not names:
+        raise ValueError("need at least one gait")
+    valid = gait_names()
+    for name in names:
+        if name not in valid:
+            raise ValueError(f"unknown gait {name!r}; valid gaits are {list(valid)}")
+    return names
 
 
 def gait_sources() -> dict[str, str]:

@@ -25,6 +25,8 @@ import yaml
 from cpg_env.gaits import CONFIG_DIR, LEGS, Gait, phase_table
 
 MAPPING_FILE = CONFIG_DIR / "mapping.yaml"
+SHARED_KEY = "shared"
+"""The mapping.yaml key of the set used for every gait without its own entry."""
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
 """Mask of the front legs in LEGS order (LF and RF)."""
 
@@ -106,23 +108,44 @@ class TunedGait:
     frequency_hz: float | None = None
 
 
-def load_mapping(gait_name: str | None = None, path: Path = MAPPING_FILE) -> TunedGait:
-    """The mapping for ``gait_name`` from mapping.yaml (its override, else the shared set).
+@dataclass(frozen=True)
+class TunedMappings:
+    """The sets of a mapping.yaml: the shared one and the per-gait overrides."""
 
-    The file is read on every call, so an edit is picked up at once, but each distinct text is
-    parsed only once: parsing mapping.yaml takes ~20 ms, and the env loads it on every reset.
+    shared: TunedGait
+    per_gait: Mapping[str, TunedGait]
+    path: Path
+
+    def for_gait(self, gait_name: str | None) -> TunedGait:
+        """``gait_name``'s override, else the shared set (None: the shared set)."""
+        return self.per_gait.get(gait_name, self.shared) if gait_name else self.shared
+
+
+def load_mapping_table(path: str | Path = MAPPING_FILE) -> TunedMappings:
+    """Every set in mapping.yaml, parsed and checked once.
+
+    Each distinct text is parsed only once (parsing takes ~20 ms and every env reads the file
+    when it is made), but an edited file is picked up by the next call.
     """
+    path = Path(path)
     try:
-        raw = _parsed(Path(path).read_text())
+        return _parsed(path.read_text(), str(path))
     except yaml.YAMLError as error:
         raise ValueError(f"mapping file {path} is not valid YAML: {error}") from error
-    entry = raw.get("gaits", {}).get(gait_name) if gait_name else None
-    if entry is None:
-        return TunedGait(HipMapping.from_config(raw["shared"]), raw["shared"].get("frequency_hz"))
+
+
+def load_mapping(gait_name: str | None = None, path: str | Path = MAPPING_FILE) -> TunedGait:
+    """The mapping for ``gait_name`` from mapping.yaml (its override, else the shared set)."""
+    return load_mapping_table(path).for_gait(gait_name)
+
+
+def _tuned(entry: Mapping) -> TunedGait:
     return TunedGait(HipMapping.from_config(entry), entry.get("frequency_hz"))
 
 
 @functools.lru_cache(maxsize=8)
-def _parsed(text: str) -> dict:
-    # shared by every caller: only read, never changed
-    return yaml.safe_load(text)
+def _parsed(text: str, path: str) -> TunedMappings:
+    # shared by every caller: frozen sets, only read
+    raw = yaml.safe_load(text)
+    per_gait = {name: _tuned(entry) for name, entry in (raw.get("gaits") or {}).items()}
+    return TunedMappings(_tuned(raw["shared"]), per_gait, Path(path))

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from cpg_env.evaluation import DEFAULT_CONTACT_DEBOUNCE_S, RolloutExtras, TransitionResult
 from cpg_env.metrics import (
+    DEFAULT_CONTACT_DEBOUNCE_S,
     LEGS,
     EpisodeTrace,
     FootfallFidelity,
@@ -23,6 +23,8 @@ from cpg_env.metrics import (
     debounce_samples,
     footfall_fidelity,
 )
+from cpg_env.rollout import RolloutExtras
+from cpg_env.transitions import TransitionResult
 
 Episode = tuple[EpisodeTrace, RolloutExtras]
 
@@ -60,10 +62,19 @@ def _fidelity_text(fidelity: FootfallFidelity | None, target: Sequence[float]) -
 
 
 def _cycle_starts(t: np.ndarray, phase_rad: np.ndarray) -> np.ndarray:
-    """Times at which the unwrapped oscillator phase passes a whole cycle (linear in between)."""
+    """Times at which the unwrapped oscillator phase passes a whole cycle (linear in between);
+    none when there is no phase (direct mode runs no generator: its phase is nan)."""
+    if not np.all(np.isfinite(phase_rad)):
+        return np.empty(0)
     cycles = np.unwrap(phase_rad) / (2.0 * np.pi)
     whole = np.arange(math.ceil(cycles[0]), math.floor(cycles[-1]) + 1)
     return np.interp(whole, cycles, t) if np.all(np.diff(cycles) > 0) else np.empty(0)
+
+
+def _rhythm_text(extras: RolloutExtras) -> str:
+    if extras.generator is None or not math.isfinite(extras.frequency_hz):
+        return "no generator (direct hip targets)"
+    return f"{extras.frequency_hz:.2f} Hz, {extras.generator}"
 
 
 def gait_diagram(
@@ -130,7 +141,7 @@ def gait_diagram(
         ax.text(
             1.01,
             0.5,
-            f"{_fidelity_text(fidelity, target)}\n{extras.frequency_hz:.2f} Hz, {extras.generator}",
+            f"{_fidelity_text(fidelity, target)}\n{_rhythm_text(extras)}",
             transform=ax.transAxes,
             va="center",
             family="monospace",

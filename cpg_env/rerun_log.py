@@ -59,7 +59,7 @@ def _xyzw(wxyz: np.ndarray) -> np.ndarray:
 
 
 class RerunRecorder:
-    """A :class:`cpg_env.evaluation.Recorder` that writes episodes to a Rerun ``.rrd`` file."""
+    """A :class:`cpg_env.rollout.Recorder` that writes episodes to a Rerun ``.rrd`` file."""
 
     def __init__(
         self,

@@ -79,21 +79,23 @@ FOOT_TOUCH_THRESHOLD_N = 1e-3
 
 
 def resolve_xml(xml_file: str | Path) -> Path:
-    """A bare file name resolves inside :data:`ASSETS_DIR`; any other path is taken as given."""
-    path = Path(xml_file)
-    if not path.is_absolute() and path.parent == Path("."):
-        path = ASSETS_DIR / path
-    if not path.is_file():
-        available = sorted(p.name for p in ASSETS_DIR.glob("*.xml")) if ASSETS_DIR.is_dir() else []
-        raise FileNotFoundError(
-            f"MJCF file {path} not found; bare names are looked up in {ASSETS_DIR}, "
-            f"which holds {available or 'no .xml files'}"
-        )
-    return path
+    """The MJCF file: a path that exists (a relative one in the working directory, as Gymnasium
+    looks it up), else a file of that name in :data:`ASSETS_DIR`."""
+    path = Path(xml_file).expanduser()
+    if path.is_file():
+        return path
+    packaged = ASSETS_DIR / path
+    if not path.is_absolute() and packaged.is_file():
+        return packaged
+    available = sorted(p.name for p in ASSETS_DIR.glob("*.xml")) if ASSETS_DIR.is_dir() else []
+    raise FileNotFoundError(
+        f"MJCF file {xml_file!s} not found, neither as {path.resolve()} nor in {ASSETS_DIR}, "
+        f"which holds {available or 'no .xml files'}"
+    )
 
 
 def load_model(xml_file: str | Path = DEFAULT_XML) -> mujoco.MjModel:
-    """Compile the MJCF (a bare name is looked up in :data:`ASSETS_DIR`)."""
+    """Compile the MJCF (found by :func:`resolve_xml`)."""
     return mujoco.MjModel.from_xml_path(str(resolve_xml(xml_file)))
 
 
@@ -469,7 +471,6 @@ class _Substeps:
         self._warnings = data.warning.number  # a view into data
         self._buffers: dict[int, tuple] = {}
         self._rollout = rollout.Rollout(nthread=0)  # no thread pool: it runs on this thread
-        self._rollout_c = self._rollout.rollout_.rollout
         self._timestep = float(model.opt.timestep)
 
     def run(self, targets: np.ndarray) -> float | None:
@@ -486,10 +487,12 @@ class _Substeps:
         warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
         inputs[0] = self._inputs0
         hip_rows[...] = targets  # an input row starts with ctrl (mjtState order)
-        # the C entry point that Rollout.rollout(..., skip_checks=True) calls, minus the wrapper
-        self._rollout_c(
-            self._models, self._datas, len(targets), self._INPUTS, self._state0, self._warmstart0,
-            inputs, None, sensors, 1,
+        # skip_checks: the buffers are allocated once with the shapes rollout wants, so its
+        # shape inference and output allocation would only repeat themselves every step
+        self._rollout.rollout(
+            self._models, self._datas, self._state0, inputs, control_spec=self._INPUTS,
+            skip_checks=True, nstep=len(targets), initial_warmstart=self._warmstart0,
+            sensordata=sensors, chunk_size=1,
         )  # fmt: skip
         if any(self._warnings.tolist()):
             self._restore_start(warnings0)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -28,8 +28,20 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from cpg_env.evaluation import default_warmup_s, evaluate, group_rows, write_csv
-from cpg_env.tuning import OpenLoop, check_gaits
+from cpg_env.baselines import ZeroResidual
+from cpg_env.evaluation import evaluate
+from cpg_env.gaits import check_gaits
+from cpg_env.reporting import (
+    MISSING,
+    Column,
+    column,
+    formatted,
+    from_row,
+    group_rows,
+    markdown_table,
+    write_csv,
+)
+from cpg_env.rollout import default_warmup_s
 
 SWEEP_PARAMS: tuple[str, ...] = ("frequency_hz", "r0", "g")
 PARAM_NOTES: dict[str, str] = {
@@ -92,7 +104,9 @@ def sweep_episode(
     of transport)."""
     gait, value, seed = task
     kwargs = dict(env_kwargs) | {"gait": gait, "time_limit_s": episode_s, param: value}
-    (row,) = evaluate(OpenLoop(), kwargs, 1, [seed], warmup_s=default_warmup_s(episode_s)).rows
+    (row,) = evaluate(
+        ZeroResidual(name="cpg_tuned"), kwargs, 1, [seed], warmup_s=default_warmup_s(episode_s)
+    ).rows
     return {
         "gait": gait,
         "param": param,
@@ -264,17 +278,20 @@ def write_sweep_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path
 
 def sweep_markdown(points: Sequence[SweepPoint], param: str) -> str:
     """A markdown table of the summary: one line per (gait, value)."""
-    lines = [
-        f"| gait | {param} | speed (m/s) | entrained | CoT | fell | no progress |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for p in points:
-        cot = "–" if math.isnan(p.cot_mean) else f"{p.cot_mean:.2f} ± {p.cot_std:.2f}"
-        lines.append(
-            f"| {p.gait} | {p.value:g} | {p.speed_mean_m_s:.3f} ± {p.speed_std_m_s:.3f} | "
-            f"{p.n_entrained}/{p.n_seeds} | {cot} | {p.n_fell}/{p.n_seeds} | {p.n_no_progress} |"
-        )
-    return "\n".join(lines) + "\n"
+
+    def cot(p: Mapping[str, Any]) -> str:
+        return MISSING if math.isnan(p["cot_mean"]) else f"{p['cot_mean']:.2f} ± {p['cot_std']:.2f}"
+
+    columns = (
+        column("gait", "gait"),
+        Column(param, formatted("value", "g")),
+        Column("speed (m/s)", from_row(lambda p: f"{p['speed_mean_m_s']:.3f} ± {p['speed_std_m_s']:.3f}")),
+        Column("entrained", from_row(lambda p: f"{p['n_entrained']}/{p['n_seeds']}")),
+        Column("CoT", from_row(cot)),
+        Column("fell", from_row(lambda p: f"{p['n_fell']}/{p['n_seeds']}")),
+        column("no progress", "n_no_progress"),
+    )
+    return markdown_table([asdict(p) for p in points], columns) + "\n"
 
 
 __all__ = [

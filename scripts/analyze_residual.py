@@ -21,10 +21,10 @@ if __package__ in (None, ""):
 from tqdm import tqdm
 
 from agents.config import ConfigError
-from agents.pretrained import load_policy_folder
 from agents.residual_analysis import analyse_residual, analysis_figure, analysis_markdown
-from cpg_env.evaluation import write_csv
+from agents.runs import load_agent
 from cpg_env.plots import save_figure
+from cpg_env.reporting import write_csv
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -47,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.policy.resolve().name + (f"_{args.gait}" if args.gait else "")
     )
     try:
-        policy = load_policy_folder(args.policy)
+        policy = load_agent(args.policy)
         with tqdm(total=4 * args.seeds, desc="analyse", unit="ep") as bar:
             analysis = analyse_residual(
                 policy, args.gait, seeds, args.episode_s, args.bins, on_episode=lambda _: bar.update()

@@ -30,25 +30,25 @@ from pathlib import Path
 from tqdm import tqdm
 
 from agents.baselines import CPGBaseline, SineBaseline
-from cpg_env.evaluation import (
-    DEFAULT_CONTACT_DEBOUNCE_S,
-    Agent,
+from cpg_env.benchmark import (
+    BENCHMARK_COLUMNS,
     BenchmarkResult,
-    NamedAgent,
-    TransitionPlan,
     acceptance_markdown,
-    default_warmup_s,
     gait_acceptance,
-    markdown_table,
-    record_video,
     run_benchmark,
+)
+from cpg_env.gaits import gait_names
+from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S
+from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+from cpg_env.reporting import markdown_table, write_csv
+from cpg_env.rollout import Agent, NamedAgent, default_warmup_s
+from cpg_env.transitions import (
+    TransitionPlan,
     transitions_over_seeds,
     transitions_summary,
     transitions_summary_markdown,
-    write_csv,
 )
-from cpg_env.gaits import gait_names
-from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+from cpg_env.video import record_video
 
 QUICK_SEEDS, QUICK_EPISODE_S, QUICK_FIRST_SEED = 2, 8.0, 0
 FULL_SEEDS, FULL_EPISODE_S, FULL_FIRST_SEED = 5, 20.0, 2000
@@ -122,13 +122,11 @@ RAMP_CYCLES = 2.0
 def load_ppo(run_dir: Path) -> NamedAgent:
     """A trained residual-PPO run as an agent named ``ppo:<run folder>``."""
     try:
-        from agents.residual_ppo import ResidualPolicyAgent
+        from agents.runs import load_agent
     except ImportError as err:
-        raise SystemExit(
-            f"--ppo needs agents/residual_ppo.py (ResidualPolicyAgent), which failed to import: {err}"
-        ) from err
+        raise SystemExit(f"--ppo needs agents/runs.py (load_agent), which failed to import: {err}") from err
     try:
-        policy = ResidualPolicyAgent.load(run_dir)
+        policy = load_agent(run_dir)
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"--ppo {run_dir}: {err}") from err
     env_kwargs = policy.config.env.env_kwargs() if policy.config is not None else {}
@@ -237,7 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "(R >= 0.9), cleanly in >= 80 % of cycles and within 0.1 cycle of the table's lag behind LF; per-leg "
         "cells are means over seeds.",
         "",
-        markdown_table(result.rows),
+        markdown_table(result.rows, BENCHMARK_COLUMNS, group_keys=("gait", "agent")),
         "",
         "## Acceptance",
         "",

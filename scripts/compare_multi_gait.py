@@ -21,8 +21,9 @@ from tqdm import tqdm
 
 from agents.config import ConfigError
 from agents.multi_gait import multi_gait_markdown, multi_gait_rows, multi_gait_summary
-from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, load_policy_folder
-from cpg_env.evaluation import write_csv
+from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR
+from agents.runs import load_agent
+from cpg_env.reporting import write_csv
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -44,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         p.error("--seeds must be >= 1 and --episode-s > 0")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     try:
-        multi = load_policy_folder(args.policy)
+        multi = load_agent(args.policy)
         gaits = args.gaits or list(multi.config.env.multi_gait)
         with tqdm(total=3 * len(gaits) * args.seeds, desc="multi-gait", unit="ep") as bar:
             rows = multi_gait_rows(

@@ -14,9 +14,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from cpg_env.diagnostics import diagnosis_row, gait_body, stance
-from cpg_env.evaluation import write_csv
 from cpg_env.gaits import gait_names
 from cpg_env.mapping import MAPPING_FILE, load_mapping
+from cpg_env.reporting import Column, from_row, markdown_table, write_csv
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -37,11 +37,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             gait, tuned.mapping, frequency_hz, seed=args.seed, episode_s=args.episode_s, xml_file=args.xml
         )
         rows.append(diagnosis_row(body, stance(tuned.mapping, args.xml)))
-    keys = list(rows[0])
-    print("| " + " | ".join(keys) + " |")
-    print("|" + "---|" * len(keys))
-    for row in rows:
-        print("| " + " | ".join(str(row[k]) for k in keys) + " |")
+    columns = [Column(key, from_row(lambda row, key=key: str(row[key]))) for key in rows[0]]
+    print(markdown_table(rows, columns))
     if args.out is not None:
         write_csv(rows, args.out)
     return 0

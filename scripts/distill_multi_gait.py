@@ -21,7 +21,8 @@ if __package__ in (None, ""):
 
 from agents.config import ConfigError, resolve_config
 from agents.distill import DistillSettings, distill
-from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, list_pretrained, load_policy_folder
+from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, list_pretrained
+from agents.runs import load_agent
 from cpg_env.gaits import gait_names
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -48,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         }
         config = resolve_config(args.config, overrides=overrides)
         shipped = {g: path for g, path in list_pretrained(args.pretrained_dir).items() if g != MULTI_GAIT}
-        teachers = {g: load_policy_folder(shipped[g]) if g in shipped else None for g in args.gaits}
+        teachers = {g: load_agent(shipped[g]) if g in shipped else None for g in args.gaits}
         settings = DistillSettings(
             rounds=args.rounds, episodes_per_gait=args.episodes_per_gait, epochs=args.epochs, seed=args.seed
         )

@@ -30,18 +30,12 @@ if __package__ in (None, ""):
 
 from tqdm import tqdm
 
-from agents.comparison import (
-    DEFAULT_CHECKPOINT_SEEDS,
-    DEFAULT_SEEDS,
-    RESIDUAL,
-    checkpoint_curves,
-    compare,
-    comparison_markdown,
-    step_checkpoints,
-    write_outputs,
-)
+from agents.checkpoint_curve import DEFAULT_CHECKPOINT_SEEDS, checkpoint_curves
+from agents.comparison import DEFAULT_SEEDS, RESIDUAL, compare
 from agents.config import ConfigError
 from agents.pretrained import PRETRAINED_DIR, install_pretrained
+from agents.report import comparison_markdown, write_outputs
+from agents.runs import step_checkpoints
 from cpg_env.gaits import gait_names
 
 REPO_ROOT = Path(__file__).resolve().parent.parent

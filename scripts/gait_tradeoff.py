@@ -25,9 +25,9 @@ from tqdm import tqdm
 
 from agents.config import ConfigError
 from agents.gait_tradeoff import tradeoff_figure, tradeoff_markdown, tradeoff_rows, tradeoff_summary
-from agents.pretrained import load_policy_folder
-from cpg_env.evaluation import write_csv
+from agents.runs import load_agent
 from cpg_env.plots import save_figure
+from cpg_env.reporting import write_csv
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -45,7 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         by_gait: dict[str, list[Path]] = {}
         for run in args.runs:
-            by_gait.setdefault(load_policy_folder(run).config.env.gait, []).append(run)
+            by_gait.setdefault(load_agent(run).config.env.gait, []).append(run)
         rows = []
         with tqdm(total=(len(args.runs) + len(by_gait)) * args.seeds, desc="tradeoff", unit="ep") as bar:
             for runs in by_gait.values():

@@ -5,8 +5,9 @@
     python scripts/train.py --config configs/ppo_residual.yaml --multi-gait trot pace bound
     python scripts/train.py --resume runs/CPGQuad-v0__ppo_residual_trot__0__20250101-120000
 
-Each run gets a folder under --run-root (see agents/residual_ppo.py); Ctrl-C saves a checkpoint
-that --resume continues from.
+Each run gets a folder under --run-root (its layout: agents/runs.py). Ctrl-C stops at the next env
+step and saves a final checkpoint that --resume continues from; a second Ctrl-C abandons that
+save (the checkpoint is written whole or not at all) and names the last whole checkpoint.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from agents.config import ConfigError, load_config, resolve_config, with_overrides
-from agents.residual_ppo import CONFIG_FILE, train
+from agents.residual_ppo import train
+from agents.runs import CONFIG_FILE
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:

@@ -2,6 +2,7 @@
 
 import importlib.util
 import os
+import sys
 from pathlib import Path
 from types import ModuleType
 
@@ -16,6 +17,8 @@ SCRIPTS_DIR = Path(__file__).resolve().parent.parent / "scripts"
 def _load_script(name: str) -> ModuleType:
     spec = importlib.util.spec_from_file_location(f"{name}_script", SCRIPTS_DIR / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    # registered first, as an import would: dataclasses look their module up while it runs
+    sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
 

@@ -1,4 +1,5 @@
-"""Residual PPO vs the baselines: compare(), residual sizes, learning curves, shipped policies, evaluate.py.
+"""Residual PPO vs the baselines: compare(), residual sizes, learning curves, the checkpoint curve,
+the report, shipped policies, evaluate.py.
 
 Two tiny runs (256 env steps, 2 s episodes, checkpoints at 128 and 256) stand in for the real
 residual and direct trainings.
@@ -14,34 +15,36 @@ import pytest
 from stable_baselines3 import PPO
 
 from agents.baselines import CPGBaseline
-from agents.callbacks import PROGRESS_COLUMNS, load_vec_normalize
+from agents.callbacks import PROGRESS_COLUMNS
+from agents.checkpoint_curve import (
+    CheckpointCurves,
+    CurvePoint,
+    checkpoint_curve,
+    checkpoint_curves,
+    steps_to_reach_deterministic,
+)
 from agents.comparison import (
     CPG,
     DIRECT,
     RESIDUAL,
     SINE,
-    CheckpointCurves,
-    CurvePoint,
-    checkpoint_curve,
-    checkpoint_curves,
     compare,
-    comparison_markdown,
-    deterministic_steps_line,
-    learning_curves,
     percent_change,
     residual_sizes,
-    steps_to_reach,
-    steps_to_reach_deterministic,
 )
 from agents.config import load_config, resolve_config
+from agents.curves import learning_curves, steps_to_reach
 from agents.pretrained import (
     PretrainedNotFoundError,
     install_pretrained,
     list_pretrained,
     load_pretrained,
 )
+from agents.report import comparison_markdown, deterministic_steps_line, residual_size_table
 from agents.residual_ppo import ResidualPolicyAgent, train
-from cpg_env.evaluation import AGENT_FIXED_KEYS, NamedAgent, evaluate
+from agents.runs import load_agent, load_vec_normalize
+from cpg_env.evaluation import evaluate
+from cpg_env.rollout import AGENT_FIXED_KEYS, NamedAgent
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "configs" / "ppo_residual.yaml"
@@ -151,6 +154,13 @@ def test_residual_sizes_are_in_radians_and_fractions_and_flag_clipping():
     assert sizes["scale_LH"].unit == "frac"
     with pytest.raises(ValueError, match="residual actions"):
         residual_sizes(np.zeros((3, 4)), 0.15, 0.25)
+    table = residual_size_table(list(sizes.values())).splitlines()
+    assert table[:2] == [
+        "| dimension | limit | mean \\|a\\| | max \\|a\\| | at limit (% of steps) | within limit |",
+        "|---|---|---|---|---|---|",
+    ]
+    assert table[2] == "| offset_LF | 0.15 rad | 0.0225 rad | 0.0450 rad | 0.0 | yes |"
+    assert table[7] == "| scale_LH | 0.25 frac | 0.1875 frac | 0.2500 frac | 50.0 | no |"
 
 
 def test_learning_curves_read_each_runs_progress(comparison, residual_run, direct_run):
@@ -196,8 +206,9 @@ def test_installed_pretrained_policy_acts_like_its_run(tmp_path, residual_run):
     names = {p.name for p in folder.iterdir()}
     assert {"model.zip", "vecnormalize.pkl", "config.yaml", "progress.csv", "source.txt"} <= names
     assert (folder / "model.zip").stat().st_size < 400_000
+    assert (folder / "source.txt").read_text().endswith(f"checkpoint: checkpoints/step_{TOTAL_STEPS:09d}\n")
 
-    shipped, original = load_pretrained("trot", root=dest), ResidualPolicyAgent.load(residual_run)
+    shipped, original = load_pretrained("trot", root=dest), load_agent(residual_run)
     observations = fixed_observations(original)
     np.testing.assert_array_equal(shipped.predict(observations)[0], original.predict(observations)[0])
     assert shipped.config == original.config
@@ -257,11 +268,11 @@ def test_evaluate_script_writes_the_report_and_installs_the_run(
     assert module.main([str(tmp_path / "nowhere"), "--out", str(out / "x")]) == 2
 
 
-def _evaluate_on_its_own(zip_path: Path, seeds: tuple[int, ...]) -> list[dict]:
+def _evaluate_on_its_own(checkpoint: Path, seeds: tuple[int, ...]) -> list[dict]:
     """A checkpoint loaded from its two files and its run's config, evaluated as compare() would."""
-    config = load_config(zip_path.parent.parent / "config.yaml")
-    vecnorm = zip_path.with_name(zip_path.stem + "_vecnormalize.pkl")
-    agent = ResidualPolicyAgent(PPO.load(zip_path, device="cpu"), load_vec_normalize(vecnorm), config)
+    config = load_config(checkpoint.parent.parent / "config.yaml")
+    model = PPO.load(checkpoint / "model.zip", device="cpu")
+    agent = ResidualPolicyAgent(model, load_vec_normalize(checkpoint / "vecnormalize.pkl"), config)
     episode = {"gait": "trot", "time_limit_s": CURVE_EPISODE_S}
     named = NamedAgent(agent, "alone", config.env.env_kwargs())
     return evaluate(named, episode, len(seeds), seeds, warmup_s=CURVE_EPISODE_S / 4).rows
@@ -271,7 +282,7 @@ def test_checkpoint_curve_evaluates_each_checkpoint_deterministically(residual_r
     seeds = EVAL_SEEDS
     points = checkpoint_curve(residual_run, seeds=seeds, episode_s=CURVE_EPISODE_S)
     assert [p.env_steps for p in points] == [0, *CHECKPOINT_STEPS]
-    assert [p.checkpoint.name for p in points[1:]] == ["step_000000128.zip", "step_000000256.zip"]
+    assert [p.checkpoint.name for p in points[1:]] == ["step_000000128", "step_000000256"]
     assert {p.agent for p in points} == {RESIDUAL} and {p.episodes for p in points} == {len(seeds)}
 
     # Step 0 is the hand-tuned CPG in the run's env settings (the run has zero_init_action_mean).
@@ -320,7 +331,7 @@ def test_checkpoint_curves_reuse_the_comparisons_cpg_and_add_a_report_section(co
 def _point(
     agent: str, env_steps: int, speed: float, from_checkpoint: bool = True, falls: int = 0
 ) -> CurvePoint:
-    checkpoint = Path(f"step_{env_steps:09d}.zip") if from_checkpoint else None
+    checkpoint = Path(f"step_{env_steps:09d}") if from_checkpoint else None
     return CurvePoint(agent, env_steps, speed, 0.01, falls, 3, checkpoint)
 
 

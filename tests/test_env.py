@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import cpg_env
+import cpg_env.env as env_module
 from cpg_env.env import CPGQuadEnv, HealthLimits
 from cpg_env.gaits import phase_vector, resolve_gait
 from cpg_env.generators import CPGGenerator, SineGenerator
@@ -40,9 +41,10 @@ def test_gymnasium_and_sb3_env_checkers_pass():
     from gymnasium.utils.env_checker import check_env as gym_check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    gym_check_env(CPGQuadEnv(time_limit_s=1.0), skip_render_check=True)
+    # with the render check: headless, the env advertises only the modes it can serve
+    gym_check_env(gym.make("CPGQuad-v0", time_limit_s=1.0).unwrapped)
     sb3_check_env(CPGQuadEnv(time_limit_s=1.0), warn=True)
-    gym_check_env(CPGQuadEnv(action_mode="direct", time_limit_s=1.0), skip_render_check=True)
+    gym_check_env(gym.make("CPGQuad-v0", action_mode="direct", time_limit_s=1.0).unwrapped)
 
 
 def test_spaces_and_observation_layout():
@@ -59,7 +61,29 @@ def test_spaces_and_observation_layout():
     np.testing.assert_array_equal(obs[46:], 0.0)
     assert info["gait"] == "bound" and info["gait_table"] == {"LF": 0.0, "LH": 0.5, "RH": 0.5, "RF": 0.0}
     direct = CPGQuadEnv(action_mode="direct")
-    assert direct.action_space.shape == (4,) and direct.reset(seed=0)[0].shape == (50,)
+    assert direct.action_space.shape == (4,) and direct.reset(seed=0)[0].shape == (36,)
+
+
+def test_direct_mode_runs_no_generator_and_observes_only_the_body():
+    env = CPGQuadEnv(action_mode="direct", gait="pace")
+    obs, info = env.reset(seed=0)
+    assert env.generator is None and env.generator_kind is None and env.mapping is None
+    assert list(env.observation_structure)[-2:] == ["foot_contacts", "previous_action"]
+    # the gait only labels the episode; there is no frequency, phase or mapping to report
+    assert info["gait"] == "pace" and "oscillator_phase" not in info and "mapping" not in info
+    action = np.array([0.3, -0.2, 0.1, 0.4])
+    obs, _, _, _, info = env.step(action)
+    np.testing.assert_array_equal(obs[32:], action.astype(np.float32))
+    np.testing.assert_allclose(info["hip_targets"], action * np.pi / 2)
+    for options, named in (
+        ({"frequency_hz": 2.0}, "frequency_hz"),
+        ({"schedule": [{"time_s": 1, "gait": "trot"}]}, "schedule"),
+    ):
+        with pytest.raises(
+            ValueError, match=rf"\['{named}'\] set the rhythm generator.*action_mode='direct'"
+        ):
+            env.reset(seed=0, options=options)
+    assert env.reset(seed=0, options={"gait": "trot"})[1]["gait"] == "trot"
 
 
 @pytest.mark.parametrize("action_mode", ["residual", "direct"])
@@ -68,9 +92,14 @@ def test_observation_structure_covers_the_observation_in_the_documented_rows(act
     obs, _ = env.reset(seed=0)
     assert sum(env.observation_structure.values()) == obs.shape[0] == env.observation_space.shape[0]
     rows = env.observation_slices
-    assert rows["foot_contacts"] == slice(28, 32) and rows["oscillator_phase_cos_sin"] == slice(32, 34)
-    assert rows["gait_encoding"] == slice(38, 46) and rows["previous_action"].start == 46
+    assert list(rows) == list(env.observation_structure)
+    assert rows["foot_contacts"] == slice(28, 32)
     np.testing.assert_array_equal(obs[rows["foot_contacts"]], env.robot.foot_contacts().astype(np.float32))
+    if action_mode == "direct":
+        assert rows["previous_action"] == slice(32, 36)
+        return
+    assert rows["oscillator_phase_cos_sin"] == slice(32, 34)
+    assert rows["gait_encoding"] == slice(38, 46) and rows["previous_action"].start == 46
     phase = env.generator.oscillator_phase
     np.testing.assert_allclose(
         obs[rows["oscillator_phase_cos_sin"]], [np.cos(phase), np.sin(phase)], atol=1e-6
@@ -302,7 +331,9 @@ def test_bad_inputs_raise_naming_the_value():
         CPGQuadEnv(frequency_hz=-1)
     with pytest.raises(ValueError, match=r"control_dt=0.0155 must be a whole multiple"):
         CPGQuadEnv(control_dt=0.0155)
-    with pytest.raises(ValueError, match=r"render_mode must be one of \('rgb_array', 'human'\)"):
+    with pytest.raises(
+        ValueError, match=r"render_mode must be one of \('rgb_array', 'depth_array'.*got 'ascii'"
+    ):
         CPGQuadEnv(render_mode="ascii")
 
 
@@ -351,13 +382,10 @@ def test_rgb_array_render_headless():
     env.close()
 
 
-def test_human_render_without_display_raises_clearly(monkeypatch):
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    env = CPGQuadEnv(render_mode="human")
-    with pytest.raises(RuntimeError, match="needs a display"):
-        env.reset(seed=0)
-        env.render()
+def test_human_render_without_display_is_refused_at_construction(monkeypatch):
+    monkeypatch.setattr(env_module, "HAS_DISPLAY", False)
+    with pytest.raises(ValueError, match=r"render_mode='human' needs a display.*'rgb_array', 'depth_array'"):
+        CPGQuadEnv(render_mode="human")
 
 
 def test_fall_terminates_with_a_reason():

@@ -1,35 +1,29 @@
-"""Evaluation glue on real short rollouts: baselines, rollout traces, evaluate, tables, transitions, plots."""
+"""Evaluation glue on real short rollouts: baselines, rollout traces, evaluate, the benchmark, transitions,
+plots and videos (the tables themselves are tests/test_reporting.py's)."""
 
 from __future__ import annotations
 
-import csv
 import math
 
 import numpy as np
 import pytest
 
 from agents.baselines import CPGBaseline, SineBaseline
+from cpg_env.benchmark import run_benchmark
 from cpg_env.env import parse_schedule
-from cpg_env.evaluation import (
-    NamedAgent,
+from cpg_env.evaluation import evaluate
+from cpg_env.mapping import HipMapping
+from cpg_env.metrics import LEGS, FootfallFidelity, debounce_contacts
+from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+from cpg_env.rollout import NamedAgent, make_env, merged_env_kwargs, rollout
+from cpg_env.transitions import (
     TransitionPlan,
-    debounce_contacts,
-    evaluate,
-    make_env,
-    markdown_table,
-    merged_env_kwargs,
-    record_video,
-    rollout,
-    run_benchmark,
     transition_comparison,
     transitions_markdown,
     transitions_summary,
     transitions_summary_markdown,
-    write_csv,
 )
-from cpg_env.mapping import HipMapping
-from cpg_env.metrics import LEGS, FootfallFidelity
-from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+from cpg_env.video import record_video
 
 METRIC_KEYS = (
     "duration_s", "fell", "distance_m", "mean_speed_m_s", "cost_of_transport", "energy_j",
@@ -161,32 +155,6 @@ def test_debounce_fills_short_gaps_and_drops_short_touches():
     expected = np.array([0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1], bool)
     np.testing.assert_array_equal(out, expected)
     np.testing.assert_array_equal(debounce_contacts(np.column_stack([leg] * 4), 0)[:, 0], leg)
-
-
-# --- tables and files --------------------------------------------------------------------------
-
-
-def test_markdown_table_has_a_line_per_gait_and_agent_and_shows_infinite_cot():
-    rows = [
-        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.1, "cost_of_transport": 5.0, "fell": 0.0, "entrained": 1.0},
-        {"gait": "trot", "agent": "cpg", "mean_speed_m_s": 0.3, "cost_of_transport": math.inf, "fell": 1.0, "entrained": 0.0},
-        {"gait": "pace", "agent": "sine", "mean_speed_m_s": -0.1, "cost_of_transport": math.inf, "fell": 0.0, "entrained": 0.0},
-    ]  # fmt: skip
-    rows[0] |= {f"touchdowns_per_cycle_{leg}": 1.0 for leg in LEGS}
-    rows[1] |= {f"touchdowns_per_cycle_{leg}": 2.0 for leg in LEGS}
-    table = markdown_table(rows).splitlines()
-    assert len(table) == 2 + 2
-    assert table[2].startswith("| trot | cpg | 0.200 ± 0.100 | 1/2 | 1/2 | 1.50/1.50/1.50/1.50 |")
-    assert "5.00, inf ×1" in table[2]
-    assert "| inf ×1 |" in table[3] and "| 0/1 | –/–/–/– |" in table[3]
-
-
-def test_write_csv_round_trips(tmp_path, trot_rows):
-    path = write_csv(trot_rows.rows, tmp_path / "sub" / "rows.csv")
-    with path.open() as f:
-        back = list(csv.DictReader(f))
-    assert len(back) == 2
-    assert float(back[1]["distance_m"]) == pytest.approx(trot_rows.rows[1]["distance_m"])
 
 
 # --- benchmark, transitions, plots ---------------------------------------------------------------

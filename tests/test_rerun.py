@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from agents.baselines import CPGBaseline, SineBaseline
-from cpg_env.evaluation import make_env, rollout
 from cpg_env.rerun_log import RerunRecorder, read_rrd
+from cpg_env.rollout import make_env, rollout
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,8 @@ from agents.residual_analysis import (
     phase_bin,
     phase_binned,
 )
-from agents.residual_ppo import GaitSampler, train
+from agents.residual_ppo import GaitSampler, ResidualPolicyAgent, train
+from agents.runs import find_checkpoint, load_agent, load_vec_normalize
 
 REPO = Path(__file__).resolve().parent.parent
 TINY = {
@@ -39,6 +40,33 @@ TINY = {
         "tensorboard": False,
     },
 }
+
+
+def test_a_shipped_policy_folder_is_one_checkpoint_that_loads_as_its_own_files():
+    from stable_baselines3 import PPO
+
+    from agents.pretrained import PRETRAINED_DIR
+
+    folder = PRETRAINED_DIR / "trot"
+    assert find_checkpoint(folder) == folder  # the shipped folder is itself the checkpoint
+    shipped = load_pretrained("trot")
+    by_path = load_agent(folder)
+    by_hand = ResidualPolicyAgent(
+        PPO.load(folder / "model.zip", device="cpu"),
+        load_vec_normalize(folder / "vecnormalize.pkl"),
+        shipped.config,
+    )
+    env = shipped.make_env()
+    obs, _ = env.reset(seed=3)
+    observations = [obs]
+    for _ in range(30):
+        obs, *_ = env.step(shipped.predict(obs)[0])
+        observations.append(obs)
+    observations = np.array(observations)
+    expected = by_hand.predict(observations)[0]
+    np.testing.assert_array_equal(shipped.predict(observations)[0], expected)
+    np.testing.assert_array_equal(by_path.predict(observations)[0], expected)
+    assert by_path.config == shipped.config and shipped.config.env.gait == "trot"
 
 
 def test_a_tiny_multi_gait_run_trains_installs_and_reloads_through_load_pretrained(tmp_path):

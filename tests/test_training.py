@@ -6,9 +6,12 @@ Budgets are tiny (2 s episodes, 64-step rollouts, a few hundred env steps per ru
 import csv
 import dataclasses
 import hashlib
-import inspect
+import os
 import re
 import shutil
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +20,7 @@ import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
-from agents import callbacks
+from agents import callbacks, runs
 from agents.config import (
     Config,
     ConfigError,
@@ -32,17 +35,18 @@ from agents.residual_ppo import (
     GaitSampler,
     ResidualPolicyAgent,
     build_model,
-    checkpoint_paths,
-    load_policy,
     make_env,
     make_vec_env,
     normalize,
-    run_episode,
     train,
 )
+from agents.runs import CheckpointLayoutError, find_checkpoint, load_agent, load_checkpoint
+from cpg_env.baselines import ZeroResidual
 from cpg_env.env import CPGQuadEnv
+from cpg_env.env_config import CPGQuadConfig, RewardWeights
 from cpg_env.gaits import gait_names
 from cpg_env.mapping import load_mapping
+from cpg_env.rollout import rollout
 
 REPO = Path(__file__).resolve().parent.parent
 SHIPPED_CONFIG = REPO / "configs" / "ppo_residual.yaml"
@@ -67,6 +71,15 @@ def tiny_config(run_root: Path, **sections) -> Config:
 
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def folder_hashes(folder: Path) -> dict[str, str]:
+    return {p.name: sha256(p) for p in sorted(folder.iterdir())}
+
+
+def steps_of(run: Path) -> int:
+    """The env steps of a run's newest checkpoint, as loaded."""
+    return load_agent(run).model.num_timesteps
 
 
 def fixed_observations(config: Config, n: int = 20, seed: int = 7) -> np.ndarray:
@@ -103,11 +116,12 @@ def test_training_run_writes_checkpoint_config_command_and_revision(trained_run)
     assert revision == "unknown" or re.fullmatch(r"[0-9a-f]{40}(-dirty)?", revision)
 
     ckpt = trained_run / "checkpoints"
-    for name in ("latest.zip", "latest_vecnormalize.pkl", "step_000000064.zip", "step_000000128.zip"):
-        assert (ckpt / name).is_file(), name
-    assert PPO.load(ckpt / "latest.zip").num_timesteps == 128
-    assert PPO.load(ckpt / "step_000000064.zip").num_timesteps == 64
-    assert not list(ckpt.glob(".*.tmp")), "temporary files left behind"
+    # one folder per checkpoint, nothing else
+    assert sorted(p.name for p in ckpt.iterdir()) == ["step_000000064", "step_000000128"]
+    for step in ("step_000000064", "step_000000128"):
+        assert sorted(p.name for p in (ckpt / step).iterdir()) == ["model.zip", "vecnormalize.pkl"], step
+    assert PPO.load(ckpt / "step_000000128" / "model.zip").num_timesteps == 128
+    assert PPO.load(ckpt / "step_000000064" / "model.zip").num_timesteps == 64
     assert list((trained_run / "tensorboard").glob("events.out.tfevents.*"))
 
     with open(trained_run / "progress.csv", newline="") as file:
@@ -121,67 +135,132 @@ def test_training_run_writes_checkpoint_config_command_and_revision(trained_run)
 
 def test_resume_continues_timestep_count_and_vecnormalize_stats(trained_run, tmp_path):
     run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
-    before, stats_before = load_policy(run)
-    assert before.num_timesteps == 128
+    before = load_agent(run)
+    assert before.model.num_timesteps == 128
 
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 256}})
     assert train(config, resume=run, command="pytest resume") == run
 
-    after, stats_after = load_policy(run)
-    assert after.num_timesteps == before.num_timesteps + 128 == 256
+    after = load_agent(run)
+    assert after.model.num_timesteps == before.model.num_timesteps + 128 == 256
     # the statistics carried on from the checkpoint instead of restarting from zero
-    assert stats_after.obs_rms.count >= stats_before.obs_rms.count + 128
+    assert after.obs_normalizer.obs_rms.count >= before.obs_normalizer.obs_rms.count + 128
     assert (run / "command.txt").read_text().splitlines() == ["pytest tiny run", "pytest resume"]
     with open(run / "progress.csv", newline="") as file:
         timesteps = [int(r["timesteps"]) for r in csv.DictReader(file)]
     assert timesteps == [64, 128, 192, 256]
-    assert (run / "checkpoints" / "step_000000256.zip").is_file()
+    assert runs.is_checkpoint(run / "checkpoints" / "step_000000256")
 
 
 def test_resume_falls_back_to_the_newest_intact_checkpoint_and_says_so(trained_run, tmp_path, capsys):
     run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
-    (run / "checkpoints" / "latest.zip").write_bytes(b"not a zip")  # a corrupt latest
+    (run / "checkpoints" / "step_000000128" / "model.zip").write_bytes(b"not a zip")  # a corrupt newest
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
     train(config, resume=run, command="pytest resume")
     out = capsys.readouterr().out
-    assert "resuming from step_000000128.zip, the newest intact checkpoint; skipped latest: unreadable" in out
-    assert load_policy(run)[0].num_timesteps == 192  # 128 from the step checkpoint, then 64 more
+    assert (
+        "resuming from step_000000064, the newest intact checkpoint; skipped step_000000128: unreadable"
+        in out
+    )
+    assert steps_of(run) == 192  # 64 from the older checkpoint, then 128 more
 
 
-def test_a_torn_checkpoint_pair_is_never_resumed_from(trained_run, tmp_path, capsys):
+def test_a_checkpoint_with_another_saves_files_is_never_loaded_or_resumed_from(trained_run, tmp_path, capsys):
     run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
     ckpt = run / "checkpoints"
-    # a kill between the two renames of a save: the statistics of one save beside another's model
-    shutil.copyfile(ckpt / "step_000000064_vecnormalize.pkl", ckpt / "latest_vecnormalize.pkl")
+    # a save cannot tear a checkpoint folder any more, but a hand-copied file can mismatch one
+    shutil.copyfile(ckpt / "step_000000064" / "model.zip", ckpt / "step_000000128" / "model.zip")
+    with pytest.raises(ValueError, match=r"step_000000128/model.zip holds a model of 64 steps, not 128"):
+        load_agent(run)  # evaluating it would pair the wrong statistics with the model
+    (ckpt / "step_000000128" / "model.zip").unlink()  # and one file alone is no checkpoint
+    with pytest.raises(FileNotFoundError, match=r"step_000000128 has no model.zip"):
+        load_checkpoint(ckpt / "step_000000128")
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
-    with pytest.raises(
-        ValueError,
-        match=r"latest.zip \(128 steps\) and latest_vecnormalize.pkl \(64 steps\) are from different saves",
-    ):
-        load_policy(run)  # evaluating it would pair the wrong statistics with the model
     train(config, resume=run, command="pytest resume")
-    assert "skipped latest: model and statistics from different saves" in capsys.readouterr().out
+    assert "from step_000000064, the newest intact checkpoint; skipped step_000000128: incomplete" in (
+        capsys.readouterr().out
+    )
 
 
 def test_a_failed_resume_leaves_the_run_folder_as_it_was(trained_run, tmp_path):
     run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
-    for path in (run / "checkpoints").glob("*.zip"):
+    for path in (run / "checkpoints").glob("step_*/model.zip"):
         path.write_bytes(b"truncated")
     before = {name: (run / name).read_text() for name in ("config.yaml", "command.txt", "git_revision.txt")}
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
-    with pytest.raises(FileNotFoundError, match=r"no intact checkpoint to resume from .* latest: unreadable"):
+    with pytest.raises(
+        FileNotFoundError, match=r"no intact checkpoint to resume from .* step_000000128: unreadable"
+    ):
         train(config, resume=run, command="pytest resume")
     assert {name: (run / name).read_text() for name in before} == before
 
 
-def test_the_next_run_removes_temporary_files_a_killed_save_left(trained_run, tmp_path, capsys):
+KILLED_SAVE = """
+import os, sys
+from pathlib import Path
+from agents.residual_ppo import make_vec_env
+from agents.runs import checkpoint_config, find_checkpoint, load_checkpoint, save_checkpoint
+
+run = Path(sys.argv[1])
+checkpoint = find_checkpoint(run)
+env_cfg = checkpoint_config(checkpoint).env
+model, vec_normalize = load_checkpoint(checkpoint, make_venv=lambda: make_vec_env(env_cfg, seed=None))
+model.num_timesteps = 192
+
+
+def write_half_then_die(file, *args, **kwargs):
+    file.write(b"PK half a zip archive")
+    file.flush()
+    os._exit(9)  # killed: no exception handler, no finally runs
+
+
+model.save = write_half_then_die
+save_checkpoint(model, vec_normalize, run / "checkpoints")
+"""
+
+
+def test_a_save_killed_midway_leaves_the_previous_checkpoint_and_the_next_run_cleans_up(
+    trained_run, tmp_path, capsys
+):
     run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
-    for name in (".latest.zip.abc.tmp", ".latest_vecnormalize.pkl.def.tmp"):
-        (run / "checkpoints" / name).write_bytes(b"half")
+    ckpt = run / "checkpoints"
+    before = folder_hashes(ckpt / "step_000000128")
+    killed = subprocess.run([sys.executable, "-c", KILLED_SAVE, str(run)], cwd=REPO, capture_output=True)
+    assert killed.returncode == 9, killed.stderr.decode()
+    (temp,) = ckpt.glob(".*.tmp")  # the killed save's folder, never renamed into place
+    assert temp.name.startswith(".step_000000192.") and temp.is_dir()
+    assert sorted(p.name for p in ckpt.iterdir() if not p.name.startswith(".")) == [
+        "step_000000064",
+        "step_000000128",
+    ]
+    assert find_checkpoint(run) == ckpt / "step_000000128" and steps_of(run) == 128
+    assert folder_hashes(ckpt / "step_000000128") == before
+
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
     train(config, resume=run, command="pytest resume")
-    assert "removed 2 temporary file(s) a killed save left behind" in capsys.readouterr().out
-    assert not list((run / "checkpoints").glob(".*.tmp"))
+    out = capsys.readouterr().out
+    assert "removed 1 temporary checkpoint(s) a killed save left behind" in out
+    assert "skipped" not in out  # the newest whole checkpoint is the newest one: nothing to skip
+    assert not list(ckpt.glob(".*.tmp"))
+    assert steps_of(run) == 192
+
+
+def test_a_run_folder_in_the_old_two_file_layout_is_a_clear_error(trained_run, tmp_path):
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    ckpt = run / "checkpoints"
+    for step in ("step_000000064", "step_000000128"):
+        shutil.move(ckpt / step / "model.zip", ckpt / f"{step}.zip")
+        shutil.move(ckpt / step / "vecnormalize.pkl", ckpt / f"{step}_vecnormalize.pkl")
+        (ckpt / step).rmdir()
+    shutil.copyfile(ckpt / "step_000000128.zip", ckpt / "latest.zip")
+    for path in (run, ckpt, ckpt / "latest.zip"):
+        with pytest.raises(
+            CheckpointLayoutError, match=r"old two-file layout .* expected one folder per checkpoint"
+        ):
+            load_agent(path)
+    config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
+    with pytest.raises(CheckpointLayoutError, match=re.escape(str(ckpt))):
+        train(config, resume=run, command="pytest resume")
 
 
 def test_resume_refuses_a_changed_env(trained_run, tmp_path):
@@ -203,41 +282,47 @@ def test_reloaded_agent_acts_exactly_as_the_model_before_saving(tmp_path):
     assert not np.allclose(live.normalize_obs(observations), observations, atol=0.1)
     assert not np.array_equal(model.predict(observations, deterministic=True)[0], expected)
 
-    callbacks.save_checkpoint(model, vec_normalize, tmp_path / "checkpoints", ("latest",))
-    reloaded = ResidualPolicyAgent.load(tmp_path / "checkpoints" / "latest.zip")
+    saved = runs.save_checkpoint(model, vec_normalize, tmp_path / "checkpoints")
+    assert saved == tmp_path / "checkpoints" / "step_000000128"
+    reloaded = load_agent(saved)
     actions, _ = reloaded.predict(observations)
     np.testing.assert_array_equal(actions, expected)
     one_by_one = np.array([reloaded.predict(obs)[0] for obs in observations])
     np.testing.assert_allclose(one_by_one, expected, atol=1e-6)  # batched matmuls round differently
 
     env = make_env(config.env)
-    assert run_episode(env, reloaded, seed=11) == run_episode(env, live, seed=11)
+    (trace, extras), (live_trace, live_extras) = rollout(env, reloaded, 11), rollout(env, live, 11)
+    assert extras.episode_reward == live_extras.episode_reward
+    np.testing.assert_array_equal(trace.x_m, live_trace.x_m)
     vec_normalize.close()
 
 
 def test_agent_loads_from_a_run_folder_with_its_config(trained_run):
-    agent = ResidualPolicyAgent.load(trained_run)
+    agent = load_agent(trained_run)
     assert agent.config == load_config(trained_run / "config.yaml")
     assert agent.obs_normalizer.training is False
     env = agent.make_env(gait="pace")
-    summary = run_episode(env, agent, seed=0)
-    assert summary.steps == 100 and np.isfinite(summary.mean_x_velocity_m_s)
-    zip_path, vecnorm_path = checkpoint_paths(trained_run)
-    assert zip_path == trained_run / "checkpoints" / "latest.zip"
-    assert checkpoint_paths(trained_run / "checkpoints" / "step_000000064") == (
-        trained_run / "checkpoints" / "step_000000064.zip",
-        trained_run / "checkpoints" / "step_000000064_vecnormalize.pkl",
-    )
+    trace, extras = rollout(env, agent, 0)
+    assert len(trace.t_s) == 1 + 100 and np.all(np.isfinite(extras.x_velocity_m_s))
+    assert set(extras.gait_per_sample) == {"pace"}
+    ckpt = trained_run / "checkpoints"
+    # a run folder, its checkpoints/ folder: the newest checkpoint; a checkpoint folder or its model: that one
+    assert find_checkpoint(trained_run) == find_checkpoint(ckpt) == ckpt / "step_000000128"
+    assert find_checkpoint(ckpt / "step_000000064") == find_checkpoint(ckpt / "step_000000064" / "model.zip")
+    older = load_agent(ckpt / "step_000000064")
+    assert older.model.num_timesteps == 64 and older.config == agent.config
+    with pytest.raises(FileNotFoundError, match=r"no checkpoint at .*nowhere: expected a run folder"):
+        load_agent(trained_run / "nowhere")
 
 
 def test_failed_checkpoint_write_keeps_the_previous_latest(trained_run, tmp_path, monkeypatch):
     run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
     ckpt = run / "checkpoints"
-    model, _ = load_policy(run)
+    model = load_agent(run).model
     vec_normalize = VecNormalize.load(
-        ckpt / "latest_vecnormalize.pkl", make_vec_env(load_config(run / "config.yaml").env)
+        ckpt / "step_000000128" / "vecnormalize.pkl", make_vec_env(load_config(run / "config.yaml").env)
     )
-    hashes = {name: sha256(ckpt / name) for name in ("latest.zip", "latest_vecnormalize.pkl")}
+    hashes = folder_hashes(ckpt / "step_000000128")
 
     def save_half_then_crash(file, *args, **kwargs):
         file.write(b"PK\x03\x04 half a zip archive")
@@ -245,11 +330,11 @@ def test_failed_checkpoint_write_keeps_the_previous_latest(trained_run, tmp_path
 
     monkeypatch.setattr(model, "save", save_half_then_crash)
     with pytest.raises(OSError, match="disk full"):
-        callbacks.save_checkpoint(model, vec_normalize, ckpt, ("latest",))
+        runs.save_checkpoint(model, vec_normalize, ckpt)  # the same step: it would replace the folder
 
-    assert {name: sha256(ckpt / name) for name in hashes} == hashes
+    assert folder_hashes(ckpt / "step_000000128") == hashes
     assert not list(ckpt.glob(".*.tmp"))
-    assert PPO.load(ckpt / "latest.zip").num_timesteps == 128
+    assert steps_of(run) == 128
     vec_normalize.close()
 
 
@@ -263,8 +348,68 @@ def test_keyboard_interrupt_writes_a_final_checkpoint(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         train(tiny_config(tmp_path, train={"total_timesteps": 1024}))
     (run,) = tmp_path.iterdir()
-    assert PPO.load(run / "checkpoints" / "latest.zip").num_timesteps == 96
-    assert (run / "checkpoints" / "step_000000096_vecnormalize.pkl").is_file()
+    assert steps_of(run) == 96
+    assert runs.is_checkpoint(run / "checkpoints" / "step_000000096")
+
+
+def _sigint_at(num_timesteps: int):
+    """A ProgressCallback._on_step that presses Ctrl-C (a real SIGINT) once at ``num_timesteps``."""
+
+    def on_step(self):
+        if self.num_timesteps == num_timesteps:
+            os.kill(os.getpid(), signal.SIGINT)
+        return True
+
+    return on_step
+
+
+def test_ctrl_c_stops_at_the_next_step_and_saves_a_final_checkpoint(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(callbacks.ProgressCallback, "_on_step", _sigint_at(96))
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_config(tmp_path, train={"total_timesteps": 1024}))
+    (run,) = tmp_path.iterdir()
+    out = capsys.readouterr().out
+    assert "Ctrl-C: stopping at the next env step to save a final checkpoint" in out
+    assert f"interrupted at 96 steps; checkpoint step_000000096 saved. Resume with --resume {run}" in out
+    assert steps_of(run) == 96  # the step the request landed on: no rollout step after it
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C is given back
+
+
+@pytest.mark.parametrize("moment", ["while writing", "while renaming"])
+def test_a_second_ctrl_c_during_the_final_save_leaves_no_torn_checkpoint_and_says_so(
+    tmp_path, monkeypatch, capsys, moment
+):
+    # The first Ctrl-C lands at step 96; the second comes inside the final save, either while its
+    # files are written (the save is abandoned) or at its rename (which completes first).
+    monkeypatch.setattr(callbacks.ProgressCallback, "_on_step", _sigint_at(96))
+    real_save, real_replace = PPO.save, os.replace
+
+    def save_then_ctrl_c(self, path, *args, **kwargs):
+        real_save(self, path, *args, **kwargs)
+        if self.num_timesteps == 96 and moment == "while writing":
+            os.kill(os.getpid(), signal.SIGINT)
+
+    def replace_with_ctrl_c(src, dst, *args, **kwargs):
+        if Path(dst).name == "step_000000096":
+            os.kill(os.getpid(), signal.SIGINT)  # held back until the rename is done
+        return real_replace(src, dst, *args, **kwargs)
+
+    monkeypatch.setattr(PPO, "save", save_then_ctrl_c)
+    if moment == "while renaming":
+        monkeypatch.setattr(os, "replace", replace_with_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        train(tiny_config(tmp_path, train={"total_timesteps": 1024}))
+    (run,) = tmp_path.iterdir()
+    ckpt = run / "checkpoints"
+    last = "step_000000064" if moment == "while writing" else "step_000000096"
+    out = capsys.readouterr().out
+    assert (
+        f"interrupted again during the final save at 96 steps; the last whole checkpoint is {last}. "
+        f"Resume with --resume {run}" in out
+    )
+    assert not list(ckpt.glob(".*.tmp")), "the abandoned save left its temporary folder"
+    assert sorted(p.name for p in ckpt.iterdir()) == sorted({"step_000000064", last})
+    assert find_checkpoint(run) == ckpt / last and steps_of(run) == int(last[5:])
 
 
 # --- the zero residual at initialisation -------------------------------------------------------
@@ -281,11 +426,11 @@ def test_initial_policy_is_the_hand_tuned_gait(tmp_path):
     np.testing.assert_allclose(std, np.exp(config.ppo.log_std_init), rtol=1e-6)
 
     env = make_env(config.env)
-    hand_tuned = run_episode(env, None, seed=5)
-    first = run_episode(env, agent, seed=5)
-    assert hand_tuned.steps == first.steps == 100
-    assert abs(hand_tuned.mean_x_velocity_m_s) > 0.01  # the trot does move
-    assert first.mean_x_velocity_m_s == pytest.approx(hand_tuned.mean_x_velocity_m_s, rel=0.03)
+    (hand_tuned, zero), (first, acted) = rollout(env, ZeroResidual(), 5), rollout(env, agent, 5)
+    assert len(hand_tuned.t_s) == len(first.t_s) == 1 + 100
+    speed, first_speed = zero.x_velocity_m_s[1:].mean(), acted.x_velocity_m_s[1:].mean()
+    assert abs(speed) > 0.01  # the trot does move
+    assert first_speed == pytest.approx(speed, rel=0.03)
     vec_normalize.close()
 
 
@@ -295,8 +440,8 @@ def test_direct_mode_trains_on_four_hip_targets(tmp_path):
     config = with_overrides(config, {"train": {"total_timesteps": 64, "run_root": str(tmp_path)}})
     assert config.train.exp_name == "ppo_direct" and config.ppo.log_std_init == -0.5
     run = train(config)
-    model, _ = load_policy(run)
-    assert model.action_space.shape == (4,) and model.observation_space.shape == (50,)
+    model = load_agent(run).model
+    assert model.action_space.shape == (4,) and model.observation_space.shape == (36,)
 
 
 # --- environments -----------------------------------------------------------------------------
@@ -435,13 +580,24 @@ def test_resolved_config_round_trips_through_yaml(tmp_path):
     assert resolve_config(tmp_path / "config.yaml") == config
 
 
-def test_env_config_defaults_match_the_env_constructor():
-    signature = inspect.signature(CPGQuadEnv.__init__).parameters
-    for name, value in EnvConfig().env_kwargs().items():
-        default = signature[name].default
-        if default is None and dataclasses.is_dataclass(value):
-            default = type(value)()  # the env builds its default dataclass from None
-        assert value == default, name
+def test_a_run_config_reaches_every_env_setting_including_the_cpg_ones(tmp_path):
+    # the settings the training config could not set before: g, r0, zero_lag, cpg_start, the ramp
+    cpg = {"g": 2.5, "r0": 0.8, "zero_lag": "seed", "cpg_start": "cold", "switch_ramp_cycles": 1.5}
+    path = write_yaml(tmp_path / "cpg.yaml", {"defaults": {"env": {**cpg, "reward_weights": {"yaw": 0.1}}}})
+    config = resolve_config(path, gait="pace")
+    env = make_env(config.env)
+    try:
+        settings = env.unwrapped.config
+        assert settings == config.env.settings()
+        assert {k: getattr(settings, k) for k in cpg} == cpg
+        assert settings.reward_weights == RewardWeights(yaw=0.1) and settings.gait == "pace"
+        assert env.unwrapped.generator.network.params.g == 2.5
+    finally:
+        env.close()
+    # one set of defaults: a default run config is the env's default settings
+    assert EnvConfig().settings() == CPGQuadConfig()
+    with pytest.raises(ConfigError, match=r"env: zero_lag must be one of \('exact', 'seed'\), got 'sed'"):
+        EnvConfig(zero_lag="sed")
 
 
 # --- the command line -------------------------------------------------------------------------
@@ -471,7 +627,7 @@ def test_train_script_runs_and_reports_bad_keys(tmp_path, capsys, load_script):
     (run,) = (tmp_path / "runs").iterdir()
     assert run.name.startswith("CPGQuad-v0__ppo_residual_trot__2__")
     assert script.main(["--resume", str(run), "--total-timesteps", "128", "--no-progress-bar"]) == 0
-    assert PPO.load(run / "checkpoints" / "latest.zip").num_timesteps == 128
+    assert steps_of(run) == 128
 
     bad = write_yaml(tmp_path / "bad.yaml", {"defaults": {"ppo": {"clip": 0.1}}})
     assert script.main(["--config", str(bad)]) == 2

@@ -1,31 +1,24 @@
-"""Mapping tuning: the optimisers find optima, tuning beats a bad start, runs repeat, YAML round-trips."""
+"""Mapping tuning: the objective's constraint, tuning beats a bad start, runs repeat, validation
+counts, YAML round-trips, the script writes its outputs."""
 
 import math
+import re
+import shlex
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from cpg_env.evaluation import evaluate, gait_kept
+from cpg_env.baselines import ZeroResidual
+from cpg_env.benchmark import gait_kept
+from cpg_env.evaluation import evaluate
 from cpg_env.gaits import gait_min_duty
 from cpg_env.mapping import MAPPING_FILE, HipMapping, TunedGait, load_mapping
 from cpg_env.metrics import LEGS, FootfallFidelity
-from cpg_env.tuning import (
-    INFEASIBLE_SCORE,
-    Objective,
-    OpenLoop,
-    SearchSpace,
-    TuningConfig,
-    Validation,
-    cma_es,
-    differential_evolution,
-    entry_for,
-    explore_then_refine,
-    footfall_violation,
-    tune,
-    validate,
-    write_mapping_yaml,
-)
+from cpg_env.objective import INFEASIBLE_SCORE, Objective, footfall_violation
+from cpg_env.search_space import SearchSpace
+from cpg_env.tuned_mappings import entry_for, write_mapping_yaml
+from cpg_env.tuning import TuningConfig, Validation, tune, validate
 
 STANDING_STILL = HipMapping(
     front_offset_rad=0.0, front_scale_rad=0.0, hind_offset_rad=0.0, hind_scale_rad=0.0
@@ -36,24 +29,6 @@ STANDING_STILL = HipMapping(
 def tiny_objective(**overrides) -> Objective:
     settings = {"space": SearchSpace(), "gaits": ("trot",), "seeds": (0, 1), "episode_s": 2.0} | overrides
     return Objective(**settings)
-
-
-def peak(x: np.ndarray) -> np.ndarray:
-    """A smooth test function over the unit cube with its maximum 0 at (0.3, 0.7, 0.5)."""
-    return -np.sum((x - np.array([0.3, 0.7, 0.5])) ** 2, axis=1)
-
-
-@pytest.mark.parametrize("optimiser", [cma_es, explore_then_refine, differential_evolution])
-def test_optimisers_find_the_peak_of_a_quadratic(optimiser):
-    points, scores = optimiser(peak, np.full(3, 0.9), 300, np.random.default_rng(0))
-    assert len(scores) <= 300
-    best = points[np.argmax(scores)]
-    np.testing.assert_allclose(best, [0.3, 0.7, 0.5], atol=0.06)
-
-
-def test_cma_es_stays_in_the_unit_cube_from_a_corner():
-    points, _ = cma_es(lambda x: -np.sum(x, axis=1), np.zeros(4), 120, np.random.default_rng(1), sigma0=0.5)
-    assert points.min() >= 0.0 and points.max() <= 1.0
 
 
 def test_tuning_improves_on_a_mapping_that_stands_still():
@@ -166,33 +141,12 @@ def test_the_tuners_score_and_evaluate_agree_on_the_same_episode():
     objective = tiny_objective(episode_s=3.0)
     mine = objective.score_row("trot", mapping, 1.5, 7)
     kwargs = {"gait": "trot", "frequency_hz": 1.5, "mapping": mapping, "time_limit_s": 3.0}
-    (theirs,) = evaluate(OpenLoop(), kwargs, 1, [7], warmup_s=objective.warmup_s).rows
+    (theirs,) = evaluate(ZeroResidual(name="cpg_tuned"), kwargs, 1, [7], warmup_s=objective.warmup_s).rows
     for key, value in mine.items():
         np.testing.assert_equal(theirs[key], value, err_msg=key)
     episode = objective.run_episode("trot", mapping, 1.5, 7)
     assert episode.speed_m_s == theirs["mean_speed_m_s"]
     assert episode.entrained == bool(theirs["entrained"])
-
-
-@pytest.mark.parametrize(
-    ("kwargs", "named"),
-    [
-        ({"offset_rad": (0.5, -0.5)}, "offset_rad"),
-        ({"scale_rad": (0.0, 3.0)}, "scale_rad"),
-        ({"scale_rad": (-0.2, 1.0)}, "scale_rad"),
-        ({"frequency_hz": (1.0, math.nan)}, "frequency_hz"),
-        ({"frequency_hz": "fast"}, "fast"),
-        ({"fixed_frequency_hz": -1.0}, "-1.0"),
-    ],
-)
-def test_bad_bounds_raise_naming_the_value(kwargs, named):
-    with pytest.raises(ValueError, match=named):
-        SearchSpace(**kwargs)
-
-
-def test_start_outside_the_bounds_raises_naming_it():
-    with pytest.raises(ValueError, match=r"front_scale_rad=1\.2"):
-        SearchSpace().encode(HipMapping(front_scale_rad=1.2))
 
 
 @pytest.mark.parametrize(
@@ -308,6 +262,32 @@ def test_the_repo_mapping_file_loads_for_every_gait():
     for gait in gait_names():
         tuned = load_mapping(gait, MAPPING_FILE)
         assert isinstance(tuned.mapping, HipMapping)
+
+
+def test_every_command_recorded_in_the_mapping_file_still_parses(load_script, capsys):
+    # the flags are generated from the dataclasses: the recorded commands must reproduce
+    script = load_script("tune_mapping")
+    commands = set(
+        re.findall(
+            r"command: (python scripts/tune_mapping\.py[^\n]*(?:\n {6,}[^\n:]*)*)", MAPPING_FILE.read_text()
+        )
+    )
+    assert commands
+    for command in commands:
+        argv = shlex.split(" ".join(command.split()))[2:]
+        args = script.parse_args(argv)
+        assert args.tuning.space.tune_frequency and args.tuning.space.fixed_frequency_hz == 1.5
+        assert args.tuning.space.frequency_hz == (0.8, 3.0) and args.tuning.search_seeds == 3
+    args = script.parse_args(
+        ["--gaits", "trot", "--validation-seeds", "2", "--start", "0", "0.5", "-0.1", "0.6", "0.1"]
+    )
+    assert args.tuning.validation_seeds == (1000, 1001) and args.tuning.start == HipMapping(
+        0, 0.5, -0.1, 0.6, 0.1
+    )
+    with pytest.raises(SystemExit):
+        script.parse_args(["--gaits", "trott"])
+    said = " ".join(capsys.readouterr().err.split())
+    assert "unknown gait 'trott'" in said and "'walk_lateral'" in said
 
 
 def test_tune_mapping_script_writes_its_outputs(tmp_path, load_script):

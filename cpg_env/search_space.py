@@ -1,0 +1,127 @@
+"""The tuner's search space: the bounds of the hip mapping (and optionally the frequency) and
+the normalised [0, 1]^d coordinates every optimiser searches in.
+
+A point decodes to the values mapping.yaml will hold (rounded to :data:`DECIMALS`), so every
+figure of a search is of the values written.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Annotated
+
+import numpy as np
+import tyro
+
+from cpg_env.mapping import HipMapping
+from cpg_env.robot import HIP_RANGE_RAD
+
+MAPPING_PARAMS: tuple[str, ...] = (
+    "front_offset_rad",
+    "front_scale_rad",
+    "hind_offset_rad",
+    "hind_scale_rad",
+    "hind_delay_cycles",
+)
+FREQUENCY_PARAM = "frequency_hz"
+DECIMALS = 4
+"""Decimals of every tuned value."""
+
+
+def _interval(name: str, bounds: Sequence[float], lowest: float, highest: float) -> tuple[float, float]:
+    try:
+        low, high = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} bounds must be two numbers (low, high), got {bounds!r}") from None
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise ValueError(f"{name} bounds must be finite with low < high, got {bounds!r}")
+    if low < lowest or high > highest:
+        raise ValueError(f"{name} bounds {bounds!r} must lie within [{lowest}, {highest}]")
+    return low, high
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """Bounds of the tuned parameters, and the frequency used when it is not tuned."""
+
+    # (the names are scripts/tune_mapping.py's flags, which tyro generates from these fields)
+    offset_rad: Annotated[tuple[float, float], tyro.conf.arg(name="offset-bounds")] = (-0.8, 0.8)
+    """Front and hind hip offsets."""
+    scale_rad: Annotated[tuple[float, float], tyro.conf.arg(name="scale-bounds")] = (0.0, 1.0)
+    """Front and hind hip scales (rad per unit of CPG output; hip amplitude = scale * r0)."""
+    delay_cycles: Annotated[tuple[float, float], tyro.conf.arg(name="delay-bounds")] = (-0.45, 0.45)
+    """The hind legs' hip-to-footfall delay the chain lags compensate (cycles)."""
+    frequency_hz: Annotated[tuple[float, float], tyro.conf.arg(name="frequency-bounds")] = (0.5, 3.0)
+    """CPG frequency, when ``tune_frequency``."""
+    tune_frequency: bool = False
+    """Search the frequency too; otherwise it stays at ``fixed_frequency_hz``."""
+    fixed_frequency_hz: Annotated[float, tyro.conf.arg(name="frequency-hz")] = 1.0
+    """The frequency when it is not tuned."""
+
+    def __post_init__(self) -> None:
+        hip_low, hip_high = HIP_RANGE_RAD
+        object.__setattr__(self, "offset_rad", _interval("offset_rad", self.offset_rad, hip_low, hip_high))
+        object.__setattr__(self, "scale_rad", _interval("scale_rad", self.scale_rad, 0.0, hip_high))
+        object.__setattr__(self, "delay_cycles", _interval("delay_cycles", self.delay_cycles, -0.499, 0.499))
+        object.__setattr__(self, "frequency_hz", _interval("frequency_hz", self.frequency_hz, 1e-3, 20.0))
+        f = float(self.fixed_frequency_hz)
+        if not (math.isfinite(f) and f > 0):
+            raise ValueError(
+                f"fixed_frequency_hz must be a finite number > 0, got {self.fixed_frequency_hz!r}"
+            )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The searched parameters, in vector order."""
+        return MAPPING_PARAMS + ((FREQUENCY_PARAM,) if self.tune_frequency else ())
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds, vector order."""
+        return np.array([self._bounds(n)[0] for n in self.names])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds, vector order."""
+        return np.array([self._bounds(n)[1] for n in self.names])
+
+    def _bounds(self, name: str) -> tuple[float, float]:
+        if name == FREQUENCY_PARAM:
+            return self.frequency_hz
+        if name == "hind_delay_cycles":
+            return self.delay_cycles
+        return self.offset_rad if name.endswith("offset_rad") else self.scale_rad
+
+    def encode(self, mapping: HipMapping, frequency_hz: float | None = None) -> np.ndarray:
+        """A mapping (and frequency) as a point of [0, 1]^d, checking it lies within the bounds."""
+        values = asdict(mapping) | {
+            FREQUENCY_PARAM: self.fixed_frequency_hz if frequency_hz is None else frequency_hz
+        }
+        raw = np.array([float(values[n]) for n in self.names])
+        outside = [
+            f"{n}={float(v)!r}"
+            for n, v, lo, hi in zip(self.names, raw, self.lower, self.upper, strict=True)
+            if not lo <= v <= hi
+        ]
+        if outside:
+            raise ValueError(f"start point {', '.join(outside)} lies outside the search bounds")
+        return (raw - self.lower) / (self.upper - self.lower)
+
+    def clip(self, mapping: HipMapping) -> HipMapping:
+        """The nearest mapping within the bounds."""
+        values = {n: float(np.clip(v, *self._bounds(n))) for n, v in asdict(mapping).items()}
+        return HipMapping(**values)
+
+    def decode(self, unit: np.ndarray) -> tuple[HipMapping, float]:
+        """A point of [0, 1]^d as (mapping, frequency_hz); out-of-range coordinates are clipped."""
+        raw = self.lower + np.clip(unit, 0.0, 1.0) * (self.upper - self.lower)
+        # Rounded to what mapping.yaml will hold, so every figure is of the values written there
+        # (the gaits are chaotic enough that the fifth decimal can decide a fall).
+        values = dict(zip(self.names, (round(float(v), DECIMALS) for v in raw), strict=True))
+        frequency = values.pop(FREQUENCY_PARAM, self.fixed_frequency_hz)
+        return HipMapping(**values), float(frequency)
+
+
+__all__ = ["DECIMALS", "FREQUENCY_PARAM", "MAPPING_PARAMS", "SearchSpace"]
