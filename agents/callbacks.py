@@ -19,7 +19,25 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 from tqdm.auto import tqdm
 
+from agents.episode_stats import ENTRAINED_KEY, FELL_KEY
 from agents.runs import PROGRESS_FILE, save_checkpoint
+from cpg_env.env import REWARD_NAMES
+
+REWARD_SCALARS: dict[str, str] = {
+    name.replace("reward_", "reward/", 1): f"episode_{name}" for name in REWARD_NAMES
+}
+"""Logger key (``reward/forward``, ... ``reward/gait``) -> the EpisodeStats ``info`` key it averages:
+each term's per-episode sum, over SB3's window of recent episodes."""
+EPISODE_SCALARS: tuple[str, ...] = (
+    *REWARD_SCALARS,
+    "reward/total",
+    "rollout/fall_rate",
+    "rollout/entrained_rate",
+)
+"""The per-episode scalars ProgressCallback logs (TensorBoard and progress.csv) at each rollout's end:
+``reward/<term>`` (they add up to ``reward/total``, the mean episode return), the share of
+episodes that terminated on a fall, and the share whose feet were entrained on the gait table
+(agents.episode_stats; absent in direct mode, which runs no CPG)."""
 
 PROGRESS_COLUMNS: tuple[str, ...] = (
     "timesteps",
@@ -29,6 +47,7 @@ PROGRESS_COLUMNS: tuple[str, ...] = (
     "forward_speed_mean_m_s",
     "wall_time_s",
     "env_steps_per_s",
+    *EPISODE_SCALARS,
 )
 SPEED_KEY = "episode_mean_x_velocity_m_s"
 """Key of an episode's mean forward speed in ``info`` and in SB3's ``ep_info_buffer`` entries."""
@@ -163,6 +182,10 @@ class ProgressCallback(BaseCallback):
         reward, length, speed = self._episode_stats()
         self.logger.record("rollout/ep_forward_speed_mean_m_s", speed)
         self.logger.record("time/env_steps_per_s", sps)
+        episode_scalars = self._episode_scalars()
+        for key, value in episode_scalars.items():
+            if math.isfinite(value):
+                self.logger.record(key, value)
         if self._bar is not None:
             self._bar.set_postfix(sps=f"{sps:,.0f}", rew=f"{reward:.1f}", v=f"{speed:.2f}", refresh=False)
         row = {
@@ -173,10 +196,12 @@ class ProgressCallback(BaseCallback):
             "forward_speed_mean_m_s": speed,
             "wall_time_s": round(self._wall_offset_s + elapsed, 3),
             "env_steps_per_s": round(sps, 1),
-        }
+        } | episode_scalars
         new_file = not self.csv_path.exists()
+        # a resumed run keeps its file's columns (one written before a column was added lacks it)
+        columns = PROGRESS_COLUMNS if new_file else _header(self.csv_path) or PROGRESS_COLUMNS
         with open(self.csv_path, "a", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=PROGRESS_COLUMNS)
+            writer = csv.DictWriter(file, fieldnames=columns, extrasaction="ignore")
             if new_file:
                 writer.writeheader()
             writer.writerow(row)
@@ -198,6 +223,25 @@ class ProgressCallback(BaseCallback):
             float(np.mean(speeds)) if speeds else math.nan,
         )
 
+    def _episode_scalars(self) -> dict[str, float]:
+        """:data:`EPISODE_SCALARS` over SB3's window of recent episodes (NaN if none has the key)."""
+        episodes = list(self.model.ep_info_buffer or ())
+
+        def mean(key: str) -> float:
+            values = [ep[key] for ep in episodes if key in ep and math.isfinite(ep[key])]
+            return float(np.mean(values)) if values else math.nan
+
+        scalars = {name: mean(key) for name, key in REWARD_SCALARS.items()}
+        scalars["reward/total"] = float(np.mean([ep["r"] for ep in episodes])) if episodes else math.nan
+        scalars["rollout/fall_rate"] = mean(FELL_KEY)
+        scalars["rollout/entrained_rate"] = mean(ENTRAINED_KEY)
+        return scalars
+
+
+def _header(csv_path: Path) -> tuple[str, ...]:
+    with open(csv_path, newline="") as file:
+        return tuple(next(csv.reader(file), ()))
+
 
 def _last_wall_time(csv_path: Path) -> float:
     if not csv_path.exists():
@@ -211,7 +255,9 @@ def _last_wall_time(csv_path: Path) -> float:
 
 
 __all__ = [
+    "EPISODE_SCALARS",
     "PROGRESS_COLUMNS",
+    "REWARD_SCALARS",
     "SPEED_KEY",
     "CheckpointCallback",
     "ProgressCallback",

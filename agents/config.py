@@ -6,7 +6,7 @@ A config file (``configs/ppo_residual.yaml``) has three layers, applied in this 
       env: {...}
       ppo: {...}
       train: {...}
-    gaits:               # per-gait overrides, keyed by gait name (configs/gaits.yaml)
+    gaits:               # per-gait overrides, keyed by gait name (cpg_env/configs/gaits.yaml)
       trot: {env: {...}, ppo: {...}}
     direct:              # overrides for PPO from scratch (env.action_mode == "direct")
       ppo: {...}
@@ -51,7 +51,7 @@ class EnvConfig(CPGQuadConfig):
     field and default inherited from there) plus the vectorisation around it."""
 
     gait: str = "trot"
-    """Gait name from configs/gaits.yaml (a run's gait is a name, so that its config.yaml says
+    """Gait name from cpg_env/configs/gaits.yaml (a run's gait is a name, so that its config.yaml says
     which; the gait of every episode unless ``multi_gait`` is set)."""
     env_id: str = "CPGQuad-v0"
     """Gymnasium id of the environment."""
@@ -155,7 +155,7 @@ class TrainConfig:
     seed: int = 0
     """Seed of the policy and of env i (seed + i)."""
     checkpoint_every_steps: int = 100_000
-    """Write a checkpoint (latest + step-numbered) every this many environment steps."""
+    """Write a checkpoint (a ``checkpoints/step_<n>/`` folder) every this many environment steps."""
     log_every_steps: int = 20_000
     """Print env steps per second and episode statistics every this many steps."""
     run_root: str = "runs"
@@ -331,7 +331,7 @@ def pin_gait_settings(config: Config) -> Config:
     """A single-gait residual config with the gait's tuned mapping and frequency written in.
 
     A policy is trained on one mapping; pinning it in the run's config.yaml keeps a later
-    re-tuning of configs/mapping.yaml from changing the gait under the policy. Multi-gait and
+    re-tuning of cpg_env/configs/mapping.yaml from changing the gait under the policy. Multi-gait and
     direct configs come back as they are (the first use each gait's own set, the second none).
     """
     env = config.env

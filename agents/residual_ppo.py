@@ -7,7 +7,7 @@ rollouts are the hand-tuned gait plus a little exploration noise.
 
 The wrapper stack, innermost first::
 
-    CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> Monitor      (one per env)
+    CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> EpisodeStats -> Monitor      (one per env)
     -> DummyVecEnv | SubprocVecEnv (env.vec_env) -> VecNormalize
 
 A run's folder, its checkpoints and the loader of trained policies are agents/runs.py's.
@@ -35,6 +35,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 import cpg_env  # noqa: F401  (registers CPGQuad-v0, also in subprocess workers)
 from agents.callbacks import SPEED_KEY, CheckpointCallback, ProgressCallback, StopOnRequest, StopRequest
 from agents.config import Config, ConfigError, EnvConfig, load_config, pin_gait_settings
+from agents.episode_stats import EPISODE_STATS_KEYS, EpisodeStats
 from agents.runs import (
     CONFIG_FILE,
     TENSORBOARD_DIR,
@@ -124,7 +125,10 @@ def make_env_fn(env_cfg: EnvConfig, ignore_sigint: bool = False) -> Callable[[],
             # Ctrl-C reaches the whole process group; the workers must outlive it so that the
             # main process can save its final checkpoint and then close them cleanly.
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-        return Monitor(EpisodeSpeed(make_env(env_cfg)), info_keywords=(SPEED_KEY, "gait"))
+        return Monitor(
+            EpisodeStats(EpisodeSpeed(make_env(env_cfg))),
+            info_keywords=(SPEED_KEY, "gait", *EPISODE_STATS_KEYS),
+        )
 
     return factory
 

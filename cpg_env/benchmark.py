@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from cpg_env.evaluation import evaluate
+from cpg_env.executor import Executor, SerialExecutor
 from cpg_env.gaits import gait_min_duty
 from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S, LEGS, EpisodeTrace
 from cpg_env.reporting import MISSING, Column, Rows, count, group_rows, mean_std, per_leg, values
@@ -36,6 +37,36 @@ class BenchmarkResult:
     """Gaits in the order they were run."""
 
 
+@dataclass(frozen=True)
+class BenchmarkEpisode:
+    """One episode of the benchmark: an agent on one gait and seed (a task of :func:`benchmark_episode`)."""
+
+    agent: Agent
+    env_kwargs: Mapping[str, Any]
+    seed: int
+    warmup_s: float
+    contact_debounce_s: float
+    keep_episode: bool
+    """Send the (trace, extras) back too (the first seed of each (agent, gait), for plots)."""
+
+
+def benchmark_episode(
+    task: BenchmarkEpisode, recorder: Recorder | None = None
+) -> tuple[dict[str, Any], tuple[EpisodeTrace, RolloutExtras] | None]:
+    """The episode's :func:`cpg_env.evaluation.evaluate` row, and its (trace, extras) if kept."""
+    result = evaluate(
+        task.agent,
+        task.env_kwargs,
+        1,
+        [task.seed],
+        warmup_s=task.warmup_s,
+        contact_debounce_s=task.contact_debounce_s,
+        recorder=recorder,
+        keep_episodes=task.keep_episode,
+    )
+    return result.rows[0], (result.episodes[0] if task.keep_episode else None)
+
+
 def run_benchmark(
     agents: Sequence[Agent],
     gaits: Sequence[str],
@@ -47,34 +78,53 @@ def run_benchmark(
     env_kwargs: Mapping[str, Any] | None = None,
     recorder: Recorder | None = None,
     on_episode: Callable[[dict[str, Any]], None] | None = None,
+    executor: Executor | None = None,
 ) -> BenchmarkResult:
     """Evaluate each agent on each gait (at its tuned frequency) for ``episode_s`` per seed.
 
-    The recorder sees the first seed of each (agent, gait), which keeps a Rerun file browsable.
+    Every (gait, agent, seed) episode is a task of ``executor`` (:mod:`cpg_env.executor`; None:
+    this process), each seeded by its own seed, so the rows are the same whatever runs them and
+    come in (gait, agent, seed) order. The recorder sees the first seed of each (agent, gait),
+    which keeps a Rerun file browsable; those episodes run in this process (a recorder does not
+    travel). ``on_episode`` sees each row as it comes back.
     """
     names = [agent_name(a) for a in agents]
     if len(set(names)) != len(names):
         raise ValueError(f"agent names must be unique, got {names}")
     seeds = [int(s) for s in seeds]
-    rows: list[dict[str, Any]] = []
-    episodes: dict[tuple[str, str], tuple[EpisodeTrace, RolloutExtras]] = {}
-    for gait in gaits:
-        for agent, name in zip(agents, names, strict=True):
-            kwargs = dict(env_kwargs or {}) | {"gait": gait, "time_limit_s": float(episode_s)}
-            result = evaluate(
-                agent,
-                kwargs,
-                len(seeds),
-                seeds,
-                warmup_s=warmup_s,
-                contact_debounce_s=contact_debounce_s,
-                recorder=recorder,
-                recorded_seeds=seeds[:1],
-                keep_episodes=True,
-                on_episode=on_episode,
-            )
-            rows.extend(result.rows)
-            episodes[(name, gait)] = result.episodes[0]
+    if not seeds:
+        raise ValueError("run_benchmark needs at least one seed")
+    tasks = [
+        BenchmarkEpisode(
+            agent,
+            dict(env_kwargs or {}) | {"gait": gait, "time_limit_s": float(episode_s)},
+            seed,
+            warmup_s,
+            contact_debounce_s,
+            keep_episode=seed == seeds[0],
+        )
+        for gait in gaits
+        for agent in agents
+        for seed in seeds
+    ]
+    executor = executor or SerialExecutor()
+    results: list[Any] = [None] * len(tasks)
+    recorded = {i for i, t in enumerate(tasks) if recorder is not None and t.keep_episode}
+    for i in sorted(recorded):
+        results[i] = benchmark_episode(tasks[i], recorder)
+        if on_episode is not None:
+            on_episode(results[i][0])
+    away = [i for i in range(len(tasks)) if i not in recorded]
+    for i, result in zip(away, executor.imap(benchmark_episode, [tasks[i] for i in away]), strict=True):
+        results[i] = result
+        if on_episode is not None:
+            on_episode(result[0])
+    rows = [row for row, _ in results]
+    episodes = {
+        (name, gait): results[(g * len(agents) + a) * len(seeds)][1]
+        for g, gait in enumerate(gaits)
+        for a, name in enumerate(names)
+    }
     return BenchmarkResult(rows=rows, episodes=episodes, agents=tuple(names), gaits=tuple(gaits))
 
 
@@ -185,9 +235,11 @@ __all__ = [
     "ACCEPT_MIN_ENTRAINED_FRACTION",
     "ACCEPT_SPEED_M_S",
     "BENCHMARK_COLUMNS",
+    "BenchmarkEpisode",
     "BenchmarkResult",
     "GaitAcceptance",
     "acceptance_markdown",
+    "benchmark_episode",
     "enough_seeds",
     "gait_acceptance",
     "gait_kept",

@@ -202,8 +202,8 @@ class CPGQuadEnv(gym.Env):
     each is documented and checked, given as one ``config``, as keywords (``gym.make("CPGQuad-v0",
     gait="pace", r0=0.8)``), or both (the keywords change the config's fields). They are ``gait``
     (name or leg -> phase table), ``frequency_hz`` (in (0, ``MAX_FREQUENCY_HZ`` = 10] Hz; None: the
-    gait's tuned frequency in configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``,
-    ``mapping`` (a :class:`HipMapping`, or None for configs/mapping.yaml, which is read once, when
+    gait's tuned frequency in cpg_env/configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``,
+    ``mapping`` (a :class:`HipMapping`, or None for cpg_env/configs/mapping.yaml, which is read once, when
     the env is made), ``generator`` ("cpg" | "sine" | "cpg_reset": the CPG with phase resetting at
     LF touchdown, opt-in sensory feedback), ``cpg_start`` ("settled" | "cold": the seed's start,
     whose transient is where g acts), ``switch_ramp_cycles`` (0: a schedule's gait switch changes
@@ -223,7 +223,7 @@ class CPGQuadEnv(gym.Env):
 
     ``reset(options=...)`` accepts ``gait``, ``frequency_hz`` and ``schedule`` (a list of
     ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode). An episode whose
-    schedule switches gait uses the shared mapping of configs/mapping.yaml (and its frequency
+    schedule switches gait uses the shared mapping of cpg_env/configs/mapping.yaml (and its frequency
     until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
 
     ## Version History
@@ -283,7 +283,7 @@ class CPGQuadEnv(gym.Env):
         )
         self._fixed_mapping = config.mapping
         self._tuned_mappings = load_mapping_table()
-        """configs/mapping.yaml, read once here: each episode's tuned set is looked up, not re-read."""
+        """cpg_env/configs/mapping.yaml, read once here: each episode's tuned set is looked up, not re-read."""
 
         self.model = load_model(config.xml_file)
         self.data = mujoco.MjData(self.model)

@@ -97,10 +97,10 @@ class CPGQuadConfig:
     """
 
     gait: GaitSpec = "trot"
-    """Gait name from configs/gaits.yaml, or a leg -> phase table such as ``{"LF": 0, "LH": 0.5, ...}``."""
+    """Gait name from cpg_env/configs/gaits.yaml, or a leg -> phase table such as ``{"LF": 0, "LH": 0.5, ...}``."""
     frequency_hz: float | None = None
     """Stride frequency in (0, MAX_FREQUENCY_HZ] Hz; None: the gait's tuned frequency in
-    configs/mapping.yaml, else 1.0."""
+    cpg_env/configs/mapping.yaml, else 1.0."""
     g: float = 5.0
     """The seed's g: how fast the oscillator's amplitude converges to r0."""
     r0: float = 1.0
@@ -108,7 +108,7 @@ class CPGQuadConfig:
     zero_lag: ZeroLagMode = "exact"
     """A zero-lag chain: ``exact`` (no lag) or ``seed`` (the seed's formula, a small lag)."""
     mapping: HipMapping | None = None
-    """Hip offsets, scales and the hind footfall delay; None: the gait's tuned set in configs/mapping.yaml."""
+    """Hip offsets, scales and the hind footfall delay; None: the gait's tuned set in cpg_env/configs/mapping.yaml."""
     generator: Literal["cpg", "sine", "cpg_reset"] = "cpg"
     """The seed's open-loop CPG, the procedural sine gait, or the CPG with phase resetting at LF touchdown."""
     cpg_start: Literal["settled", "cold"] = "settled"

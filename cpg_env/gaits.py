@@ -1,4 +1,4 @@
-"""Gait phase tables: loaded from ``configs/gaits.yaml``, keyed by name, never by integer.
+"""Gait phase tables: loaded from ``cpg_env/configs/gaits.yaml``, keyed by name, never by integer.
 
 A gait is a table of each leg's phase after LF, as a fraction of a cycle. Anywhere a gait
 name is accepted, a mapping ``{"LF": 0, "LH": .5, "RH": 0, "RF": .5}`` is accepted too.
@@ -10,6 +10,7 @@ import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
@@ -18,11 +19,13 @@ import yaml
 LEGS: tuple[str, ...] = ("LF", "LH", "RH", "RF")
 """Leg order everywhere in CPGQuad: the order in which the CPG's chains visit the legs."""
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+CONFIG_DIR = Path(str(files("cpg_env") / "configs"))
+"""The default gait tables and mappings, shipped as package data (``cpg_env/configs/``). Found through
+importlib.resources; an installed wheel is unpacked, so this is a real folder."""
 GAITS_FILE = CONFIG_DIR / "gaits.yaml"
 
 GaitSpec = str | Mapping[str, float]
-"""A gait name from ``configs/gaits.yaml`` or a leg -> phase mapping."""
+"""A gait name from ``cpg_env/configs/gaits.yaml`` or a leg -> phase mapping."""
 
 
 @dataclass(frozen=True)
@@ -51,8 +54,8 @@ class Gait:
 def _load_tables(path: Path) -> dict[str, Gait]:
     if not path.is_file():
         raise FileNotFoundError(
-            f"gait table {path} not found; CPGQuad reads its gaits from configs/gaits.yaml in "
-            "the source tree (install with `pip install -e .`)"
+            f"gait table {path} not found; CPGQuad reads its gaits from cpg_env/configs/gaits.yaml, "
+            "package data of the cpgquad distribution (reinstall it: `pip install .`)"
         )
     raw = _raw_tables(path)
     return {name: phase_table(entry["phases"], name=name) for name, entry in raw["gaits"].items()}
@@ -68,12 +71,12 @@ def _raw_tables(path: Path) -> dict:
 
 
 def gait_names() -> tuple[str, ...]:
-    """Names of the gaits in ``configs/gaits.yaml``, in file order."""
+    """Names of the gaits in ``cpg_env/configs/gaits.yaml``, in file order."""
     return tuple(_load_tables(GAITS_FILE))
 
 
 def check_gaits(gaits: Sequence[str]) -> tuple[str, ...]:
-    """Gait names (one name or several), validated against ``configs/gaits.yaml``."""
+    """Gait names (one name or several), validated against ``cpg_env/configs/gaits.yaml``."""
     if isinstance(gaits, str):
         gaits = [gaits]
     names = tuple(gaits)
@@ -87,7 +90,7 @@ def check_gaits(gaits: Sequence[str]) -> tuple[str, ...]:
 
 
 def gait_sources() -> dict[str, str]:
-    """Each named gait's literature source, as written in ``configs/gaits.yaml``."""
+    """Each named gait's literature source, as written in ``cpg_env/configs/gaits.yaml``."""
     raw = _raw_tables(GAITS_FILE)
     return {name: str(entry.get("source", "")) for name, entry in raw["gaits"].items()}
 

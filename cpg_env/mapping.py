@@ -1,6 +1,6 @@
 """CPG output -> hip angle: hip_i = offset_i + scale_i * y_i, set front and hind.
 
-The seed calls these "scaling/H, offset/H" and tunes them by hand; ``configs/mapping.yaml``
+The seed calls these "scaling/H, offset/H" and tunes them by hand; ``cpg_env/configs/mapping.yaml``
 holds one shared set and optional per-gait overrides (see scripts/tune_mapping.py).
 
 A gait table describes footfalls, but the CPG sets hip phases, and on this body a hind foot lands
@@ -25,6 +25,7 @@ import yaml
 from cpg_env.gaits import CONFIG_DIR, LEGS, Gait, phase_table
 
 MAPPING_FILE = CONFIG_DIR / "mapping.yaml"
+"""The tuned sets shipped as package data (``cpg_env/configs/mapping.yaml``); the loaders take any path."""
 SHARED_KEY = "shared"
 """The mapping.yaml key of the set used for every gait without its own entry."""
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
@@ -130,6 +131,11 @@ def load_mapping_table(path: str | Path = MAPPING_FILE) -> TunedMappings:
     path = Path(path)
     try:
         return _parsed(path.read_text(), str(path))
+    except FileNotFoundError:
+        raise FileNotFoundError(
+            f"mapping file {path} not found (the shipped one is cpg_env/configs/mapping.yaml, "
+            "package data of the cpgquad distribution)"
+        ) from None
     except yaml.YAMLError as error:
         raise ValueError(f"mapping file {path} is not valid YAML: {error}") from error
 

@@ -4,10 +4,15 @@ Each episode goes under its own entity prefix (e.g. ``cpg/trot/seed0``), on the 
 timeline (the env's ``t_s``), so several episodes sit side by side in one file::
 
     <episode>/world/torso         Transform3D (torso pose), child box = the front body
+    <episode>/world/torso/head    Capsules3D, the head and neck (one capsule on the front body)
     <episode>/world/pelvis        Transform3D (pelvis pose, behind the spine), child box
+    <episode>/world/floor         Boxes3D, the floor's top face at z = 0 under the episode's path
+    <episode>/world/floor/grid    LineStrips3D, a 0.5 m grid on the floor (to see the motion)
     <episode>/world/legs          LineStrips3D, hip -> knee -> foot per leg
     <episode>/world/feet          Points3D, red while in contact
     <episode>/joints/hip_angle_rad, knee_angle_rad, hip_target_rad    Scalars (LF, LH, RH, RF)
+    <episode>/policy/action       Scalars, the action as stepped (residual: offset_LF.. then
+                                  scale_LF..; direct: LF..), from the first step on
     <episode>/cpg/neurons         Scalars y0..y13 (the four leg outputs for the sine generator)
     <episode>/contacts            Scalars 0/1 per leg
     <episode>/reward/terms        Scalars, one per ``reward_*`` term in info
@@ -30,12 +35,33 @@ import numpy as np
 import rerun as rr
 
 from cpg_env.metrics import LEGS
-from cpg_env.robot import FOOT_RADIUS_M, PELVIS_BODY, TORSO_BODY
+from cpg_env.robot import FLOOR_GEOM, FOOT_RADIUS_M, PELVIS_BODY, TORSO_BODY
 
 SIM_TIMELINE = "sim_time"
 """Name of the Rerun timeline carrying the env's simulated time."""
 CONTACT_RGBA: tuple[int, int, int, int] = (220, 40, 30, 255)
 SWING_RGBA: tuple[int, int, int, int] = (150, 150, 150, 255)
+HEAD_GEOM = "head"
+"""The capsule geom of the head and neck, on the torso body."""
+FLOOR_RGBA: tuple[int, int, int, int] = (110, 120, 130, 255)
+GRID_RGBA: tuple[int, int, int, int] = (170, 180, 190, 255)
+FLOOR_GRID_M = 0.5
+"""Spacing of the floor grid's lines."""
+FLOOR_MARGIN_M = 1.0
+"""How far the floor reaches beyond the episode's path of the torso."""
+FLOOR_THICKNESS_M = 0.01
+"""The floor is a slab of this thickness whose top face is z = 0 (Rerun has no plane)."""
+
+
+def action_names(n_actions: int) -> list[str]:
+    """Names of an action's entries: the residual's four offsets then four scales, or the four
+    direct hip targets (LEGS order); ``a0..`` for any other size."""
+    legs = list(LEGS)
+    if n_actions == 2 * len(legs):
+        return [f"offset_{leg}" for leg in legs] + [f"scale_{leg}" for leg in legs]
+    if n_actions == len(legs):
+        return legs
+    return [f"a{k}" for k in range(n_actions)]
 
 
 def _body_id(model: mujoco.MjModel, name: str) -> int:
@@ -51,6 +77,37 @@ def _box_of(model: mujoco.MjModel, body: int) -> tuple[np.ndarray, np.ndarray] |
         if model.geom_bodyid[geom] == body and model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_BOX:
             return model.geom_size[geom].copy(), model.geom_pos[geom].copy()
     return None
+
+
+def _capsule_of(model: mujoco.MjModel, name: str) -> rr.Capsules3D | None:
+    """The named capsule geom as a Rerun capsule in its body's frame (None if there is none)."""
+    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+    if geom < 0 or model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return None
+    radius, half_length = model.geom_size[geom][:2]
+    axis = np.zeros(9)
+    mujoco.mju_quat2Mat(axis, model.geom_quat[geom])
+    z_axis = axis.reshape(3, 3)[:, 2]  # a MuJoCo capsule lies along its frame's z
+    # a Rerun capsule starts at its translation and runs along its local z for its length
+    return rr.Capsules3D(
+        lengths=[2.0 * half_length],
+        radii=[radius],
+        translations=[model.geom_pos[geom] - half_length * z_axis],
+        quaternions=[_xyzw(model.geom_quat[geom])],
+        colors=[200, 200, 215],
+    )
+
+
+def floor_grid(
+    x_range: tuple[float, float], y_range: tuple[float, float], spacing: float
+) -> list[np.ndarray]:
+    """Lines on the floor (z = 0) every ``spacing`` metres across the rectangle ``x_range`` x ``y_range``."""
+    (x0, x1), (y0, y1) = x_range, y_range
+    xs = np.arange(np.floor(x0 / spacing), np.ceil(x1 / spacing) + 1) * spacing
+    ys = np.arange(np.floor(y0 / spacing), np.ceil(y1 / spacing) + 1) * spacing
+    z = 1e-3  # just above the floor's top face, so that the lines are not hidden in it
+    lines = [np.array([[x, ys[0], z], [x, ys[-1], z]]) for x in xs]
+    return lines + [np.array([[xs[0], y, z], [xs[-1], y, z]]) for y in ys]
 
 
 def _xyzw(wxyz: np.ndarray) -> np.ndarray:
@@ -102,12 +159,17 @@ class RerunRecorder:
                     f"world/{part}/box",
                     rr.Boxes3D(half_sizes=half_sizes, centers=centre, colors=[200, 200, 215]),
                 )
+        head = _capsule_of(model, HEAD_GEOM)
+        if head is not None:
+            self._static("world/torso/head", head)
+        self._has_floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM) >= 0
         legs = list(LEGS)
         self._static("joints/hip_angle_rad", rr.SeriesLines(names=legs))
         self._static("joints/knee_angle_rad", rr.SeriesLines(names=legs))
         self._static("joints/hip_target_rad", rr.SeriesLines(names=legs))
         self._static("contacts", rr.SeriesLines(names=legs))
-        n_neurons = len(env.generator.neurons)
+        self._static("policy/action", rr.SeriesLines(names=action_names(env.action_space.shape[0])))
+        n_neurons = len(env.generator.neurons) if env.generator is not None else 0
         neuron_names = [f"y{n}" for n in range(n_neurons)] if n_neurons != 4 else legs
         self._static("cpg/neurons", rr.SeriesLines(names=neuron_names))
         self._static("body/roll_pitch_rad", rr.SeriesLines(names=["roll", "pitch"]))
@@ -127,12 +189,13 @@ class RerunRecorder:
             self._reward_names = names
             self._static("reward/terms", rr.SeriesLines(names=[n.removeprefix("reward_") for n in names]))
         self._append(env, info, reward_terms=[float(info[n]) for n in self._reward_names] + [float(reward)])
+        self._buffer.setdefault("action", []).append(np.asarray(action, dtype=float).reshape(-1).copy())
 
     def end_episode(self, env: Any) -> None:
         """Send the buffered episode as columns."""
         if self._label is None:
             return
-        b = {k: np.asarray(v) for k, v in self._buffer.items() if k != "reward"}
+        b = {k: np.asarray(v) for k, v in self._buffer.items() if k not in ("reward", "action")}
         n = len(b["t_s"])
         time = [rr.TimeColumn(SIM_TIMELINE, duration=b["t_s"])]
         self._send(
@@ -155,7 +218,8 @@ class RerunRecorder:
         for name in ("hip_angle_rad", "knee_angle_rad", "hip_target_rad"):
             self._send(f"joints/{name}", time, rr.Scalars.columns(scalars=b[name]))
         self._send("contacts", time, rr.Scalars.columns(scalars=b["contacts"].astype(float)))
-        self._send("cpg/neurons", time, rr.Scalars.columns(scalars=b["neurons"]))
+        if b["neurons"].shape[1]:  # (direct mode runs no generator)
+            self._send("cpg/neurons", time, rr.Scalars.columns(scalars=b["neurons"]))
         self._send("body/x_velocity_m_s", time, rr.Scalars.columns(scalars=b["x_velocity_m_s"]))
         self._send("body/roll_pitch_rad", time, rr.Scalars.columns(scalars=b["roll_pitch_rad"]))
         rewards = self._buffer.get("reward", [])
@@ -164,6 +228,12 @@ class RerunRecorder:
             reward_time = [rr.TimeColumn(SIM_TIMELINE, duration=b["t_s"][1 : 1 + len(rewards)])]
             self._send("reward/terms", reward_time, rr.Scalars.columns(scalars=np.asarray(rewards)[:, :-1]))
             self._send("reward/total", reward_time, rr.Scalars.columns(scalars=np.asarray(rewards)[:, -1]))
+        actions = self._buffer.get("action", [])
+        if actions:
+            action_time = [rr.TimeColumn(SIM_TIMELINE, duration=b["t_s"][1 : 1 + len(actions)])]
+            self._send("policy/action", action_time, rr.Scalars.columns(scalars=np.asarray(actions)))
+        if self._has_floor:
+            self._log_floor(b["torso_pos"])
         self.episodes.append(self._label)
         self._label, self._buffer = None, {}
 
@@ -182,6 +252,21 @@ class RerunRecorder:
         self.close()
 
     # --- internals ------------------------------------------------------------------------
+
+    def _log_floor(self, torso_path: np.ndarray) -> None:
+        """The floor (z = 0) under the episode's path, with a grid, as static entities."""
+        finite = torso_path[np.all(np.isfinite(torso_path), axis=1)]
+        if not len(finite):
+            return
+        low, high = finite[:, :2].min(axis=0) - FLOOR_MARGIN_M, finite[:, :2].max(axis=0) + FLOOR_MARGIN_M
+        centre = [*((low + high) / 2), -FLOOR_THICKNESS_M / 2]
+        half = [*((high - low) / 2), FLOOR_THICKNESS_M / 2]
+        self._static(
+            "world/floor",
+            rr.Boxes3D(half_sizes=[half], centers=[centre], colors=FLOOR_RGBA, fill_mode="solid"),
+        )
+        grid = floor_grid((low[0], high[0]), (low[1], high[1]), FLOOR_GRID_M)
+        self._static("world/floor/grid", rr.LineStrips3D(grid, colors=GRID_RGBA, radii=0.003))
 
     def _entity(self, path: str) -> str:
         return f"{self._label}/{path}"
@@ -208,7 +293,9 @@ class RerunRecorder:
             "hip_angle_rad": robot.hip_angles(),
             "knee_angle_rad": robot.knee_angles(),
             "hip_target_rad": np.asarray(info["hip_targets"], dtype=float),
-            "neurons": np.asarray(env.generator.neurons, dtype=float).copy(),
+            "neurons": np.asarray(
+                env.generator.neurons if env.generator is not None else (), dtype=float
+            ).copy(),
             "x_velocity_m_s": float(info.get("x_velocity", 0.0)),
             "roll_pitch_rad": robot.roll_pitch_yaw()[:2],
         }
@@ -240,4 +327,4 @@ def read_rrd(path: str | Path) -> dict[str, dict[str, list[Any]]]:
     return entities
 
 
-__all__ = ["SIM_TIMELINE", "RerunRecorder", "read_rrd"]
+__all__ = ["HEAD_GEOM", "SIM_TIMELINE", "RerunRecorder", "action_names", "floor_grid", "read_rrd"]

@@ -3,7 +3,7 @@ against f (ω), r0 and g.
 
 The seed's fourth investigation: "the effect of parameters (omega, r0, etc.) on the speed of one
 or more gaits". Each (gait, value, seed) is one zero-residual episode with the gait's mapping from
-``configs/mapping.yaml``; the swept parameter overrides the env's, everything else stays default.
+``cpg_env/configs/mapping.yaml``; the swept parameter overrides the env's, everything else stays default.
 
 What each parameter does in this env (worth saying next to any curve):
 
@@ -18,7 +18,6 @@ What each parameter does in this env (worth saying next to any curve):
 from __future__ import annotations
 
 import math
-import multiprocessing
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import partial
@@ -30,6 +29,7 @@ from matplotlib.figure import Figure
 
 from cpg_env.baselines import ZeroResidual
 from cpg_env.evaluation import evaluate
+from cpg_env.executor import Executor, executor_or
 from cpg_env.gaits import check_gaits
 from cpg_env.reporting import (
     MISSING,
@@ -134,8 +134,10 @@ def sweep(
     episode_s: float = 20.0,
     workers: int = 1,
     env_kwargs: Mapping[str, Any] | None = None,
+    executor: Executor | None = None,
 ) -> list[dict[str, Any]]:
-    """One row per (gait, value, seed) episode, in that order (also with ``workers > 1``)."""
+    """One row per (gait, value, seed) episode, in that order, the same rows whatever runs them:
+    ``executor`` (:mod:`cpg_env.executor`, left open), else ``workers`` local processes."""
     gaits = check_gaits(gaits)
     values = check_sweep(param, values)
     if not seeds:
@@ -145,10 +147,8 @@ def sweep(
     tasks = [(g, v, int(s)) for g in gaits for v in values for s in seeds]
     kwargs = PARAM_ENV_KWARGS.get(param, {}) | dict(env_kwargs or {})
     run = partial(sweep_episode, param=param, episode_s=float(episode_s), env_kwargs=kwargs)
-    if workers <= 1:
-        return [run(t) for t in tasks]
-    with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        return pool.map(run, tasks, chunksize=1)
+    with executor_or(executor, workers) as runner:
+        return runner.map(run, tasks)
 
 
 @dataclass(frozen=True)

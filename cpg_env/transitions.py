@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from cpg_env.env import ScheduleEntry, parse_schedule
+from cpg_env.executor import Executor, SerialExecutor
 from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S, EpisodeTrace, cycles_until_entrained, debounce_samples
 from cpg_env.reporting import MISSING, CellFormat, Column, column, from_row, group_rows, markdown_table
 from cpg_env.rollout import Agent, Recorder, RolloutExtras, agent_name, make_env, rollout
@@ -173,16 +174,35 @@ def transition_comparison(
     return TransitionResult(rows=rows, episodes=episodes, plan=plan)
 
 
+def _seed_transitions(
+    task: tuple[Sequence[Agent], TransitionPlan | None, int, bool, dict[str, Any]],
+) -> TransitionResult:
+    """One seed of :func:`transitions_over_seeds` (a task: agents, plan, seed, keep episodes, kwargs)."""
+    agents, plan, seed, keep, kwargs = task
+    result = transition_comparison(agents, plan, seed, **kwargs)
+    return result if keep else replace(result, episodes={})
+
+
 def transitions_over_seeds(
-    agents: Sequence[Agent], plan: TransitionPlan | None = None, seeds: Sequence[int] = (0,), **kwargs: Any
+    agents: Sequence[Agent],
+    plan: TransitionPlan | None = None,
+    seeds: Sequence[int] = (0,),
+    *,
+    executor: Executor | None = None,
+    **kwargs: Any,
 ) -> tuple[list[dict[str, Any]], TransitionResult]:
     """:func:`transition_comparison` on each seed: all rows, and the first seed's result (for plots).
 
     One episode per agent says little: a switch can tip a gait over on one seed and not the next.
+    Each seed is a task of ``executor`` (:mod:`cpg_env.executor`; None: this process), so the rows
+    are the same whatever runs them; with a ``recorder`` (it does not travel) all run here.
     """
     if not seeds:
         raise ValueError("transitions_over_seeds needs at least one seed")
-    results = [transition_comparison(agents, plan, seed, **kwargs) for seed in seeds]
+    if executor is None or kwargs.get("recorder") is not None:
+        executor = SerialExecutor()
+    tasks = [(agents, plan, int(seed), i == 0, kwargs) for i, seed in enumerate(seeds)]
+    results = executor.map(_seed_transitions, tasks)
     return [row for result in results for row in result.rows], results[0]
 
 

@@ -1,4 +1,4 @@
-"""Writing configs/mapping.yaml: a tuned set as an entry with the figures behind it, and the merge
+"""Writing cpg_env/configs/mapping.yaml: a tuned set as an entry with the figures behind it, and the merge
 of new entries into the file (:func:`cpg_env.mapping.load_mapping` reads it back).
 """
 

@@ -3,8 +3,8 @@ frequency, per gait or once for all, and validate each tuned set on fresh seeds.
 
 :func:`tune` maximises a :class:`cpg_env.objective.Objective` (the open-loop gait's speed,
 subject to entrainment) over a :class:`cpg_env.search_space.SearchSpace` with one of the
-optimisers of :mod:`cpg_env.optimisers` (:data:`METHODS`), scoring each generation in a process
-pool; :func:`validate` runs the tuned mapping on seeds the search never used through the
+optimisers of :mod:`cpg_env.optimisers` (:data:`METHODS`), scoring each generation through a
+:mod:`cpg_env.executor` (serial, a process pool or Ray); :func:`validate` runs the tuned mapping on seeds the search never used through the
 benchmark's own :func:`cpg_env.evaluation.evaluate`. :func:`run_tuning` does both for every set a
 :class:`TuningConfig` asks for (scripts/tune_mapping.py); :mod:`cpg_env.tuning_report` and
 :mod:`cpg_env.tuned_mappings` write what it found.
@@ -13,12 +13,10 @@ benchmark's own :func:`cpg_env.evaluation.evaluate`. :func:`run_tuning` does bot
 from __future__ import annotations
 
 import math
-import multiprocessing
 import time
 import typing
 import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
@@ -28,6 +26,7 @@ import tyro
 from cpg_env.baselines import ZeroResidual
 from cpg_env.benchmark import ACCEPT_SPEED_M_S, enough_seeds, gait_kept
 from cpg_env.evaluation import evaluate
+from cpg_env.executor import Executor, executor_or, make_executor
 from cpg_env.gaits import check_gaits, gait_names
 from cpg_env.generators import GENERATORS
 from cpg_env.mapping import SHARED_KEY, HipMapping
@@ -97,20 +96,6 @@ class TuningResult:
         return {g: sum(e.fell for e in self.episodes if e.gait == g) for g in self.gaits}
 
 
-EpisodeBatch = Callable[[np.ndarray], list[list[EpisodeScore]]]
-
-
-@contextmanager
-def _episode_runner(objective: Objective, workers: int) -> Iterator[EpisodeBatch]:
-    """Run a batch's episodes in-process (workers=1) or in a process pool; order is kept either way."""
-    if workers <= 1:
-        yield lambda x: [objective.episodes(row) for row in x]
-        return
-    # spawn, not fork: a forked MuJoCo/OpenGL process inherits state it cannot use
-    with multiprocessing.get_context("spawn").Pool(workers) as pool:
-        yield lambda x: pool.map(objective.episodes, list(x), chunksize=1)
-
-
 def tune(
     objective: Objective,
     budget: int,
@@ -122,6 +107,7 @@ def tune(
     sigma0: float = 0.25,
     on_batch: Callable[[int, float], None] | None = None,
     restarts: int = 1,
+    executor: Executor | None = None,
 ) -> TuningResult:
     """Maximise ``objective`` with ``budget`` candidate evaluations, starting from ``start``.
 
@@ -131,8 +117,9 @@ def tune(
     landscapes are multimodal enough that one search's result depends on its seed.
     ``start`` defaults to GhostDog's mapping (clipped into the bounds), ``start_frequency_hz``
     to the space's ``fixed_frequency_hz`` (clipped into the bounds) when the frequency is tuned.
-    Deterministic given ``seed`` (also with ``workers > 1``). ``on_batch(evaluations_so_far,
-    best_objective)`` is called after every generation.
+    Each generation's candidates run through ``executor`` (:mod:`cpg_env.executor`, left open),
+    else a pool of ``workers`` processes; deterministic given ``seed`` whatever runs them.
+    ``on_batch(evaluations_so_far, best_objective)`` is called after every generation.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -148,10 +135,10 @@ def tune(
     x0 = space.encode(start or space.clip(HipMapping()), start_frequency_hz)
     best: dict[str, Any] = {"score": -math.inf, "episodes": [], "spent": 0}
 
-    with _episode_runner(objective, workers) as run_batch:
+    with executor_or(executor, workers) as runner:
 
         def evaluate_batch(x: np.ndarray) -> np.ndarray:
-            episodes = run_batch(x)
+            episodes = runner.map(objective.episodes, list(x))
             scores = np.array([np.mean([e.score for e in eps]) for eps in episodes])
             i = int(np.argmax(scores))
             if scores[i] > best["score"]:
@@ -348,7 +335,10 @@ class TuningConfig:
     seed: int = 0
     """Seeds the optimiser: gait k of gaits.yaml searches with seed + k, the shared set with seed + 9."""
     workers: int = 2
-    """Processes scoring candidates."""
+    """Processes scoring candidates (with --ray local: the fresh Ray cluster's CPUs)."""
+    ray: str | None = None
+    """Score candidates on Ray: "auto" or the address (host:6379, ray://host:10001) of a running
+    cluster, or "local" for a fresh cluster on this machine (needs pip install "cpgquad[ray]")."""
     validation_seeds: Annotated[tuple[int, ...], tyro.conf.arg(constructor=_validation_seeds)] = (
         DEFAULT_VALIDATION_SEEDS
     )
@@ -413,32 +403,47 @@ def run_tuning(
             (SHARED_KEY, config.gaits, config.shared_budget, config.shared_search_seeds, len(gait_names()))
         )
     sets = []
-    for name, gaits, budget, n_seeds, offset in jobs:
-        start = time.perf_counter()
-        hook = None if progress is None else (lambda n, best, name=name: progress(name, n, best))
-        result = tune(
-            config.objective(gaits, n_seeds),
-            budget,
-            seed=config.seed + offset,
-            method=config.method,  # type: ignore[arg-type]
-            start=config.start,
-            workers=config.workers,
-            on_batch=hook,
-            restarts=config.restarts,
-        )
-        validations = tuple(
-            validate(
-                g,
-                result.mapping,
-                result.frequency_hz,
-                config.validation_seeds,
-                config.validation_episode_s,
-                config.env_kwargs,
-            )
-            for g in gaits
-        )
-        sets.append(TunedSet(name, result, validations, time.perf_counter() - start))
+    with make_executor(config.workers, config.ray) as executor:
+        for name, gaits, budget, n_seeds, offset in jobs:
+            sets.append(_tune_and_validate(config, executor, name, gaits, budget, n_seeds, offset, progress))
     return sets
+
+
+def _tune_and_validate(
+    config: TuningConfig,
+    executor: Executor,
+    name: str,
+    gaits: tuple[str, ...],
+    budget: int,
+    n_seeds: int,
+    offset: int,
+    progress: Callable[[str, int, float], None] | None,
+) -> TunedSet:
+    """One set of :func:`run_tuning`: searched, then validated on every gait it serves."""
+    start = time.perf_counter()
+    hook = None if progress is None else (lambda n, best, name=name: progress(name, n, best))
+    result = tune(
+        config.objective(gaits, n_seeds),
+        budget,
+        seed=config.seed + offset,
+        method=config.method,  # type: ignore[arg-type]
+        start=config.start,
+        on_batch=hook,
+        restarts=config.restarts,
+        executor=executor,
+    )
+    validations = tuple(
+        validate(
+            g,
+            result.mapping,
+            result.frequency_hz,
+            config.validation_seeds,
+            config.validation_episode_s,
+            config.env_kwargs,
+        )
+        for g in gaits
+    )
+    return TunedSet(name, result, validations, time.perf_counter() - start)
 
 
 __all__ = [

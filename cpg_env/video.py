@@ -1,4 +1,5 @@
-"""Videos of episodes: a recorder that renders control steps, and one episode into an mp4."""
+"""Videos of episodes: recorders that render (or keep the poses of) control steps, and one episode
+into an mp4 with its footfall diagram beside the robot."""
 
 from __future__ import annotations
 
@@ -49,6 +50,55 @@ class FrameRecorder:
         self.n_frames += 1
 
 
+def fast_render_flags(renderer: Any) -> None:
+    """Turn off shadows and reflections in a ``mujoco.Renderer``'s scene, which software GL
+    (Mesa) pays for on every frame. ghostdog.xml already renders almost none of either (its
+    ``shadowsize`` is 0, its floor has no reflectance), so there this saves little (measured:
+    ~24 ms of CPU per 480 x 360 frame with or without); it keeps videos cheap on other models."""
+    import mujoco
+
+    flags = renderer.scene.flags
+    flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+    flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+
+
+class StateRecorder:
+    """A :class:`cpg_env.rollout.Recorder` that keeps the pose (``qpos``) of every ``every``-th
+    sample, so that the episode can be rendered after the fact (:func:`record_video`)."""
+
+    def __init__(self, every: int = 2) -> None:
+        if every < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        self.every = int(every)
+        self.frames: list[tuple[int, np.ndarray]] = []
+        """(sample index in the rollout's trace, qpos) per frame."""
+        self._sample = 0
+
+    def begin_episode(
+        self, env: gym.Env, observation: np.ndarray, info: Mapping[str, Any], label: str
+    ) -> None:
+        """Keep the reset pose."""
+        self.frames, self._sample = [(0, env.data.qpos.copy())], 0
+
+    def record_step(
+        self,
+        env: gym.Env,
+        observation: np.ndarray,
+        action: np.ndarray,
+        reward: float,
+        info: Mapping[str, Any],
+    ) -> None:
+        """Keep this step's pose if it is on the frame grid."""
+        if info.get("termination_reason") == "non_finite":
+            return  # the env has reset its physics; the trace leaves this step out too
+        self._sample += 1
+        if self._sample % self.every == 0:
+            self.frames.append((self._sample, env.data.qpos.copy()))
+
+    def end_episode(self, env: gym.Env) -> None:
+        """Nothing to flush."""
+
+
 def record_video(
     agent: Agent,
     env_kwargs: Mapping[str, Any],
@@ -58,21 +108,56 @@ def record_video(
     every: int = 2,
     width: int = 480,
     height: int = 360,
+    diagram: bool = True,
+    diagram_width: int | None = None,
+    window_s: float = 3.0,
+    ahead_s: float = 1.0,
 ) -> Path:
-    """Render one episode from the env's tracking camera into an mp4 (real-time playback)."""
+    """Render one episode from the env's tracking camera into an mp4 (real-time playback).
+
+    With ``diagram`` each frame is the robot (``width`` x ``height``) on the left and, on the
+    right (``diagram_width``, by default ``width``), a footfall strip chart of the last
+    ``window_s`` seconds (:class:`cpg_env.footfall_panel.FootfallPanel`): per leg its stance
+    (black, debounced; raw contacts in grey), the CPG's cycle starts (blue), the table's target
+    touchdowns (red triangles, also ``ahead_s`` into the future) and the episode's verdict.
+
+    The episode is run first, keeping each frame's pose, and rendered after it (the diagram's
+    targets and verdict need the whole episode), with shadows and reflections off.
+    """
     import imageio.v2 as imageio
+    import mujoco
+
+    from cpg_env.footfall_panel import FootfallPanel
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     kwargs = dict(env_kwargs) | {"render_mode": "rgb_array", "width": width, "height": height}
     env = make_env(agent, kwargs)
-    fps = 1.0 / (env.unwrapped.control_dt * every)
+    base = env.unwrapped
+    fps = 1.0 / (base.control_dt * every)
     try:
+        states = StateRecorder(every)
+        trace, extras = rollout(env, agent, seed, recorder=states)
+        panel = None
+        if diagram:
+            panel_width = width if diagram_width is None else int(diagram_width)
+            panel = FootfallPanel(trace, extras, panel_width, height, window_s=window_s, ahead_s=ahead_s)
+        frame = env.render()  # (makes the renderer, if the env has none yet)
+        renderer = getattr(base, "_renderer", None)
+        if renderer is not None:
+            fast_render_flags(renderer)
+        model, data = base.model, base.data
         with imageio.get_writer(path, fps=fps, macro_block_size=1) as writer:
-            rollout(env, agent, seed, recorder=FrameRecorder(writer, every))
+            for sample, qpos in states.frames:
+                data.qpos[:] = qpos
+                mujoco.mj_forward(model, data)
+                frame = env.render()
+                if panel is not None:
+                    frame = np.concatenate([frame, panel.draw(sample)], axis=1)
+                writer.append_data(frame)
     finally:
         env.close()
     return path
 
 
-__all__ = ["FrameRecorder", "record_video"]
+__all__ = ["FrameRecorder", "StateRecorder", "fast_render_flags", "record_video"]

@@ -37,6 +37,7 @@ from cpg_env.benchmark import (
     gait_acceptance,
     run_benchmark,
 )
+from cpg_env.executor import add_executor_arguments, executor_from_args
 from cpg_env.gaits import gait_names
 from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
@@ -90,7 +91,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         "--pretrained-dir", type=Path, help="folder of shipped policies (default: agents/pretrained)"
     )
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    p.add_argument("--video", action="store_true", help="an mp4 per gait (hand-tuned CPG, first seed)")
+    p.add_argument(
+        "--video",
+        action="store_true",
+        help="an mp4 per gait (hand-tuned CPG, first seed): the robot beside a live footfall diagram",
+    )
     p.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="log first-seed episodes to a Rerun file")
     p.add_argument("--transitions", action="store_true", help="compare generators through a gait schedule")
     p.add_argument(
@@ -99,6 +104,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         help="add the CPG with phase resetting at LF touchdown (generator cpg_reset) as the agent cpg_reset",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    add_executor_arguments(p)  # --workers N, --ray [ADDRESS]: where the episodes run
     args = p.parse_args(argv)
     if args.seeds is None:
         args.seeds = FULL_SEEDS if args.full else QUICK_SEEDS
@@ -188,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         recorder = RerunRecorder(args.rerun)
 
     seeds = range(args.first_seed, args.first_seed + args.seeds)
+    executor = executor_from_args(args)  # closed after the transitions
     n_episodes = (len(args.gaits) * len(agents) + len(pretrained)) * args.seeds
     with tqdm(total=n_episodes, desc="benchmark", unit="ep") as bar:
 
@@ -204,6 +211,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             contact_debounce_s=args.contact_debounce_s,
             recorder=recorder,
             on_episode=tick,
+            executor=executor,
         )
         # A shipped policy only knows its own gait, so each runs alone on it.
         extra = [
@@ -216,6 +224,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 contact_debounce_s=args.contact_debounce_s,
                 recorder=recorder,
                 on_episode=tick,
+                executor=executor,
             )
             for gait, agent in pretrained.items()
         ]
@@ -229,7 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "",
         f"{mode}: {args.seeds} seed(s) ({seeds[0]}–{seeds[-1]}) × {args.episode_s:g} s per gait and agent; gait statistics after "
         f"{args.warmup_s:g} s warm-up, contacts debounced at {args.contact_debounce_s:g} s. Each gait runs at its "
-        "tuned frequency (configs/mapping.yaml, else 1 Hz). Cells are mean ± std over seeds; CoT is inf when the "
+        "tuned frequency (cpg_env/configs/mapping.yaml, else 1 Hz). Cells are mean ± std over seeds; CoT is inf when the "
         "robot went nowhere or backwards; 'fell' counts episodes ended by a fall. Footfalls are counted on the "
         "CPG's own cycle: 'entrained' counts seeds on which every leg lands 0.9–1.1 times per cycle, phase-locked "
         "(R >= 0.9), cleanly in >= 80 % of cycles and within 0.1 cycle of the table's lag behind LF; per-leg "
@@ -249,7 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         baselines.append(
             NamedAgent(CPGBaseline(), RAMPED_CPG, {"generator": "cpg", "switch_ramp_cycles": RAMP_CYCLES})
         )
-        rows, first = transitions_over_seeds(baselines, plan, seeds, recorder=recorder)
+        rows, first = transitions_over_seeds(baselines, plan, seeds, recorder=recorder, executor=executor)
         write_csv(rows, out / "transitions.csv")
         schedule = " → ".join(
             [f"{plan.start_gait} {plan.start_frequency_hz:g} Hz"]
@@ -270,6 +279,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ]
         if not args.no_plots:
             save_figure(transition_figure(first), out / "transitions.png")
+    executor.close()
     if recorder is not None:
         recorder.close()
 

@@ -2,8 +2,9 @@
 
     python scripts/sweep_params.py --gaits trot bound --param frequency_hz --values 0.6 0.9 1.2 1.5 1.8 2.1
     python scripts/sweep_params.py --gaits trot pace --param all --seeds 3 --episode-s 20   # the default sweep
+    python scripts/sweep_params.py --param frequency_hz --ray auto    # on a running Ray cluster
 
-Each (gait, value, seed) is one open-loop episode with the gait's mapping from configs/mapping.yaml
+Each (gait, value, seed) is one open-loop episode with the gait's mapping from cpg_env/configs/mapping.yaml
 (and its tuned frequency, unless frequency is swept). Writes, per parameter, ``sweep_<param>.csv``
 (one row per episode), ``sweep_<param>.md`` (mean ± std per gait and value) and
 ``sweep_<param>.png`` (speed and CoT curves, error bars = std over seeds) into --out.
@@ -18,6 +19,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from cpg_env.executor import Executor, add_executor_arguments, executor_from_args
 from cpg_env.gaits import gait_names
 from cpg_env.plots import save_figure
 from cpg_env.sweeps import (
@@ -47,7 +49,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     )
     p.add_argument("--seeds", type=int, default=3, help="seeds per value (0..n-1)")
     p.add_argument("--episode-s", type=float, default=20.0, help="episode length (simulated s)")
-    p.add_argument("--workers", type=int, default=2, help="processes running episodes")
+    add_executor_arguments(p, workers=2)  # --workers N, --ray [ADDRESS]
     p.add_argument("--out", type=Path, default=Path("results/sweeps"), help="output folder")
     args = p.parse_args(argv)
     if args.param == "all" and args.values:
@@ -64,20 +66,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     command = shlex.join(["python", "scripts/sweep_params.py", *(sys.argv[1:] if argv is None else argv)])
     (args.out / "command.txt").write_text(command + "\n")
-    for param in params:
-        start = time.perf_counter()
-        values = args.values or DEFAULT_VALUES[param]
-        rows = sweep(args.gaits, param, values, range(args.seeds), args.episode_s, args.workers)
-        points = summarize_sweep(rows)
-        write_sweep_csv(rows, args.out / f"sweep_{param}.csv")
-        table = f"# {param} sweep\n\n{PARAM_NOTES[param]}.\n\nCommand: `{command}`\n\n" + sweep_markdown(
-            points, param
-        )
-        (args.out / f"sweep_{param}.md").write_text(table)
-        figure = save_figure(sweep_figure(points, param, args.episode_s), args.out / f"sweep_{param}.png")
-        print(table)
-        print(f"wrote {figure} and its csv/md in {time.perf_counter() - start:.0f} s\n")
+    with executor_from_args(args) as executor:
+        for param in params:
+            _sweep_one(args, param, command, executor)
     return 0
+
+
+def _sweep_one(args: argparse.Namespace, param: str, command: str, executor: Executor) -> None:
+    """Sweep one parameter on ``executor``; write its csv, md and png."""
+    start = time.perf_counter()
+    values = args.values or DEFAULT_VALUES[param]
+    rows = sweep(args.gaits, param, values, range(args.seeds), args.episode_s, executor=executor)
+    points = summarize_sweep(rows)
+    write_sweep_csv(rows, args.out / f"sweep_{param}.csv")
+    table = f"# {param} sweep\n\n{PARAM_NOTES[param]}.\n\nCommand: `{command}`\n\n" + sweep_markdown(
+        points, param
+    )
+    (args.out / f"sweep_{param}.md").write_text(table)
+    figure = save_figure(sweep_figure(points, param, args.episode_s), args.out / f"sweep_{param}.png")
+    print(table)
+    print(f"wrote {figure} and its csv/md in {time.perf_counter() - start:.0f} s\n")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """Tune the hip mapping (offsets, scales, the hind footfall delay and optionally the frequency)
 per gait and/or shared, for the most speed among the candidates that stay entrained.
 
-    python scripts/tune_mapping.py --tune-frequency --shared --write configs/mapping.yaml
+    python scripts/tune_mapping.py --tune-frequency --shared --write cpg_env/configs/mapping.yaml
     python scripts/tune_mapping.py --gaits trot bound --budget 60 --episode-s 5    # a quick look
+    python scripts/tune_mapping.py --gaits trot --ray auto       # score candidates on a running Ray cluster
 
 The flags are generated (with tyro) from :class:`cpg_env.tuning.TuningConfig` and
 :class:`cpg_env.search_space.SearchSpace`, whose field docstrings are the help: ``--help`` lists
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import tyro
 
+from cpg_env.executor import RayNotInstalledError
 from cpg_env.gaits import gait_names
 from cpg_env.tuning import TuningConfig, run_tuning
 from cpg_env.tuning_report import write_outputs
@@ -72,7 +74,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             flush=True,
         )
 
-    sets = run_tuning(config, progress)
+    try:
+        sets = run_tuning(config, progress)
+    except RayNotInstalledError as err:
+        raise SystemExit(f"--ray: {err}") from err
     print()
     paths = write_outputs(sets, args.out, command, args.write, args.keep_better)
     print(paths["md"].read_text())

@@ -39,7 +39,7 @@ TROT_KWARGS = {
     "time_limit_s": 6.0,
 }
 """A trot mapping from a tuner run (entrained on 5 of 5 fresh seeds at 0.81 m/s over 20 s), pinned
-so that these tests do not move when configs/mapping.yaml is re-tuned."""
+so that these tests do not move when cpg_env/configs/mapping.yaml is re-tuned."""
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,8 @@ def test_each_episode_gets_its_own_entity_tree(logged):
     assert recorder.episodes == ["cpg/trot/seed0", "sine/pace/seed0"]
     for prefix in recorder.episodes:
         for part in (
-            "world/torso", "world/torso/box", "world/pelvis", "world/legs", "world/feet",
+            "world/torso", "world/torso/box", "world/torso/head", "world/pelvis", "world/legs",
+            "world/feet", "world/floor", "world/floor/grid", "policy/action",
             "joints/hip_angle_rad", "joints/knee_angle_rad", "joints/hip_target_rad",
             "cpg/neurons", "contacts", "reward/terms", "reward/total", "body/roll_pitch_rad",
         ):  # fmt: skip

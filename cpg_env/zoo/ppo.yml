@@ -1,0 +1,31 @@
+# RL Baselines3 Zoo hyperparameters for residual PPO on CPGQuad-v0.
+#
+# Mirrors the project's own defaults (configs/ppo_residual.yaml, agents/config.py PPOConfig):
+# 4 envs x 512 steps, VecNormalize on observations and rewards (gamma 0.99), tanh [64, 64]
+# policy and value nets, log_std_init -1.6 (std 0.2), gait-keeping reward weight 0.5, 300k steps.
+# ResidualMlpPolicy is SB3's MlpPolicy with a zeroed action head, so that the step-0 mean action
+# is exactly the zero residual: the hand-tuned gait (the project's zero_init_action_mean).
+#
+#   python -m cpg_env.zoo train --algo ppo --env CPGQuad-v0 --conf-file cpg_env.zoo
+#   python -m rl_zoo3.train --algo ppo --env CPGQuad-v0 --gym-packages cpg_env \
+#       --conf-file "$(python -c 'import cpg_env.zoo as z; print(z.HYPERPARAMS_FILE)')"
+CPGQuad-v0:
+  n_envs: 4
+  n_timesteps: !!float 3e5
+  policy: 'cpg_env.zoo.policy.ResidualMlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0)"
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  learning_rate: !!float 3e-4
+  policy_kwargs: "dict(log_std_init=-1.6, ortho_init=True, activation_fn=nn.Tanh, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  env_kwargs:
+    gait: trot
+    reward_weights:
+      gait: 0.5

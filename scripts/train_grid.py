@@ -1,0 +1,102 @@
+"""Train a grid of train.py configurations (gaits × seeds × hyperparameter values) as Ray Tune trials.
+
+    python scripts/train_grid.py --gaits trot pace --seeds 0 1 --set ppo.learning_rate=1e-4,3e-4
+    python scripts/train_grid.py --gaits trot --seeds 0 1 2 --total-timesteps 200000 --ray auto
+    python scripts/train_grid.py --name grid-lr --gaits trot --seeds 0 --set ppo.n_steps=512,1024   # rerun: resumes
+
+Each trial is one train.py run (agents/residual_ppo.train) in its ordinary run folder under
+``--run-root/<name>/``; a trial whose worker dies is restarted by Tune and resumes from its newest
+checkpoint, and rerunning with the same ``--name`` resumes the whole grid. Needs the Ray extra
+(``pip install "cpgquad[ray]"``). Ends with one table across trials, also written to
+``<run-root>/<name>/summary.md``. The grid's logic is agents/grid.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from agents.config import ConfigError
+from agents.grid import (
+    GridSpec,
+    default_name,
+    grid_markdown,
+    grid_trials,
+    parse_sets,
+    run_grid,
+)
+from cpg_env.executor import RayNotInstalledError
+from cpg_env.gaits import gait_names
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo_residual.yaml"
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    """The command line."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="layered config YAML, as train.py's")
+    p.add_argument(
+        "--gaits", nargs="+", choices=gait_names(), default=["trot"], help="one trial set per gait"
+    )
+    p.add_argument("--seeds", nargs="+", type=int, default=[0], help="train.seed values")
+    p.add_argument(
+        "--set",
+        dest="sets",
+        nargs="+",
+        default=[],
+        metavar="SECTION.KEY=V1,V2",
+        help="hyperparameter values to cross (e.g. ppo.learning_rate=1e-4,3e-4 ppo.n_epochs=5,10)",
+    )
+    p.add_argument("--total-timesteps", type=int, help="train.total_timesteps of every trial")
+    p.add_argument("--name", default=None, help="the grid's folder under --run-root (default: grid-<time>)")
+    p.add_argument("--run-root", type=Path, default=Path("runs"), help="folder for the grid's folder")
+    p.add_argument(
+        "--cpus-per-trial", type=float, help="Ray CPUs each trial holds (default: the config's env.n_envs)"
+    )
+    p.add_argument("--max-failures", type=int, default=3, help="restarts of a trial whose worker died")
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="local",
+        default="local",
+        metavar="ADDRESS",
+        help="'auto' or the address of a running Ray cluster (default: a fresh local one)",
+    )
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the grid and print its summary."""
+    args = parse_args(argv)
+    overrides = {"train": {"progress_bar": False}}
+    if args.total_timesteps is not None:
+        overrides["train"]["total_timesteps"] = args.total_timesteps
+    try:
+        spec = GridSpec(args.name or default_name(), str(args.run_root), str(args.config), overrides)
+        trials = grid_trials(args.gaits, args.seeds, parse_sets(args.sets))
+        print(f"{len(trials)} trial(s) in {spec.grid_root}")
+        rows = run_grid(
+            spec, trials, address=args.ray, cpus_per_trial=args.cpus_per_trial, max_failures=args.max_failures
+        )
+    except (ConfigError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except RayNotInstalledError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    table = grid_markdown(rows)
+    (spec.grid_root / "summary.md").write_text(f"# Training grid {spec.name}\n\n{table}\n")
+    print(table)
+    for row in rows:
+        if row["status"] == "error":
+            print(f"{row['trial']}: {row['error']}", file=sys.stderr)
+    return 1 if any(row["status"] == "error" for row in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
