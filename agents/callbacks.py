@@ -97,6 +97,10 @@ class StopRequest:
         if threading.current_thread() is not threading.main_thread():
             yield
             return
+        if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+            # a background job (nohup, `&` in a script) whose starter chose to ignore Ctrl-C
+            yield
+            return
         previous = signal.signal(signal.SIGINT, self._on_sigint)
         try:
             yield

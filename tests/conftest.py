@@ -2,6 +2,7 @@
 
 import importlib.util
 import os
+import signal
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -27,3 +28,14 @@ def _load_script(name: str) -> ModuleType:
 def load_script():
     """``load_script("evaluate")``: a file of scripts/ imported as a module (scripts/ is no package)."""
     return _load_script
+
+
+@pytest.fixture
+def ctrl_c_raises():
+    """SIGINT as an interactive Python has it (KeyboardInterrupt), whatever this process started
+    with: a test run in the background (nohup, ``&``) starts with SIGINT ignored."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

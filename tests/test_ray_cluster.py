@@ -206,7 +206,7 @@ def _train_half_then_die(marker: str):
     return trainable
 
 
-def test_a_grid_trial_resumes_after_its_worker_died(ray_cluster, tmp_path):
+def test_a_grid_trial_resumes_after_its_worker_died(ray_cluster, tmp_path, ctrl_c_raises):
     spec = GridSpec("grid", str(tmp_path), CONFIG, overrides=TINY)
     trials = grid_trials(["trot"], [0], {"ppo.learning_rate": [1e-4, 3e-4]})
     rows = run_grid(

@@ -363,7 +363,9 @@ def _sigint_at(num_timesteps: int):
     return on_step
 
 
-def test_ctrl_c_stops_at_the_next_step_and_saves_a_final_checkpoint(tmp_path, monkeypatch, capsys):
+def test_ctrl_c_stops_at_the_next_step_and_saves_a_final_checkpoint(
+    tmp_path, monkeypatch, capsys, ctrl_c_raises
+):
     monkeypatch.setattr(callbacks.ProgressCallback, "_on_step", _sigint_at(96))
     with pytest.raises(KeyboardInterrupt):
         train(tiny_config(tmp_path, train={"total_timesteps": 1024}))
@@ -375,9 +377,22 @@ def test_ctrl_c_stops_at_the_next_step_and_saves_a_final_checkpoint(tmp_path, mo
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C is given back
 
 
+def test_a_run_started_with_ctrl_c_ignored_keeps_ignoring_it(tmp_path, monkeypatch):
+    # a background job (nohup, `&`): its starter chose to ignore SIGINT, and training keeps that
+    monkeypatch.setattr(callbacks.ProgressCallback, "_on_step", _sigint_at(96))
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        train(tiny_config(tmp_path, train={"total_timesteps": 256}))
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    (run,) = tmp_path.iterdir()
+    assert steps_of(run) == 256  # the SIGINT at step 96 stopped nothing
+
+
 @pytest.mark.parametrize("moment", ["while writing", "while renaming"])
 def test_a_second_ctrl_c_during_the_final_save_leaves_no_torn_checkpoint_and_says_so(
-    tmp_path, monkeypatch, capsys, moment
+    tmp_path, monkeypatch, capsys, moment, ctrl_c_raises
 ):
     # The first Ctrl-C lands at step 96; the second comes inside the final save, either while its
     # files are written (the save is abandoned) or at its rename (which completes first).
