@@ -2,7 +2,10 @@
 # CI: build the cpgquad wheel, install it in a fresh virtual environment outside the source tree,
 # and check, from a working directory outside the source tree too, that what a user of the wheel
 # needs works: gym.make("CPGQuad-v0") with the shipped gait tables and mappings, a whole episode,
-# and a shipped policy (load_pretrained("trot")), all imported from that environment's site-packages.
+# and a shipped policy (load_pretrained("trot")), all imported from that environment's site-packages;
+# then the commands a wheel user has instead of scripts/: a video (python -m cpg_env.video), a tiny
+# training run with TensorBoard logs (python -m agents.train) and the console scripts cpgquad-video
+# and cpgquad-train (their exit codes).
 #
 #     .ci/wheel_check.sh [SOURCE_DIR]      # SOURCE_DIR: the project (default: this script's ..)
 #
@@ -54,6 +57,7 @@ echo "wheel check: built $(basename "$WHEEL") ($((SECONDS - START)) s)"
 # 2. The wheel holds every data file the packages read, and nothing from outside the packages.
 "$PYTHON" -m zipfile -l "$WHEEL" >"$WORK/wheel_contents.txt"
 "$PYTHON" - "$WHEEL" "$WORK/src" <<'EOF' || fail "the wheel's contents are incomplete (see above)"
+import configparser
 import sys
 import zipfile
 from pathlib import Path
@@ -72,16 +76,29 @@ def package_files(pattern):
 
 
 # the data the packages read, then every file of the packages (modules and data alike)
-for pattern in ("cpg_env/assets/*.xml", "cpg_env/configs/*.yaml", "agents/pretrained/**/*", "cpg_env/**/*", "agents/**/*"):
+for pattern in ("cpg_env/assets/*.xml", "cpg_env/configs/*.yaml", "agents/configs/*.yaml", "agents/pretrained/**/*",
+                "cpg_env/**/*", "agents/**/*"):
     expected = package_files(pattern)
     if not expected:
         problems.append(f"the source tree has no {pattern} (the check looks in the wrong place?)")
     missing = sorted(expected - names)
     if missing:
         problems.append(f"{pattern}: {len(missing)} of {len(expected)} files missing from the wheel: {missing}")
-for required in ("cpg_env/configs/gaits.yaml", "cpg_env/configs/mapping.yaml", "agents/pretrained/trot/model.zip"):
+for required in ("cpg_env/configs/gaits.yaml", "cpg_env/configs/mapping.yaml", "agents/configs/ppo_residual.yaml",
+                 "agents/pretrained/trot/model.zip"):
     if required not in names:
         problems.append(f"{required} is not in the wheel")
+# the console scripts (pyproject's [project.scripts])
+entry_points = [name for name in names if name.endswith(".dist-info/entry_points.txt")]
+if len(entry_points) != 1:
+    problems.append(f"expected one .dist-info/entry_points.txt in the wheel, found {entry_points}")
+else:
+    parser = configparser.ConfigParser()
+    parser.read_string(zipfile.ZipFile(wheel).read(entry_points[0]).decode())
+    scripts = dict(parser["console_scripts"]) if parser.has_section("console_scripts") else {}
+    for script, target in (("cpgquad-train", "agents.train:main"), ("cpgquad-video", "cpg_env.video:main")):
+        if scripts.get(script) != target:
+            problems.append(f"{entry_points[0]}: console script {script} is {scripts.get(script)!r}, not {target!r}")
 tops = {name.split("/")[0] for name in names}
 stray = sorted(top for top in tops if top not in ("cpg_env", "agents") and not top.endswith(".dist-info"))
 if stray:
@@ -90,7 +107,7 @@ for problem in problems:
     print(f"wheel check: {problem}", file=sys.stderr)
 sys.exit(1 if problems else 0)
 EOF
-echo "wheel check: the wheel holds every file of cpg_env/ and agents/ (assets/*.xml, configs/*.yaml, pretrained/** among them)"
+echo "wheel check: the wheel holds every file of cpg_env/ and agents/ (assets/*.xml, configs/*.yaml, pretrained/** among them) and the console scripts cpgquad-train, cpgquad-video"
 
 # 3. A clean venv outside the source tree: torch's CPU build first, then the wheel and its dependencies.
 "$PYTHON" -m venv "$WORK/venv"
@@ -121,14 +138,16 @@ def check(ok: bool, message: str) -> None:
 
 import agents  # noqa: E402
 import cpg_env  # noqa: E402
+from agents.config import DEFAULT_CONFIG, resolve_config  # noqa: E402
 from cpg_env.gaits import GAITS_FILE  # noqa: E402
 from cpg_env.mapping import MAPPING_FILE  # noqa: E402
 
 for what, file in (("cpg_env", cpg_env.__file__), ("agents", agents.__file__), ("the gait table", GAITS_FILE),
-                   ("the mapping file", MAPPING_FILE)):
+                   ("the mapping file", MAPPING_FILE), ("the training config", DEFAULT_CONFIG)):
     path = Path(file).resolve()
     check(path.is_relative_to(site), f"{what} comes from {path}, not from the clean venv's {site}")
     check(not path.is_relative_to(src), f"{what} comes from the source tree: {path}")
+check(resolve_config(DEFAULT_CONFIG, gait="trot").env.gait == "trot", f"{DEFAULT_CONFIG} did not resolve for trot")
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
@@ -165,4 +184,73 @@ print(f"wheel check: load_pretrained('trot'): {step} steps, return {total:.2f}")
 EOF
 (cd "$WORK/elsewhere" && "$VPY" -I "$WORK/use_installed.py" "$SRC") ||
     fail "the installed wheel does not work from outside the source tree (see above)"
+echo "wheel check: the library works from the clean venv ($((SECONDS - START)) s)"
+
+# 5. The commands that stand in for scripts/ (not in the wheel), run from outside the tree: a short
+# CPG video with its footfall diagram, and a tiny training run (1 s episodes, 64-step rollouts, 256
+# env steps) whose TensorBoard events and progress.csv must hold the reward terms and the gait verdict.
+(cd "$WORK/elsewhere" && "$VPY" -I -m cpg_env.video --gaits trot --episode-s 1 --width 96 --height 72 \
+    --out "$WORK/elsewhere/videos") >"$WORK/video.log" 2>&1 ||
+    { cat "$WORK/video.log" >&2; fail "python -m cpg_env.video failed (log above)"; }
+[[ -s "$WORK/elsewhere/videos/video_trot.mp4" ]] ||
+    { cat "$WORK/video.log" >&2; fail "python -m cpg_env.video wrote no (or an empty) videos/video_trot.mp4"; }
+echo "wheel check: python -m cpg_env.video: video_trot.mp4, $(wc -c <"$WORK/elsewhere/videos/video_trot.mp4") bytes ($((SECONDS - START)) s)"
+
+cat >"$WORK/tiny.yaml" <<'EOF'
+defaults:
+  env: {n_envs: 1, vec_env: dummy, time_limit_s: 1.0}
+  ppo: {n_steps: 64, batch_size: 64, n_epochs: 1}
+  train: {total_timesteps: 128, checkpoint_every_steps: 256, log_every_steps: 64, progress_bar: false, tensorboard: true}
+EOF
+(cd "$WORK/elsewhere" && "$VPY" -I -m agents.train --config "$WORK/tiny.yaml" --gait trot --total-timesteps 256 \
+    --n-envs 1 --run-root "$WORK/elsewhere/runs") >"$WORK/train.log" 2>&1 ||
+    { cat "$WORK/train.log" >&2; fail "python -m agents.train failed (log above)"; }
+"$VPY" -I - "$WORK/elsewhere/runs" <<'EOF' || { cat "$WORK/train.log" >&2; fail "the tiny training run is incomplete (see above)"; }
+import csv
+import sys
+from pathlib import Path
+
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+runs = sorted(Path(sys.argv[1]).iterdir())
+problems = [] if len(runs) == 1 else [f"expected one run folder in {sys.argv[1]}, found {[r.name for r in runs]}"]
+keys = ("reward/forward", "rollout/entrained_rate")
+for run in runs:
+    checkpoints = sorted(p.name for p in (run / "checkpoints").glob("step_*") if (p / "model.zip").is_file())
+    if "step_000000256" not in checkpoints:
+        problems.append(f"{run.name}: no checkpoints/step_000000256/model.zip (checkpoints: {checkpoints})")
+    events = sorted((run / "tensorboard").glob("events.out.tfevents.*"))
+    if not events:
+        problems.append(f"{run.name}: no TensorBoard event file in tensorboard/")
+    scalars = set()
+    for event in events:
+        accumulator = EventAccumulator(str(event))
+        accumulator.Reload()
+        scalars |= set(accumulator.Tags()["scalars"])
+    with open(run / "progress.csv", newline="") as file:
+        columns = next(csv.reader(file), [])
+    for key in keys:
+        if key not in scalars:
+            problems.append(f"{run.name}: TensorBoard has no {key} (it has {sorted(scalars)})")
+        if key not in columns:
+            problems.append(f"{run.name}: progress.csv has no {key} column")
+    if not problems:
+        print(f"wheel check: python -m agents.train: {run.name}: {', '.join(checkpoints)}; "
+              f"TensorBoard and progress.csv have {', '.join(keys)}")
+for problem in problems:
+    print(f"wheel check: {problem}", file=sys.stderr)
+sys.exit(1 if problems else 0)
+EOF
+
+# the console scripts are installed and pass main()'s exit code on (2: a usage or config error)
+for script in cpgquad-video cpgquad-train; do
+    [[ -x "$WORK/venv/bin/$script" ]] || fail "the wheel installed no $script into $WORK/venv/bin"
+done
+rc=0
+(cd "$WORK/elsewhere" && "$WORK/venv/bin/cpgquad-video" --gaits no_such_gait) >"$WORK/scripts.log" 2>&1 || rc=$?
+((rc == 2)) || { cat "$WORK/scripts.log" >&2; fail "cpgquad-video --gaits no_such_gait exited $rc, not 2"; }
+rc=0
+(cd "$WORK/elsewhere" && "$WORK/venv/bin/cpgquad-train" --config no_such.yaml) >"$WORK/scripts.log" 2>&1 || rc=$?
+((rc == 2)) || { cat "$WORK/scripts.log" >&2; fail "cpgquad-train --config no_such.yaml exited $rc, not 2"; }
+echo "wheel check: cpgquad-video and cpgquad-train are installed and exit 2 on a bad argument"
 echo "wheel check: passed ($((SECONDS - START)) s)"

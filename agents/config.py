@@ -1,6 +1,6 @@
 """Typed configuration of a residual-PPO run, loaded from layered YAML.
 
-A config file (``configs/ppo_residual.yaml``) has three layers, applied in this order::
+A config file (``agents/configs/ppo_residual.yaml``, :data:`DEFAULT_CONFIG`) has three layers, applied in this order::
 
     defaults:            # env / ppo / train sections, shared by every run
       env: {...}
@@ -28,6 +28,7 @@ import types
 import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from importlib.resources import files
 from pathlib import Path
 from typing import Any, Literal
 
@@ -36,6 +37,12 @@ import yaml
 from cpg_env.env_config import CPGQuadConfig
 from cpg_env.gaits import gait_names
 from cpg_env.mapping import load_mapping
+
+CONFIG_DIR = Path(str(files("agents") / "configs"))
+"""The shipped training configs (``agents/configs/``, package data: a wheel installs them)."""
+DEFAULT_CONFIG = CONFIG_DIR / "ppo_residual.yaml"
+"""The default training config: per-gait, multi-gait and from-scratch layers (``python -m agents.train``'s
+``--config`` unless given)."""
 
 SECTIONS: tuple[str, ...] = ("env", "ppo", "train")
 LAYERS: tuple[str, ...] = ("defaults", "gaits", "multi_gait", "direct")
@@ -479,6 +486,8 @@ def _plain(value: Any) -> Any:
 
 
 __all__ = [
+    "CONFIG_DIR",
+    "DEFAULT_CONFIG",
     "Config",
     "ConfigError",
     "EnvConfig",

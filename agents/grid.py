@@ -136,7 +136,7 @@ def _merge(base: Mapping[str, Any], more: Mapping[str, Any]) -> dict[str, Any]:
 @dataclass(frozen=True)
 class GridSpec:
     """What every trial of a grid shares: the name, the run root, the config file (train.py's
-    layered YAML, e.g. configs/ppo_residual.yaml) and extra overrides."""
+    layered YAML, e.g. agents/configs/ppo_residual.yaml) and extra overrides."""
 
     name: str
     run_root: str

@@ -384,6 +384,26 @@ class ResidualPolicyAgent:
         """(action, state) for one raw observation or a batch of them."""
         return self.model.predict(self.normalize_obs(obs), state, episode_start, deterministic)
 
+    # Picklable, so that a process pool or Ray can run it: a VecNormalize loaded on its own (no
+    # venv) lacks what its own __getstate__ deletes, so its statistics travel as a plain dict.
+    _VENV_ONLY = ("venv", "class_attributes", "returns")
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        if self.obs_normalizer is not None:
+            stats = vars(self.obs_normalizer)
+            state["obs_normalizer"] = {k: v for k, v in stats.items() if k not in self._VENV_ONLY}
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        stats = state.get("obs_normalizer")
+        if isinstance(stats, dict):
+            normalizer = VecNormalize.__new__(VecNormalize)
+            normalizer.__dict__.update(stats)
+            normalizer.venv = None
+            state = state | {"obs_normalizer": normalizer}
+        self.__dict__.update(state)
+
     def make_env(self, **env_overrides: Any) -> gym.Env:
         """A raw env as in training (``env_overrides`` replace keyword arguments, e.g. ``gait``)."""
         if self.config is None:

@@ -226,6 +226,21 @@ class CPGQuadEnv(gym.Env):
     schedule switches gait uses the shared mapping of cpg_env/configs/mapping.yaml (and its frequency
     until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
 
+    ## Gymnasium's MuJoCo conventions
+    The env does not subclass ``gymnasium.envs.mujoco.MujocoEnv``; it provides what code written
+    for those envs reaches for, with the same meaning: ``dt`` (= ``control_dt``), ``frame_skip``
+    (physics steps per ``step``), ``init_qpos``/``init_qvel`` (the stand keyframe, before reset
+    noise), ``state_vector()``, ``set_state(qpos, qvel)``, ``camera_name``/``camera_id``/
+    ``default_camera_config``, the ``rgb_array`` and ``depth_array`` modes, and a
+    ``metadata["render_fps"]`` of ``1 / dt``. Why not the base class: it owns the step
+    (``do_simulation`` runs ``mj_step`` in a Python loop) and builds its renderer its own way,
+    while this env runs each control step's substeps in C through ``mujoco.rollout`` with the CPG
+    sampled between them (the hot loop; see scripts/bench_env.py), and its observation, reward and
+    episode end are composed from named parts (:class:`cpg_env.robot.GhostDog`, the generator, the
+    mapping). ``CPGQuad-v0`` is registered with ``max_episode_steps=1000``, the default
+    ``time_limit_s`` at the default ``control_dt``; :func:`cpg_env.make` matches the count to
+    other settings.
+
     ## Version History
     - v0: initial release.
     """

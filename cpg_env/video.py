@@ -1,9 +1,20 @@
 """Videos of episodes: recorders that render (or keep the poses of) control steps, and one episode
-into an mp4 with its footfall diagram beside the robot."""
+into an mp4 with its footfall diagram beside the robot.
+
+The hand-tuned CPG's gaits as videos, one ``video_<gait>.mp4`` each (also ``cpgquad-video``)::
+
+    python -m cpg_env.video --gaits trot pace --episode-s 20 --out results/videos
+    python -m cpg_env.video --gaits trot --seed 3 --width 640 --height 480 --no-diagram
+
+(a shipped residual policy's: ``python -m agents.video --pretrained trot``).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import argparse
+import sys
+import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -160,4 +171,110 @@ def record_video(
     return path
 
 
-__all__ = ["FrameRecorder", "StateRecorder", "fast_render_flags", "record_video"]
+DEFAULT_OUT = Path("results") / "videos"
+"""Where the command line writes its clips unless ``--out`` says otherwise."""
+
+
+def add_video_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of every video command line: gaits, episode, seed, frame size, diagram, folder."""
+    from cpg_env.gaits import gait_names
+
+    parser.add_argument(
+        "--gaits",
+        nargs="+",
+        choices=gait_names(),
+        default=list(gait_names()),
+        metavar="GAIT",
+        help=f"gaits to film, one clip each (default: all: {' '.join(gait_names())})",
+    )
+    parser.add_argument(
+        "--episode-s", type=float, default=20.0, help="episode length in seconds (default 20)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="the episode's reset seed (default 0)")
+    parser.add_argument(
+        "--width", type=int, default=480, help="width of the robot's view in pixels (default 480)"
+    )
+    parser.add_argument("--height", type=int, default=360, help="frame height in pixels (default 360)")
+    parser.add_argument(
+        "--no-diagram", action="store_true", help="the robot alone, without the footfall diagram beside it"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=DEFAULT_OUT, help=f"folder of the clips (default {DEFAULT_OUT})"
+    )
+
+
+def check_video_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.Namespace:
+    """``args`` after :func:`add_video_arguments`'s options are checked (a usage error otherwise)."""
+    if not args.episode_s > 0:
+        parser.error(f"--episode-s must be > 0, got {args.episode_s:g}")
+    if args.width < 1 or args.height < 1:
+        parser.error(f"--width and --height must be >= 1, got {args.width} x {args.height}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
+    return args
+
+
+def video_options(args: argparse.Namespace) -> dict[str, Any]:
+    """:func:`record_video`'s keyword arguments from :func:`add_video_arguments`'s options."""
+    return {"seed": args.seed, "width": args.width, "height": args.height, "diagram": not args.no_diagram}
+
+
+def record_gait_videos(
+    agent: Agent,
+    gaits: Sequence[str],
+    out: str | Path,
+    episode_s: float,
+    prefix: str = "video_",
+    **options: Any,
+) -> list[Path]:
+    """One :func:`record_video` clip per gait, ``out/<prefix><gait>.mp4``, each path printed as it is written."""
+    paths = []
+    for gait in gaits:
+        started = time.perf_counter()
+        path = record_video(
+            agent,
+            {"gait": gait, "time_limit_s": float(episode_s)},
+            Path(out) / f"{prefix}{gait}.mp4",
+            **options,
+        )
+        print(f"{path} ({time.perf_counter() - started:.1f} s)", flush=True)
+        paths.append(path)
+    return paths
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """The command line."""
+    parser = argparse.ArgumentParser(
+        prog="python -m cpg_env.video",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    add_video_arguments(parser)
+    return check_video_arguments(parser, parser.parse_args(argv))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Film the hand-tuned CPG on each gait; returns the exit code."""
+    from cpg_env.baselines import CPGBaseline
+
+    args = parse_args(argv)
+    record_gait_videos(CPGBaseline(), args.gaits, args.out, args.episode_s, **video_options(args))
+    return 0
+
+
+__all__ = [
+    "DEFAULT_OUT",
+    "FrameRecorder",
+    "StateRecorder",
+    "add_video_arguments",
+    "check_video_arguments",
+    "fast_render_flags",
+    "main",
+    "parse_args",
+    "record_gait_videos",
+    "record_video",
+    "video_options",
+]
+
+if __name__ == "__main__":
+    sys.exit(main())

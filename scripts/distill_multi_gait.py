@@ -19,13 +19,11 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from agents.config import ConfigError, resolve_config
+from agents.config import DEFAULT_CONFIG, ConfigError, resolve_config
 from agents.distill import DistillSettings, distill
 from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, list_pretrained
 from agents.runs import load_agent
 from cpg_env.gaits import gait_names
-
-REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -33,7 +31,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--gaits", nargs="+", default=list(gait_names()), help="gaits of the student")
     p.add_argument("--pretrained-dir", type=Path, default=PRETRAINED_DIR, help="where the teachers are")
-    p.add_argument("--config", type=Path, default=REPO_ROOT / "configs" / "ppo_residual.yaml")
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
     p.add_argument("--net-arch", type=int, nargs="+", default=[256, 256], help="the student's hidden layers")
     p.add_argument("--rounds", type=int, default=DistillSettings.rounds)
     p.add_argument("--episodes-per-gait", type=int, default=DistillSettings.episodes_per_gait)

@@ -21,7 +21,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from agents.config import ConfigError
+from agents.config import DEFAULT_CONFIG, ConfigError
 from agents.grid import (
     GridSpec,
     default_name,
@@ -32,8 +32,6 @@ from agents.grid import (
 )
 from cpg_env.executor import RayNotInstalledError
 from cpg_env.gaits import gait_names
-
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ppo_residual.yaml"
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

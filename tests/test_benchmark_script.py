@@ -7,8 +7,6 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
-
 
 @pytest.fixture(scope="module")
 def benchmark_main(load_script):
@@ -73,7 +71,7 @@ def test_ppo_flag_fails_clearly_for_a_missing_run(tmp_path, benchmark_main):
 @pytest.fixture(scope="module")
 def shipped_trot(tmp_path_factory) -> Path:
     """A folder of shipped policies holding one tiny trot policy (128 env steps)."""
-    from agents.config import resolve_config
+    from agents.config import DEFAULT_CONFIG, resolve_config
     from agents.pretrained import install_pretrained
     from agents.residual_ppo import train
 
@@ -89,7 +87,7 @@ def shipped_trot(tmp_path_factory) -> Path:
             "run_root": str(tmp_path_factory.mktemp("runs")),
         },
     }
-    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", "trot", overrides)
+    config = resolve_config(DEFAULT_CONFIG, "trot", overrides)
     dest = tmp_path_factory.mktemp("pretrained")
     install_pretrained(train(config, command="pytest"), dest=dest)
     return dest

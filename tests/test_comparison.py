@@ -32,7 +32,7 @@ from agents.comparison import (
     percent_change,
     residual_sizes,
 )
-from agents.config import load_config, resolve_config
+from agents.config import DEFAULT_CONFIG, load_config, resolve_config
 from agents.curves import learning_curves, steps_to_reach
 from agents.pretrained import (
     PretrainedNotFoundError,
@@ -46,8 +46,7 @@ from agents.runs import load_agent, load_vec_normalize
 from cpg_env.evaluation import evaluate
 from cpg_env.rollout import AGENT_FIXED_KEYS, NamedAgent
 
-REPO = Path(__file__).resolve().parent.parent
-CONFIG = REPO / "configs" / "ppo_residual.yaml"
+CONFIG = DEFAULT_CONFIG
 TOTAL_STEPS = 256
 CHECKPOINT_STEPS = (128, 256)
 EVAL_SEEDS = (100, 101)

@@ -2,14 +2,13 @@
 folders, and the script's error without Ray. (Trials on Ray: test_ray_cluster.py.)"""
 
 import sys
-from pathlib import Path
 
 import pytest
 
-from agents.config import ConfigError
+from agents.config import DEFAULT_CONFIG, ConfigError
 from agents.grid import GridSpec, GridTrial, grid_trials, nested, parse_sets, trial_config, trial_run_dir
 
-CONFIG = str(Path(__file__).resolve().parent.parent / "configs" / "ppo_residual.yaml")
+CONFIG = str(DEFAULT_CONFIG)
 
 
 def test_set_values_are_read_as_yaml_and_split_outside_brackets():

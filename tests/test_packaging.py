@@ -55,6 +55,26 @@ def test_the_default_gait_table_and_mapping_are_package_data_found_through_impor
     assert "trot" in gait_names() and load_mapping("trot").mapping is not None
 
 
+def test_the_default_training_config_is_agents_package_data():
+    # python -m agents.train (cpgquad-train) from a wheel: its default --config ships in the package
+    from agents.config import DEFAULT_CONFIG, resolve_config
+
+    assert Path(str(files("agents") / "configs" / "ppo_residual.yaml")) == DEFAULT_CONFIG
+    assert DEFAULT_CONFIG.resolve() in shipped("agents")
+    assert not (REPO / "configs" / "ppo_residual.yaml").exists(), "one copy: agents/configs/ppo_residual.yaml"
+    assert resolve_config(DEFAULT_CONFIG, gait="trot").env.gait == "trot"
+
+
+def test_the_console_scripts_are_the_modules_mains():
+    import importlib
+
+    scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"cpgquad-train": "agents.train:main", "cpgquad-video": "cpg_env.video:main"}
+    for target in scripts.values():
+        module, name = target.split(":")
+        assert callable(getattr(importlib.import_module(module), name))
+
+
 def test_package_data_patterns_cover_every_file_the_packages_read():
     from agents.pretrained import PRETRAINED_DIR, list_pretrained
     from cpg_env.gaits import CONFIG_DIR
@@ -74,8 +94,8 @@ def test_package_data_patterns_cover_every_file_the_packages_read():
 
 
 def test_no_package_module_reads_the_top_level_configs_folder():
-    # configs/ppo_residual.yaml is the scripts' training config; no module of a package may depend
-    # on the source tree's configs/, which a wheel does not install
+    # the training config is package data (agents/configs/ppo_residual.yaml); no module of a package
+    # may depend on a configs/ folder at the top of the source tree, which a wheel does not install
     top_level = re.compile(r"""parent\.parent\s*/\s*["']configs["']|["']\.\./configs""")
     offenders = [
         str(path.relative_to(REPO))

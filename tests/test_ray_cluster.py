@@ -24,6 +24,7 @@ import pytest
 ray = pytest.importorskip("ray", reason='Ray is an optional extra: pip install -e ".[ray]"')
 cloudpickle = pytest.importorskip("ray.cloudpickle")
 
+from agents.config import DEFAULT_CONFIG  # noqa: E402
 from agents.grid import GridSpec, grid_trials, run_grid, run_trial, trial_run_dir  # noqa: E402
 from agents.runs import COMMAND_FILE, step_checkpoints  # noqa: E402
 from cpg_env.executor import RayExecutor  # noqa: E402
@@ -33,7 +34,7 @@ from cpg_env.sweeps import sweep, sweep_episode  # noqa: E402
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
 RAY = str(Path(sys.executable).with_name("ray"))
-CONFIG = str(Path(__file__).resolve().parent.parent / "configs" / "ppo_residual.yaml")
+CONFIG = str(DEFAULT_CONFIG)
 SWEEP = (["trot", "pace"], "frequency_hz", [1.2, 1.8], [0, 1], 1.0)
 TINY = {
     "env": {"n_envs": 1, "time_limit_s": 2.0},

@@ -2,12 +2,11 @@
 the multi-gait and gait-weight summaries."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from agents.config import resolve_config, with_overrides
+from agents.config import DEFAULT_CONFIG, resolve_config, with_overrides
 from agents.gait_tradeoff import tradeoff_markdown, tradeoff_summary
 from agents.multi_gait import PER_GAIT, multi_gait_markdown, multi_gait_summary
 from agents.pretrained import (
@@ -28,7 +27,6 @@ from agents.residual_analysis import (
 from agents.residual_ppo import GaitSampler, ResidualPolicyAgent, train
 from agents.runs import find_checkpoint, load_agent, load_vec_normalize
 
-REPO = Path(__file__).resolve().parent.parent
 TINY = {
     "env": {"n_envs": 1, "time_limit_s": 1.0, "multi_gait": ["trot", "pace", "bound"]},
     "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
@@ -70,7 +68,7 @@ def test_a_shipped_policy_folder_is_one_checkpoint_that_loads_as_its_own_files()
 
 
 def test_a_tiny_multi_gait_run_trains_installs_and_reloads_through_load_pretrained(tmp_path):
-    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", overrides=TINY)
+    config = resolve_config(DEFAULT_CONFIG, overrides=TINY)
     config = with_overrides(config, {"train": {"run_root": str(tmp_path / "runs")}})
     run = train(config, command="pytest multi")
     dest = tmp_path / "pretrained"
@@ -95,11 +93,9 @@ def test_a_tiny_multi_gait_run_trains_installs_and_reloads_through_load_pretrain
 
 
 def test_the_shipped_config_turns_the_gait_term_on_for_residual_runs_only():
-    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", gait="trot")
+    config = resolve_config(DEFAULT_CONFIG, gait="trot")
     assert config.env.reward_weights.gait > 0
-    direct = resolve_config(
-        REPO / "configs" / "ppo_residual.yaml", gait="trot", overrides={"env": {"action_mode": "direct"}}
-    )
+    direct = resolve_config(DEFAULT_CONFIG, gait="trot", overrides={"env": {"action_mode": "direct"}})
     assert direct.env.reward_weights.gait == 0.0
 
 
@@ -174,7 +170,7 @@ def test_tradeoff_summary_orders_by_weight_and_counts_the_kept_episodes():
 
 
 def test_the_multi_gait_layer_puts_many_gaits_into_every_rollout():
-    shipped = REPO / "configs" / "ppo_residual.yaml"
+    shipped = DEFAULT_CONFIG
     multi = resolve_config(shipped, overrides={"env": {"multi_gait": ["trot", "pace"]}})
     single = resolve_config(shipped, gait="trot")
     assert (multi.env.n_envs, multi.ppo.n_steps) == (16, 128)
@@ -201,7 +197,7 @@ def test_distillation_learns_each_gaits_teacher_and_installs_as_multi_gait(tmp_p
         "ppo": {"n_steps": 64, "batch_size": 64},
         "train": {"exp_name": "distilled", "run_root": str(tmp_path / "runs")},
     }
-    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", overrides=overrides)
+    config = resolve_config(DEFAULT_CONFIG, overrides=overrides)
     teachers = {"trot": _ConstantTeacher(0.3), "pace": None}  # None: the zero residual
     settings = DistillSettings(rounds=2, episodes_per_gait=1, episode_s=1.0, epochs=60, learning_rate=3e-3)
     with pytest.raises(ValueError, match=r"no teacher for \['pace'\]"):
@@ -218,3 +214,13 @@ def test_distillation_learns_each_gaits_teacher_and_installs_as_multi_gait(tmp_p
         obs, _ = student.make_env(gait=gait).reset(seed=9)
         action, _ = student.predict(obs, deterministic=True)
         np.testing.assert_allclose(action, want, atol=0.05)
+
+
+def test_a_shipped_policy_pickles_and_acts_the_same_so_a_pool_or_ray_can_run_it():
+    import pickle
+
+    agent = load_pretrained("trot")
+    observations = np.random.default_rng(0).normal(size=(7, 54)).astype(np.float32)
+    copy = pickle.loads(pickle.dumps(agent))
+    np.testing.assert_array_equal(copy.predict(observations)[0], agent.predict(observations)[0])
+    assert copy.obs_normalizer.training is False and copy.config == agent.config

@@ -22,6 +22,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents import callbacks, runs
 from agents.config import (
+    DEFAULT_CONFIG,
     Config,
     ConfigError,
     EnvConfig,
@@ -49,7 +50,7 @@ from cpg_env.mapping import load_mapping
 from cpg_env.rollout import rollout
 
 REPO = Path(__file__).resolve().parent.parent
-SHIPPED_CONFIG = REPO / "configs" / "ppo_residual.yaml"
+SHIPPED_CONFIG = DEFAULT_CONFIG
 TINY = {
     "env": {"n_envs": 1, "time_limit_s": 2.0},
     "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 2},
@@ -647,3 +648,42 @@ def test_train_script_runs_and_reports_bad_keys(tmp_path, capsys, load_script):
     bad = write_yaml(tmp_path / "bad.yaml", {"defaults": {"ppo": {"clip": 0.1}}})
     assert script.main(["--config", str(bad)]) == 2
     assert "unknown key 'clip'" in capsys.readouterr().err
+
+
+def test_the_train_script_is_a_shim_of_agents_train(load_script):
+    import agents.train
+
+    script = load_script("train")
+    for name in ("parse_args", "overrides_from", "main"):
+        assert getattr(script, name) is getattr(agents.train, name)
+    # the shipped config is the default, so that a wheel (no checkout, no configs/) trains too
+    assert agents.train.parse_args(["--gait", "trot"]).config is None
+
+
+def test_python_m_agents_train_trains_a_tiny_run_with_tensorboard_logs(tmp_path, monkeypatch):
+    import agents.train
+    from agents.train import main
+
+    tiny = write_yaml(
+        tmp_path / "tiny.yaml", {"defaults": TINY | {"train": TINY["train"] | {"tensorboard": True}}}
+    )
+    # as `python -m agents.train ...` runs: the module's own file is sys.argv[0]
+    argv = [
+        "--config",
+        str(tiny),
+        "--gait",
+        "pace",
+        "--total-timesteps",
+        "64",
+        "--run-root",
+        str(tmp_path / "runs"),
+    ]
+    monkeypatch.setattr(sys, "argv", [agents.train.__file__, *argv])
+    assert main() == 0
+    (run,) = (tmp_path / "runs").iterdir()
+    assert run.name.startswith("CPGQuad-v0__ppo_residual_pace__0__")
+    assert steps_of(run) == 64 and load_config(run / "config.yaml").env.gait == "pace"
+    assert list((run / "tensorboard").glob("events.out.tfevents.*"))
+    assert (run / "command.txt").read_text().split()[1:3] == ["-m", "agents.train"]
+    # a missing config file is exit code 2, which cpgquad-train passes on
+    assert main(["--config", str(tmp_path / "missing.yaml")]) == 2

@@ -56,3 +56,32 @@ def test_the_panel_paints_stance_left_of_the_cursor():
             checked += bool(panel.stance[sample - back, leg])
     assert checked > 5
     assert all(len(due) > 0 for due in panel.targets)  # the table's touchdowns are drawn
+
+
+def test_python_m_cpg_env_video_writes_one_clip_per_gait(tmp_path, capsys):
+    from cpg_env.video import main
+
+    argv = ["--gaits", "trot", "pace", "--episode-s", "0.5", "--width", "96", "--height", "72"]
+    assert main([*argv, "--seed", "3", "--out", str(tmp_path / "with")]) == 0
+    assert main([*argv, "--no-diagram", "--out", str(tmp_path / "without")]) == 0
+    for folder, width in (("with", 96 + 96), ("without", 96)):
+        assert sorted(p.name for p in (tmp_path / folder).iterdir()) == ["video_pace.mp4", "video_trot.mp4"]
+        for clip in (tmp_path / folder).iterdir():
+            with imageio.get_reader(clip, "ffmpeg") as reader:
+                frames = [np.asarray(frame) for frame in reader]
+            assert len(frames) == 1 + 25 // 2  # 0.5 s: the reset pose, then every other of 25 steps
+            assert frames[0].shape == (72, width, 3)
+    assert str(tmp_path / "with" / "video_trot.mp4") in capsys.readouterr().out
+    with pytest.raises(SystemExit) as usage:
+        main(["--gaits", "no_such_gait"])
+    assert usage.value.code == 2
+
+
+def test_python_m_agents_video_films_a_shipped_policy(tmp_path):
+    from agents.video import main
+
+    argv = ["--episode-s", "0.5", "--width", "64", "--height", "48", "--out", str(tmp_path)]
+    assert main(["--pretrained", "trot", *argv]) == 0
+    with imageio.get_reader(tmp_path / "video_pretrained_trot.mp4", "ffmpeg") as reader:
+        assert np.asarray(reader.get_data(0)).shape == (48, 64 + 64, 3)
+    assert main(["--pretrained", "no_such_policy", *argv]) == 2

@@ -4,7 +4,6 @@ loads, acts, replays (enjoy) and records a video. The rl_zoo3 tests skip without
 
 import subprocess
 import sys
-from pathlib import Path
 from shlex import quote, split
 
 import numpy as np
@@ -12,11 +11,9 @@ import pytest
 import torch
 
 import cpg_env
-from agents.config import resolve_config
+from agents.config import DEFAULT_CONFIG, resolve_config
 from cpg_env import zoo
 from cpg_env.zoo.__main__ import COMMANDS, main, with_defaults
-
-REPO = Path(__file__).resolve().parent.parent
 
 
 def zoo_cli(command_line: str) -> None:
@@ -33,7 +30,7 @@ def policy_kwargs(settings: dict) -> dict:
 
 
 def test_zoo_hyperparameters_mirror_the_projects_residual_ppo_defaults():
-    config = resolve_config(REPO / "configs" / "ppo_residual.yaml", gait="trot")
+    config = resolve_config(DEFAULT_CONFIG, gait="trot")
     p, settings = config.ppo, zoo_settings()
     assert zoo.HYPERPARAMS_FILE.is_file() and zoo.HYPERPARAMS_FILE.name == "ppo.yml"
     assert settings["n_envs"] == config.env.n_envs == 4

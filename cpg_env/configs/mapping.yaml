@@ -180,38 +180,39 @@ gaits:
         3 --episode-s 20 --budget 400 --restarts 2 --seed 100 --workers 2 --keep-better --write configs/mapping.yaml
         --out results/tuning_seed100
   bound:
-    front: {offset_rad: 0.0327, scale_rad: 0.7557}
-    hind: {offset_rad: -0.6406, scale_rad: 0.3533, delay_cycles: -0.3812}
-    frequency_hz: 2.8666
+    front: {offset_rad: -0.1102, scale_rad: 0.8789}
+    hind: {offset_rad: -0.5496, scale_rad: 0.2947, delay_cycles: -0.4004}
+    frequency_hz: 2.9845
     figures:
       search:
         method: hybrid
-        seed: 104
+        seed: 504
         restarts: 2
-        evaluations: 400
-        search_seeds: [0, 1, 2]
+        evaluations: 300
+        search_seeds: [0, 1, 2, 3, 4]
         episode_s: 20.0
         objective_kind: speed subject to entrainment
-        objective: 0.6496
-        start_objective: -27.8137
+        generator: cpg
+        objective: 0.755
+        start_objective: 0.6485
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.648
-        speed_m_s_std: 0.002
-        speeds_m_s: [0.65, 0.645, 0.646, 0.647, 0.651]
+        speed_m_s_mean: 0.754
+        speed_m_s_std: 0.014
+        speeds_m_s: [0.746, 0.746, 0.751, 0.745, 0.782]
         fell: 0/5
         entrained_seeds: 5/5
         fast_seeds: 5/5
-        touchdowns_per_cycle: [0.988, 0.954, 0.965, 0.988]
-        locking: [0.993, 0.98, 0.981, 0.993]
-        duty: [0.295, 0.279, 0.283, 0.298]
-        lag_error_cycles: [0.0, -0.046, -0.045, -0.002]
-        cost_of_transport_median: 4.718
+        touchdowns_per_cycle: [1.005, 0.942, 0.946, 1.005]
+        locking: [0.949, 0.943, 0.948, 0.953]
+        duty: [0.303, 0.289, 0.289, 0.308]
+        lag_error_cycles: [0.0, -0.047, -0.047, -0.001]
+        cost_of_transport_median: 5.548
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
-        3 --episode-s 20 --budget 400 --restarts 2 --seed 100 --workers 2 --keep-better --write configs/mapping.yaml
-        --out results/tuning_seed100
+      command: python scripts/tune_mapping.py --gaits bound --seeds 5 --episode-s 20 --budget 300 --restarts 2 --tune-frequency
+        --frequency-hz 2.8666 --frequency-bounds 0.8 3.0 --start 0.0327 0.7557 -0.6406 0.3533 -0.3812 --workers
+        2 --seed 500 --out results/tuning_bound5 --write cpg_env/configs/mapping.yaml
   pronk:
     front: {offset_rad: -0.4817, scale_rad: 0.5257}
     hind: {offset_rad: -0.3843, scale_rad: 0.3927, delay_cycles: 0.3373}

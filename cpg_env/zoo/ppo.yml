@@ -1,6 +1,6 @@
 # RL Baselines3 Zoo hyperparameters for residual PPO on CPGQuad-v0.
 #
-# Mirrors the project's own defaults (configs/ppo_residual.yaml, agents/config.py PPOConfig):
+# Mirrors the project's own defaults (agents/configs/ppo_residual.yaml, agents/config.py PPOConfig):
 # 4 envs x 512 steps, VecNormalize on observations and rewards (gamma 0.99), tanh [64, 64]
 # policy and value nets, log_std_init -1.6 (std 0.2), gait-keeping reward weight 0.5, 300k steps.
 # ResidualMlpPolicy is SB3's MlpPolicy with a zeroed action head, so that the step-0 mean action

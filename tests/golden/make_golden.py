@@ -3,7 +3,8 @@
     python tests/golden/make_golden.py            # rewrites tests/golden/rollouts.npz
 
 Run it only when a change is *meant* to move the physics, observations or rewards, and say so in
-the commit: the point of the file is that refactors and new opt-in terms leave every bit alone.
+the commit (``--rerecord GAIT ...`` re-records only those gaits' residual cases, as a re-tuned
+mapping in cpg_env/configs/mapping.yaml needs): the point of the file is that refactors and new opt-in terms leave every bit alone.
 Every gait, both action modes, with zero and with seeded random actions, 50 control steps.
 """
 
@@ -57,6 +58,22 @@ def record_all() -> dict[str, np.ndarray]:
     return out
 
 
+def rerecord(gaits: list[str]) -> dict[str, np.ndarray]:
+    """The file with only ``gaits``' residual cases recorded again (a re-tuned mapping moves
+    those; direct mode runs no generator, so its cases never depend on the mapping)."""
+    out = dict(np.load(GOLDEN_FILE))
+    for gait in gaits:
+        for action_mode, actions in CASES:
+            if action_mode == "residual":
+                for field, value in record(gait, action_mode, actions).items():
+                    out[f"{gait}/{action_mode}/{actions}/{field}"] = value
+    return out
+
+
 if __name__ == "__main__":
-    np.savez_compressed(GOLDEN_FILE, **record_all())
+    # python tests/golden/make_golden.py --rerecord bound    # after re-tuning bound's mapping
+    if sys.argv[1:2] == ["--rerecord"]:
+        np.savez_compressed(GOLDEN_FILE, **rerecord(sys.argv[2:]))
+    else:
+        np.savez_compressed(GOLDEN_FILE, **record_all())
     print(f"wrote {GOLDEN_FILE}")

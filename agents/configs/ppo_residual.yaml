@@ -36,7 +36,7 @@ defaults:
     run_root: runs
 
 # Per-gait overrides (same sections as `defaults`). Every gait runs on its own frequency and hip
-# mapping from configs/mapping.yaml, which the run pins in its config.yaml.
+# mapping from cpg_env/configs/mapping.yaml, which the run pins in its config.yaml.
 gaits:
   # walk_lateral: 300k keeps the walk on 9/10 fresh episodes at +15 %; 600k runs +33 % but keeps
   # it on only 4/10 (the left hind foot starts to double-step), so the shipped one is the 300k run.
