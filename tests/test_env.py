@@ -395,10 +395,11 @@ def test_fall_terminates_with_a_reason():
     assert terminated and info["termination_reason"] == "body_height" and info["reward_healthy"] == 0.0
 
 
-def test_non_finite_physics_ends_the_episode_without_nan_observations():
+@pytest.mark.parametrize("field", ["qpos", "qvel", "qacc_warmstart"])
+def test_non_finite_physics_ends_the_episode_without_nan_observations(field):
     env = CPGQuadEnv()
     env.reset(seed=0)
-    env.data.qvel[:] = np.nan
+    getattr(env.data, field)[:] = np.nan
     obs, reward, terminated, _, info = env.step(np.zeros(8))
     assert terminated and info["termination_reason"] == "non_finite"
     assert np.all(np.isfinite(obs)) and reward == 0.0
