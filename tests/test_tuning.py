@@ -277,7 +277,7 @@ def test_every_command_recorded_in_the_mapping_file_still_parses(load_script, ca
         argv = shlex.split(" ".join(command.split()))[2:]
         args = script.parse_args(argv)
         assert args.tuning.space.tune_frequency and args.tuning.space.frequency_hz == (0.8, 3.0)
-        assert args.tuning.search_seeds in (3, 5) and args.tuning.episode_s == 20.0
+        assert args.tuning.search_seeds >= 3 and args.tuning.episode_s == 20.0
     args = script.parse_args(
         ["--gaits", "trot", "--validation-seeds", "2", "--start", "0", "0.5", "-0.1", "0.6", "0.1"]
     )

@@ -180,39 +180,39 @@ gaits:
         3 --episode-s 20 --budget 400 --restarts 2 --seed 100 --workers 2 --keep-better --write configs/mapping.yaml
         --out results/tuning_seed100
   bound:
-    front: {offset_rad: -0.1102, scale_rad: 0.8789}
-    hind: {offset_rad: -0.5496, scale_rad: 0.2947, delay_cycles: -0.4004}
-    frequency_hz: 2.9845
+    front: {offset_rad: 0.0588, scale_rad: 0.8392}
+    hind: {offset_rad: -0.5325, scale_rad: 0.4309, delay_cycles: -0.3803}
+    frequency_hz: 2.8323
     figures:
       search:
         method: hybrid
-        seed: 504
-        restarts: 2
-        evaluations: 300
-        search_seeds: [0, 1, 2, 3, 4]
+        seed: 704
+        restarts: 1
+        evaluations: 200
+        search_seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
         episode_s: 20.0
         objective_kind: speed subject to entrainment
         generator: cpg
-        objective: 0.755
-        start_objective: 0.6485
+        objective: 0.6642
+        start_objective: 0.6495
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: 0.754
-        speed_m_s_std: 0.014
-        speeds_m_s: [0.746, 0.746, 0.751, 0.745, 0.782]
+        speed_m_s_mean: 0.661
+        speed_m_s_std: 0.004
+        speeds_m_s: [0.662, 0.658, 0.66, 0.658, 0.668]
         fell: 0/5
         entrained_seeds: 5/5
         fast_seeds: 5/5
-        touchdowns_per_cycle: [1.005, 0.942, 0.946, 1.005]
-        locking: [0.949, 0.943, 0.948, 0.953]
-        duty: [0.303, 0.289, 0.289, 0.308]
-        lag_error_cycles: [0.0, -0.047, -0.047, -0.001]
-        cost_of_transport_median: 5.548
+        touchdowns_per_cycle: [1.0, 0.957, 0.957, 1.0]
+        locking: [0.988, 0.972, 0.973, 0.988]
+        duty: [0.297, 0.269, 0.271, 0.294]
+        lag_error_cycles: [0.0, -0.04, -0.039, 0.0]
+        cost_of_transport_median: 5.731
         accepted: true
-      command: python scripts/tune_mapping.py --gaits bound --seeds 5 --episode-s 20 --budget 300 --restarts 2 --tune-frequency
-        --frequency-hz 2.8666 --frequency-bounds 0.8 3.0 --start 0.0327 0.7557 -0.6406 0.3533 -0.3812 --workers
-        2 --seed 500 --out results/tuning_bound5 --write cpg_env/configs/mapping.yaml
+      command: python scripts/tune_mapping.py --gaits bound --seeds 10 --episode-s 20 --budget 200 --restarts 1
+        --tune-frequency --frequency-hz 2.8666 --frequency-bounds 0.8 3.0 --start 0.0327 0.7557 -0.6406 0.3533 -0.3812
+        --workers 2 --seed 700 --validation-seeds 5 --out results/tuning_bound10 --write cpg_env/configs/mapping.yaml
   pronk:
     front: {offset_rad: -0.4817, scale_rad: 0.5257}
     hind: {offset_rad: -0.3843, scale_rad: 0.3927, delay_cycles: 0.3373}
