@@ -32,7 +32,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
-import cpg_env  # noqa: F401  (registers CPGQuad-v0, also in subprocess workers)
+import cpg_env  # registers CPGQuad-v0 (also in subprocess workers); cpg_env.make builds the envs
 from agents.callbacks import SPEED_KEY, CheckpointCallback, ProgressCallback, StopOnRequest, StopRequest
 from agents.config import Config, ConfigError, EnvConfig, load_config, pin_gait_settings
 from agents.episode_stats import EPISODE_STATS_KEYS, EpisodeStats
@@ -47,7 +47,6 @@ from agents.runs import (
     resume_checkpoint,
     save_checkpoint,
 )
-from cpg_env.env_config import CPGQuadConfig
 
 ACTIVATIONS: dict[str, type[torch.nn.Module]] = {
     "tanh": torch.nn.Tanh,
@@ -108,10 +107,8 @@ def make_env(env_cfg: EnvConfig, **env_overrides: Any) -> gym.Env:
 
     Multi-gait configs draw the gait at each reset, unless ``gait`` is given here.
     """
-    kwargs = env_cfg.env_kwargs() | env_overrides
-    # the TimeLimit truncates where the env does (1000 steps only for 20 s of 20 ms steps)
-    steps = CPGQuadConfig.from_kwargs(**kwargs).max_episode_steps
-    env = gym.make(env_cfg.env_id, max_episode_steps=steps, **kwargs)
+    # (its TimeLimit truncates where the env does: 1000 steps only for 20 s of 20 ms steps)
+    env = cpg_env.make(env_cfg.env_id, **(env_cfg.env_kwargs() | env_overrides))
     if env_cfg.multi_gait and "gait" not in env_overrides:
         env = GaitSampler(env, env_cfg.multi_gait)
     return env

@@ -24,8 +24,8 @@ if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="cpg_env.env:CPGQuadEnv", max_episode_steps=1000)
 
 
-def make(**kwargs):
-    """``gym.make("CPGQuad-v0", **kwargs)`` with ``max_episode_steps`` matched to the settings'
+def make(env_id: str = ENV_ID, **kwargs):
+    """``gym.make(env_id, **kwargs)`` with ``max_episode_steps`` matched to the settings'
     ``time_limit_s`` and ``control_dt`` (unless given), so the TimeLimit and the env agree."""
     import gymnasium as gym
 
@@ -34,4 +34,4 @@ def make(**kwargs):
     if "max_episode_steps" not in kwargs:
         settings = {k: v for k, v in kwargs.items() if k in CPGQuadConfig.__dataclass_fields__}
         kwargs["max_episode_steps"] = CPGQuadConfig(**settings).max_episode_steps
-    return gym.make(ENV_ID, **kwargs)
+    return gym.make(env_id, **kwargs)

@@ -31,9 +31,11 @@ from cpg_env.metrics import (
     LEGS,
     EpisodeTrace,
     FootfallFidelity,
+    cycle_starts,
     debounce_contacts,
     debounce_samples,
     footfall_fidelity,
+    table_touchdowns,
 )
 from cpg_env.rollout import RolloutExtras, default_warmup_s
 
@@ -42,18 +44,6 @@ RAW_RGB = (175, 175, 175)
 CYCLE_RGB = (40, 110, 190)
 TARGET_RGB = (215, 40, 30)
 CURSOR_RGB = (200, 30, 30)
-
-
-def cycle_starts(t_s: np.ndarray, phase_rad: np.ndarray) -> np.ndarray:
-    """Times at which the unwrapped oscillator phase passes a whole cycle (none without a phase,
-    as in direct mode, or with one that steps back)."""
-    if not np.all(np.isfinite(phase_rad)) or len(phase_rad) < 2:
-        return np.empty(0)
-    cycles = np.unwrap(phase_rad) / (2.0 * np.pi)
-    if not np.all(np.diff(cycles) > 0):
-        return np.empty(0)
-    whole = np.arange(math.ceil(cycles[0]), math.floor(cycles[-1]) + 1)
-    return np.interp(whole, cycles, t_s)
 
 
 class FootfallPanel:
@@ -91,8 +81,8 @@ class FootfallPanel:
             )
         except ValueError:  # too short, or no generator (direct mode): nothing to score
             self.fidelity = None
-        self.cycle_starts = cycle_starts(t, np.asarray(trace.oscillator_phase_rad, dtype=float))
-        self.targets = self._target_touchdowns(target)
+        self.cycle_starts = cycle_starts(t, trace.oscillator_phase_rad)
+        self.targets = table_touchdowns(self.fidelity, self.cycle_starts, target)
         self.background = self._draw_background(extras)
 
     # --- per frame --------------------------------------------------------------------------
@@ -125,17 +115,6 @@ class FootfallPanel:
         return image
 
     # --- setup ------------------------------------------------------------------------------
-
-    def _target_touchdowns(self, target: list[float]) -> list[np.ndarray]:
-        """Per leg, the table's touchdown times: one a cycle, LF's mean touchdown phase plus the
-        leg's lag (none if the episode has no verdict or no cycles)."""
-        fidelity, starts = self.fidelity, self.cycle_starts
-        if fidelity is None or not math.isfinite(fidelity.touchdown_phase[0]) or starts.size < 2:
-            return [np.empty(0) for _ in LEGS]
-        period = float(np.mean(np.diff(starts)))
-        # one cycle before the first start too, so the ticks do not begin late
-        starts = np.concatenate([[starts[0] - period], starts])
-        return [starts + (fidelity.touchdown_phase[0] + lag) * period for lag in target]
 
     def _title(self, extras: RolloutExtras) -> str:
         if extras.generator is None or not math.isfinite(extras.frequency_hz):
@@ -221,4 +200,4 @@ class FootfallPanel:
             image[r0 + k, a:b] = TARGET_RGB
 
 
-__all__ = ["FootfallPanel", "cycle_starts"]
+__all__ = ["FootfallPanel"]

@@ -443,6 +443,33 @@ def cycles_until_entrained(
     return math.nan
 
 
+def cycle_starts(t_s: np.ndarray, oscillator_phase_rad: np.ndarray) -> np.ndarray:
+    """Times at which the unwrapped oscillator phase passes a whole cycle (linear in between);
+    none without a phase (direct mode runs no generator: its phase is nan) or with one that does
+    not advance."""
+    phase = np.asarray(oscillator_phase_rad, dtype=float)
+    if phase.size < 2 or not np.all(np.isfinite(phase)):
+        return np.empty(0)
+    cycles = np.unwrap(phase) / (2.0 * np.pi)
+    if not np.all(np.diff(cycles) > 0):
+        return np.empty(0)
+    whole = np.arange(math.ceil(cycles[0]), math.floor(cycles[-1]) + 1)
+    return np.interp(whole, cycles, np.asarray(t_s, dtype=float))
+
+
+def table_touchdowns(
+    fidelity: FootfallFidelity | None, starts: np.ndarray, table: Sequence[float]
+) -> list[np.ndarray]:
+    """Per leg, the times the table puts its touchdowns: one a cycle, at LF's mean touchdown phase
+    plus the leg's lag, from one cycle before the first of ``starts`` (:func:`cycle_starts`) on;
+    none without a verdict, an LF touchdown or two cycle starts."""
+    if fidelity is None or not math.isfinite(fidelity.touchdown_phase[0]) or starts.size < 2:
+        return [np.empty(0) for _ in table]
+    period = float(np.mean(np.diff(starts)))
+    starts = np.concatenate([[starts[0] - period], starts])  # so the ticks do not begin late
+    return [starts + (fidelity.touchdown_phase[0] + lag) * period for lag in table]
+
+
 def _clean_cycle_fraction(touchdowns: np.ndarray, mean_phase: float, start: float, end: float) -> float:
     """Fraction of the whole cycles [mean + j - 1/2, mean + j + 1/2) inside [start, end] that hold
     exactly one of ``touchdowns`` (unwrapped cycles), and that one within the clean window."""

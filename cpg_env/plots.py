@@ -19,9 +19,11 @@ from cpg_env.metrics import (
     LEGS,
     EpisodeTrace,
     FootfallFidelity,
+    cycle_starts,
     debounce_contacts,
     debounce_samples,
     footfall_fidelity,
+    table_touchdowns,
 )
 from cpg_env.rollout import RolloutExtras
 from cpg_env.transitions import TransitionResult
@@ -59,16 +61,6 @@ def _fidelity_text(fidelity: FootfallFidelity | None, target: Sequence[float]) -
         )
     lines.append("entrained" if fidelity.entrained else "NOT entrained")
     return "\n".join(lines)
-
-
-def _cycle_starts(t: np.ndarray, phase_rad: np.ndarray) -> np.ndarray:
-    """Times at which the unwrapped oscillator phase passes a whole cycle (linear in between);
-    none when there is no phase (direct mode runs no generator: its phase is nan)."""
-    if not np.all(np.isfinite(phase_rad)):
-        return np.empty(0)
-    cycles = np.unwrap(phase_rad) / (2.0 * np.pi)
-    whole = np.arange(math.ceil(cycles[0]), math.floor(cycles[-1]) + 1)
-    return np.interp(whole, cycles, t) if np.all(np.diff(cycles) > 0) else np.empty(0)
 
 
 def _rhythm_text(extras: RolloutExtras) -> str:
@@ -117,7 +109,8 @@ def gait_diagram(
             )
         except ValueError:  # too short, or a generator that never ran (direct mode)
             fidelity = None
-        starts = _cycle_starts(t, trace.oscillator_phase_rad)
+        starts = cycle_starts(t, trace.oscillator_phase_rad)
+        due_per_leg = table_touchdowns(fidelity, starts, target)
         for c in starts[(starts >= t0) & (starts <= t1)]:
             ax.axvline(c, color="tab:blue", lw=0.6, ls=":")
         for leg in range(n_legs):
@@ -126,10 +119,8 @@ def gait_diagram(
                 ax.broken_barh([(t[window][a], (b - a) * dt)], (y - 0.1, 0.2), color="0.8")
             for a, b in _runs(contacts[window, leg]):
                 ax.broken_barh([(t[window][a], (b - a) * dt)], (y - 0.35, 0.7), color="black")
-            if fidelity is not None and math.isfinite(fidelity.touchdown_phase[0]) and starts.size > 1:
-                period = float(np.mean(np.diff(starts)))
-                due = starts + (fidelity.touchdown_phase[0] + target[leg]) * period
-                due = due[(due >= t0) & (due <= t1)]
+            due = due_per_leg[leg][(due_per_leg[leg] >= t0) & (due_per_leg[leg] <= t1)]
+            if due.size:
                 ax.plot(due, np.full(due.shape, y + 0.45), "v", color="tab:red", ms=4)
         if trace.fell and t[-1] <= t1:
             ax.axvline(t[-1], color="tab:red", lw=2)

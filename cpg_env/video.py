@@ -1,4 +1,4 @@
-"""Videos of episodes: recorders that render (or keep the poses of) control steps, and one episode
+"""Videos of episodes: a recorder that keeps the poses of control steps, and one episode rendered
 into an mp4 with its footfall diagram beside the robot.
 
 The hand-tuned CPG's gaits as videos, one ``video_<gait>.mp4`` each (also ``cpgquad-video``)::
@@ -22,43 +22,6 @@ import gymnasium as gym
 import numpy as np
 
 from cpg_env.rollout import Agent, make_env, rollout
-
-
-class FrameRecorder:
-    """A :class:`cpg_env.rollout.Recorder` that renders every ``every``-th control step into a video writer."""
-
-    def __init__(self, writer: Any, every: int = 2) -> None:
-        if every < 1:
-            raise ValueError(f"every must be >= 1, got {every}")
-        self.writer, self.every, self.n_frames = writer, int(every), 0
-        self._step = 0
-
-    def begin_episode(
-        self, env: gym.Env, observation: np.ndarray, info: Mapping[str, Any], label: str
-    ) -> None:
-        """Render the reset pose."""
-        self._step = 0
-        self._grab(env)
-
-    def record_step(
-        self,
-        env: gym.Env,
-        observation: np.ndarray,
-        action: np.ndarray,
-        reward: float,
-        info: Mapping[str, Any],
-    ) -> None:
-        """Render this step if it is on the frame grid."""
-        self._step += 1
-        if self._step % self.every == 0:
-            self._grab(env)
-
-    def end_episode(self, env: gym.Env) -> None:
-        """Nothing to flush: frames go to the writer as they come."""
-
-    def _grab(self, env: gym.Env) -> None:
-        self.writer.append_data(env.render())
-        self.n_frames += 1
 
 
 def fast_render_flags(renderer: Any) -> None:
@@ -153,10 +116,7 @@ def record_video(
         if diagram:
             panel_width = width if diagram_width is None else int(diagram_width)
             panel = FootfallPanel(trace, extras, panel_width, height, window_s=window_s, ahead_s=ahead_s)
-        frame = env.render()  # (makes the renderer, if the env has none yet)
-        renderer = getattr(base, "_renderer", None)
-        if renderer is not None:
-            fast_render_flags(renderer)
+        fast_render_flags(base._renderer)  # made with the env (render_mode="rgb_array")
         model, data = base.model, base.data
         with imageio.get_writer(path, fps=fps, macro_block_size=1) as writer:
             for sample, qpos in states.frames:
@@ -264,7 +224,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 __all__ = [
     "DEFAULT_OUT",
-    "FrameRecorder",
     "StateRecorder",
     "add_video_arguments",
     "check_video_arguments",

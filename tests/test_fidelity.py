@@ -15,10 +15,12 @@ import pytest
 from cpg_env.metrics import (
     LEGS,
     FootfallFidelity,
+    cycle_starts,
     cycles_until_entrained,
     debounce_contacts,
     debounce_samples,
     footfall_fidelity,
+    table_touchdowns,
 )
 
 DT_S = 0.02
@@ -353,3 +355,25 @@ def test_cycles_until_entrained_counts_the_messy_cycles_after_a_switch():
         cycles_until_entrained(t, contacts, phase, {"LF": 0.0, "LH": 0.0, "RH": 0.5, "RF": 0.5}, 2.0, 7.0)
         == 0.0
     )
+
+
+def test_cycle_starts_fall_on_whole_cycles_and_the_table_ticks_on_each_legs_lag():
+    t, contacts, phase, _ = episode()
+    starts = cycle_starts(t, phase)
+    # the phase is PHASE0 + F_HZ t cycles: whole cycle k is reached at t = (k - PHASE0) / F_HZ
+    np.testing.assert_allclose(starts, (np.arange(1, starts.size + 1) - PHASE0) / F_HZ, atol=1e-9)
+    assert starts.size == 20  # cycles 1..20 of 0.137..20.117
+    fid = footfall_fidelity(t, contacts, phase, TROT)
+    table = [TROT[leg] for leg in LEGS]
+    ticks = table_touchdowns(fid, starts, table)
+    assert [tick.size for tick in ticks] == [starts.size + 1] * 4  # and one cycle before the first
+    # a trot's diagonal pairs land together, half a cycle apart, at LF's measured touchdown phase
+    np.testing.assert_allclose(ticks[0], ticks[2])
+    np.testing.assert_allclose(ticks[1] - ticks[0], 0.5 / F_HZ)
+    np.testing.assert_allclose(
+        circular_distance(PHASE0 + F_HZ * ticks[0], fid.touchdown_phase[0]), 0.0, atol=1e-9
+    )
+    # no phase (direct mode), a phase that stands still, or no verdict: nothing to tick
+    assert cycle_starts(t, np.full(t.shape, np.nan)).size == 0
+    assert cycle_starts(t, np.zeros(t.shape)).size == 0
+    assert all(tick.size == 0 for tick in table_touchdowns(None, starts, table))
