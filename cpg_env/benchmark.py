@@ -136,6 +136,7 @@ def _entrained_count(rows: Rows) -> str:
 
 BENCHMARK_COLUMNS: tuple[Column, ...] = (
     Column("speed (m/s)", mean_std("mean_speed_m_s", 3)),
+    Column("turns", mean_std("heading_change_turns", 2)),
     Column("fell", count("fell")),
     Column("entrained", _entrained_count),
     Column("touchdowns/cycle LF/LH/RH/RF", per_leg("touchdowns_per_cycle", LEGS)),
@@ -153,7 +154,9 @@ BENCHMARK_COLUMNS: tuple[Column, ...] = (
 """The benchmark table: each cell is mean ± std over seeds, per-leg cells are means over seeds,
 and ``entrained`` counts the seeds whose every foot lands once per CPG cycle at the table's lag
 (:func:`cpg_env.metrics.footfall_fidelity`). The stride column is the contacts' own stride
-frequency: beside the CPG's frequency, twice it means feet that step twice a cycle."""
+frequency: beside the CPG's frequency, twice it means feet that step twice a cycle. ``turns`` is
+how far the torso turned over the episode (+ to the left): a gait that circles runs without
+covering x-distance, and its speed alone would read as marching in place."""
 
 
 ACCEPT_MIN_ENTRAINED_FRACTION = 0.8

@@ -9,6 +9,12 @@ bends the other way and it carries another load). ``hind_delay_cycles`` is that 
 difference: how much later in its own hip cycle a hind foot lands than a front one. The chains are
 given the table's lags less this delay (:meth:`HipMapping.commanded`), so the footfalls, not the
 hips, follow the table. 0 is the seed's plain network.
+
+``left_right_offset_rad`` steers. A gait whose left and right feet land at different times (the
+gallops) leaves a yaw moment over each cycle, and on this body it spins: the rotary gallop's set
+from before this trim existed turned 8.2 times in 20 s while its x-speed read ~0, so it looked as
+if it marched in place. Leaning the left hips forward and the right ones back (or the reverse)
+cancels it; 0 leaves every hip as the seed's mapping has it.
 """
 
 from __future__ import annotations
@@ -30,6 +36,10 @@ SHARED_KEY = "shared"
 """The mapping.yaml key of the set used for every gait without its own entry."""
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
 """Mask of the front legs in LEGS order (LF and RF)."""
+ENTRY_KEYS: tuple[str, ...] = ("front", "hind", "left_right", "frequency_hz", "figures")
+"""The keys a mapping.yaml entry may have."""
+LEFT = np.array([leg.startswith("L") for leg in LEGS])
+"""Mask of the left legs in LEGS order (LF and LH)."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +53,8 @@ class HipMapping:
     hind_scale_rad: float = 0.8
     hind_delay_cycles: float = 0.0
     """How much later in its hip cycle a hind foot lands than a front foot; in (-0.5, 0.5)."""
+    left_right_offset_rad: float = 0.0
+    """Added to both left hips' offsets and taken from both right hips': a steering trim."""
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -55,7 +67,9 @@ class HipMapping:
 
     def offsets(self) -> np.ndarray:
         """Per-leg offsets (4,), LEGS order."""
-        return np.where(FRONT, self.front_offset_rad, self.hind_offset_rad)
+        return np.where(FRONT, self.front_offset_rad, self.hind_offset_rad) + np.where(
+            LEFT, self.left_right_offset_rad, -self.left_right_offset_rad
+        )
 
     def scales(self) -> np.ndarray:
         """Per-leg scales (4,), LEGS order."""
@@ -75,7 +89,12 @@ class HipMapping:
     @classmethod
     def from_config(cls, entry: Mapping) -> HipMapping:
         """From a ``{front: {offset_rad, scale_rad}, hind: {offset_rad, scale_rad,
-        delay_cycles}}`` entry of mapping.yaml (a missing ``delay_cycles`` is 0)."""
+        delay_cycles}, left_right: {offset_rad}}`` entry of mapping.yaml (a missing
+        ``delay_cycles`` or ``left_right`` is 0)."""
+        # a misspelt key would otherwise leave its value at the default without a word
+        unknown = sorted(set(entry) - set(ENTRY_KEYS)) if isinstance(entry, Mapping) else []
+        if unknown:
+            raise ValueError(f"mapping entry has unknown keys {unknown}; valid keys are {list(ENTRY_KEYS)}")
         try:
             return cls(
                 front_offset_rad=float(entry["front"]["offset_rad"]),
@@ -83,6 +102,7 @@ class HipMapping:
                 hind_offset_rad=float(entry["hind"]["offset_rad"]),
                 hind_scale_rad=float(entry["hind"]["scale_rad"]),
                 hind_delay_cycles=float(entry["hind"].get("delay_cycles", 0.0)),
+                left_right_offset_rad=float((entry.get("left_right") or {}).get("offset_rad", 0.0)),
             )
         except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(
@@ -90,8 +110,8 @@ class HipMapping:
             ) from error
 
     def to_config(self) -> dict:
-        """The inverse of :meth:`from_config`."""
-        return {
+        """The inverse of :meth:`from_config` (``left_right`` only when the trim is not 0)."""
+        config = {
             "front": {"offset_rad": self.front_offset_rad, "scale_rad": self.front_scale_rad},
             "hind": {
                 "offset_rad": self.hind_offset_rad,
@@ -99,6 +119,9 @@ class HipMapping:
                 "delay_cycles": self.hind_delay_cycles,
             },
         }
+        if self.left_right_offset_rad != 0.0:
+            config["left_right"] = {"offset_rad": self.left_right_offset_rad}
+        return config
 
 
 @dataclass(frozen=True)

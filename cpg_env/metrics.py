@@ -57,6 +57,9 @@ class EpisodeTrace:
     counted on."""
     fell: bool
     """Whether the episode ended because the robot fell."""
+    yaw_rad: np.ndarray | None = None
+    """(N,) torso heading (yaw away from +x, wrapped or not), if it was recorded: a gait that
+    turns in circles covers ground but not distance along x."""
 
     def __post_init__(self) -> None:
         """Check shapes and coerce fields to numpy arrays."""
@@ -65,7 +68,9 @@ class EpisodeTrace:
         # The dataclass is frozen so callers cannot mutate a trace after it has been checked;
         # object.__setattr__ is the sanctioned way to store the coerced arrays.
         object.__setattr__(self, "t_s", t_s)
-        for name in ("x_m", "y_m", "power_w", "roll_rad", "pitch_rad", "oscillator_phase_rad"):
+        for name in ("x_m", "y_m", "power_w", "roll_rad", "pitch_rad", "oscillator_phase_rad", "yaw_rad"):
+            if name == "yaw_rad" and self.yaw_rad is None:
+                continue
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
                 raise ValueError(f"EpisodeTrace.{name} has shape {value.shape}, expected ({n},) to match t_s")
@@ -563,7 +568,7 @@ def episode_metrics(
     scored on samples with ``t_s >= t_s[0] + warmup_s`` (nan, and not entrained, if fewer than
     two remain), as is the contacts' own stride frequency. ``phase_error_cycles`` is the mean
     |lag error| of LH, RH and RF, a leg that never lands counting 0.5 cycle. Distance, speed,
-    energy, cost of transport, roll/pitch RMS and drift use the whole episode. Contacts are taken
+    energy, cost of transport, roll/pitch RMS, drift and the heading change use the whole episode. Contacts are taken
     as they are: debounce them first (:func:`debounce_contacts`).
     """
     if not isinstance(trace, EpisodeTrace):
@@ -616,7 +621,17 @@ def episode_metrics(
         froude_number(mean_speed_m_s, leg_length) if math.isfinite(mean_speed_m_s) else math.nan
     )
     metrics["lateral_drift_m"] = float(abs(trace.y_m[-1] - trace.y_m[0]))
+    metrics["heading_change_turns"] = heading_change_turns(trace.yaw_rad)
     return metrics
+
+
+def heading_change_turns(yaw_rad: np.ndarray | None) -> float:
+    """How far the torso turned over the episode, in whole turns (signed, + to the left): the
+    mark of a gait that circles, whose x-speed reads ~0 however fast it runs. nan if unrecorded."""
+    if yaw_rad is None or len(yaw_rad) < 2:
+        return math.nan
+    unwrapped = np.unwrap(np.asarray(yaw_rad, dtype=float))
+    return float((unwrapped[-1] - unwrapped[0]) / (2 * math.pi))
 
 
 def summarize(rows: Sequence[Mapping[str, float]]) -> dict[str, tuple[float, float]]:

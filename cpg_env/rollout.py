@@ -168,7 +168,7 @@ def rollout(
     t_s, x_m, y_m, power_w, speed = [0.0], [info["x_position"]], [info["y_position"]], [0.0], [0.0]
     contacts, hips, gaits = [info["foot_contacts"]], [info["hip_targets"]], [start_gait]
     phases = [info.get("oscillator_phase", math.nan)]
-    rpy = [robot.roll_pitch_yaw()[:2]]
+    rpy = [robot.roll_pitch_yaw()]
     episode_reward, fell, reason = 0.0, False, None
 
     state, episode_start = None, np.ones(1, dtype=bool)
@@ -193,7 +193,7 @@ def rollout(
         phases.append(info.get("oscillator_phase", math.nan))
         hips.append(info["hip_targets"])
         gaits.append(str(info["gait"]))
-        rpy.append(robot.roll_pitch_yaw()[:2])
+        rpy.append(robot.roll_pitch_yaw())
         fell = fell or bool(info.get("fallen", False))
         if terminated or truncated:
             fell = fell or bool(terminated)
@@ -212,6 +212,7 @@ def rollout(
         pitch_rad=rp[:, 1],
         oscillator_phase_rad=np.asarray(phases, dtype=float),
         fell=fell,
+        yaw_rad=rp[:, 2],
     )
     extras = RolloutExtras(
         hip_targets_rad=np.asarray(hips, dtype=float),

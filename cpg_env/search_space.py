@@ -25,6 +25,7 @@ MAPPING_PARAMS: tuple[str, ...] = (
     "hind_scale_rad",
     "hind_delay_cycles",
 )
+LEFT_RIGHT_PARAM = "left_right_offset_rad"
 FREQUENCY_PARAM = "frequency_hz"
 DECIMALS = 4
 """Decimals of every tuned value."""
@@ -53,6 +54,13 @@ class SearchSpace:
     """Front and hind hip scales (rad per unit of CPG output; hip amplitude = scale * r0)."""
     delay_cycles: Annotated[tuple[float, float], tyro.conf.arg(name="delay-bounds")] = (-0.45, 0.45)
     """The hind legs' hip-to-footfall delay the chain lags compensate (cycles)."""
+    left_right_rad: Annotated[tuple[float, float], tyro.conf.arg(name="left-right-bounds")] = (-0.3, 0.3)
+    """The steering trim (left hips + it, right hips - it), when ``tune_left_right``."""
+    tune_left_right: bool = False
+    """Search the left/right steering trim too (gaits whose left and right feet land apart turn
+    without it); otherwise it stays at ``fixed_left_right_rad``."""
+    fixed_left_right_rad: Annotated[float, tyro.conf.arg(name="left-right-rad")] = 0.0
+    """The steering trim: where its search starts, or its value when it is not searched."""
     frequency_hz: Annotated[tuple[float, float], tyro.conf.arg(name="frequency-bounds")] = (0.5, 3.0)
     """CPG frequency, when ``tune_frequency``."""
     tune_frequency: bool = False
@@ -65,7 +73,15 @@ class SearchSpace:
         object.__setattr__(self, "offset_rad", _interval("offset_rad", self.offset_rad, hip_low, hip_high))
         object.__setattr__(self, "scale_rad", _interval("scale_rad", self.scale_rad, 0.0, hip_high))
         object.__setattr__(self, "delay_cycles", _interval("delay_cycles", self.delay_cycles, -0.499, 0.499))
+        object.__setattr__(
+            self, "left_right_rad", _interval("left_right_rad", self.left_right_rad, hip_low, hip_high)
+        )
         object.__setattr__(self, "frequency_hz", _interval("frequency_hz", self.frequency_hz, 1e-3, 20.0))
+        trim = float(self.fixed_left_right_rad)
+        if not (math.isfinite(trim) and hip_low <= trim <= hip_high):
+            raise ValueError(
+                f"fixed_left_right_rad must be a finite number within {HIP_RANGE_RAD}, got {self.fixed_left_right_rad!r}"
+            )
         f = float(self.fixed_frequency_hz)
         if not (math.isfinite(f) and f > 0):
             raise ValueError(
@@ -75,7 +91,11 @@ class SearchSpace:
     @property
     def names(self) -> tuple[str, ...]:
         """The searched parameters, in vector order."""
-        return MAPPING_PARAMS + ((FREQUENCY_PARAM,) if self.tune_frequency else ())
+        return (
+            MAPPING_PARAMS
+            + ((LEFT_RIGHT_PARAM,) if self.tune_left_right else ())
+            + ((FREQUENCY_PARAM,) if self.tune_frequency else ())
+        )
 
     @property
     def lower(self) -> np.ndarray:
@@ -92,10 +112,17 @@ class SearchSpace:
             return self.frequency_hz
         if name == "hind_delay_cycles":
             return self.delay_cycles
+        if name == LEFT_RIGHT_PARAM:
+            return self.left_right_rad
         return self.offset_rad if name.endswith("offset_rad") else self.scale_rad
 
     def encode(self, mapping: HipMapping, frequency_hz: float | None = None) -> np.ndarray:
         """A mapping (and frequency) as a point of [0, 1]^d, checking it lies within the bounds."""
+        if not self.tune_left_right and mapping.left_right_offset_rad != self.fixed_left_right_rad:
+            raise ValueError(
+                f"start point left_right_offset_rad={mapping.left_right_offset_rad!r} differs from the "
+                f"fixed trim {self.fixed_left_right_rad!r}: set fixed_left_right_rad to it, or search it"
+            )
         values = asdict(mapping) | {
             FREQUENCY_PARAM: self.fixed_frequency_hz if frequency_hz is None else frequency_hz
         }
@@ -110,8 +137,11 @@ class SearchSpace:
         return (raw - self.lower) / (self.upper - self.lower)
 
     def clip(self, mapping: HipMapping) -> HipMapping:
-        """The nearest mapping within the bounds."""
-        values = {n: float(np.clip(v, *self._bounds(n))) for n, v in asdict(mapping).items()}
+        """The nearest mapping within the bounds (a trim that is not searched: the fixed one)."""
+        values = {
+            n: float(np.clip(v, *self._bounds(n))) if n in self.names else self.fixed_left_right_rad
+            for n, v in asdict(mapping).items()
+        }
         return HipMapping(**values)
 
     def decode(self, unit: np.ndarray) -> tuple[HipMapping, float]:
@@ -121,7 +151,8 @@ class SearchSpace:
         # (the gaits are chaotic enough that the fifth decimal can decide a fall).
         values = dict(zip(self.names, (round(float(v), DECIMALS) for v in raw), strict=True))
         frequency = values.pop(FREQUENCY_PARAM, self.fixed_frequency_hz)
+        values.setdefault(LEFT_RIGHT_PARAM, self.fixed_left_right_rad)
         return HipMapping(**values), float(frequency)
 
 
-__all__ = ["DECIMALS", "FREQUENCY_PARAM", "MAPPING_PARAMS", "SearchSpace"]
+__all__ = ["DECIMALS", "FREQUENCY_PARAM", "LEFT_RIGHT_PARAM", "MAPPING_PARAMS", "SearchSpace"]

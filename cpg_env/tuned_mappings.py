@@ -22,6 +22,8 @@ YAML_HEADER = """\
 # offset/H"), set front and hind. Angles in radians; a positive angle swings the foot forward.
 # hind.delay_cycles is how much later in its hip cycle a hind foot lands than a front one; the CPG's
 # chains are given the gait table's lags less it, so that the footfalls follow the table.
+# left_right.offset_rad (only where it is not 0) is added to the left hips' offsets and taken from
+# the right ones': the trim that stops a gait whose left and right feet land apart from turning.
 #
 # `shared` is the one set used for every gait without its own entry (and for gait schedules);
 # `gaits` holds per-gait sets with their tuned frequency_hz. Written by scripts/tune_mapping.py:
@@ -29,7 +31,8 @@ YAML_HEADER = """\
 # (speed = distance / time survived, mean ± std over seeds; entrained_seeds = seeds on which every
 # leg lands once per CPG cycle, phase-locked, at the table's lag (cpg_env.metrics.footfall_fidelity),
 # without a fall and, in the walks, with every duty >= 0.5; per-leg lists are LF LH RH RF means over
-# seeds; accepted = >= 4 of 5 seeds entrained; fast_seeds = seeds at >= 0.3 m/s for the whole episode).
+# seeds; accepted = >= 4 of 5 seeds entrained; fast_seeds = seeds at >= 0.3 m/s for the whole episode;
+# heading_change_turns = how far each seed's torso turned, in turns, + to the left).
 # Each entry's figures.command names the run that produced it: with --keep-better, a later run
 # replaces an entry only if its search scored higher under the same objective (search seeds only).
 """

@@ -17,7 +17,7 @@ import time
 import typing
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -116,7 +116,8 @@ def tune(
     ``restarts`` independent searches share the budget and the best of them wins: the gaits'
     landscapes are multimodal enough that one search's result depends on its seed.
     ``start`` defaults to GhostDog's mapping (clipped into the bounds), ``start_frequency_hz``
-    to the space's ``fixed_frequency_hz`` (clipped into the bounds) when the frequency is tuned.
+    to the space's ``fixed_frequency_hz`` (clipped into the bounds) when the frequency is tuned;
+    a start whose steering trim is 0 takes the space's ``fixed_left_right_rad``.
     Each generation's candidates run through ``executor`` (:mod:`cpg_env.executor`, left open),
     else a pool of ``workers`` processes; deterministic given ``seed`` whatever runs them.
     ``on_batch(evaluations_so_far, best_objective)`` is called after every generation.
@@ -132,7 +133,12 @@ def tune(
     space = objective.space
     if start_frequency_hz is None and space.tune_frequency:
         start_frequency_hz = float(np.clip(space.fixed_frequency_hz, *space.frequency_hz))
-    x0 = space.encode(start or space.clip(HipMapping()), start_frequency_hz)
+    if start is None:
+        start = space.clip(HipMapping())
+    elif start.left_right_offset_rad == 0.0:
+        # a start of the five front/hind numbers (--start): its trim is the space's, like its frequency
+        start = replace(start, left_right_offset_rad=space.fixed_left_right_rad)
+    x0 = space.encode(start, start_frequency_hz)
     best: dict[str, Any] = {"score": -math.inf, "episodes": [], "spent": 0}
 
     with executor_or(executor, workers) as runner:
@@ -261,6 +267,10 @@ class Validation:
             "fell": f"{self.n_fell}/{n}",
             "entrained_seeds": f"{self.n_entrained}/{n}",
             "fast_seeds": f"{self.n_fast}/{n}",
+            # rows from before the heading was recorded have none: None per seed
+            "heading_change_turns": [
+                _round_or_none(float(r.get("heading_change_turns", math.nan)), 2) for r in self.rows
+            ],
             **legs,
             "cost_of_transport_median": _round_or_none(float(np.median(self._column("cost_of_transport")))),
             "accepted": self.accepted,

@@ -12,7 +12,7 @@ from typing import Any
 
 from cpg_env.mapping import SHARED_KEY
 from cpg_env.reporting import CellFormat, Column, Rows, column, markdown_table, write_csv
-from cpg_env.search_space import MAPPING_PARAMS
+from cpg_env.search_space import LEFT_RIGHT_PARAM, MAPPING_PARAMS
 from cpg_env.tuned_mappings import entry_for, shared_entry_for, write_mapping_yaml
 from cpg_env.tuning import TunedSet, TuningResult, Validation
 
@@ -71,6 +71,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "set",
     "gaits",
     *MAPPING_PARAMS,
+    LEFT_RIGHT_PARAM,
     "frequency_hz",
     "objective",
     "evaluations",
@@ -80,6 +81,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "fell",
     "entrained_seeds",
     "fast_seeds",
+    "heading_change_turns",
     "touchdowns_per_cycle",
     "locking",
     "duty",
@@ -133,6 +135,7 @@ SUMMARY_TABLE: tuple[Column, ...] = (
     Column("front off/scale", _offset_scale("front")),
     Column("hind off/scale", _offset_scale("hind")),
     Column("hind delay", _signed("hind_delay_cycles")),
+    Column("left/right", _signed(LEFT_RIGHT_PARAM)),
     column("f (Hz)", "frequency_hz", 2),
     Column("speed (m/s)", _speed),
     column("fell", "fell"),
@@ -141,6 +144,7 @@ SUMMARY_TABLE: tuple[Column, ...] = (
     column("lag err", "lag_error_cycles"),
     column("duty", "duty"),
     column("fast", "fast_seeds"),
+    column("turns", "heading_change_turns"),
     column("CoT", "cost_of_transport_median", 2),
     Column("accepted", lambda rows: "yes" if rows[0]["accepted"] else "no"),
 )

@@ -251,6 +251,24 @@ def test_hind_delay_commands_the_hind_legs_earlier_and_keeps_the_table_as_the_ta
     assert np.abs(infos[30]["hip_targets"] - hind_off_table)[[1, 2]].min() > 0.05
 
 
+def test_the_steering_trim_leans_the_left_hips_forward_and_the_right_ones_back():
+    plain, trimmed = (
+        HipMapping(0.1, 0.5, -0.2, 0.4),
+        HipMapping(0.1, 0.5, -0.2, 0.4, left_right_offset_rad=0.05),
+    )
+    _, _, a = rollout(CPGQuadEnv(gait="trot", mapping=plain), n_steps=40)
+    _, _, b = rollout(CPGQuadEnv(gait="trot", mapping=trimmed), n_steps=40)
+    for x, y in zip(a[1:], b[1:], strict=True):
+        # LEGS order LF LH RH RF: the rhythm is the same, only the left/right offsets part
+        np.testing.assert_allclose(
+            y["hip_targets"] - x["hip_targets"], [0.05, 0.05, -0.05, -0.05], atol=1e-12
+        )
+    assert HipMapping.from_config(trimmed.to_config()) == trimmed
+    assert "left_right" not in plain.to_config()  # an untrimmed entry reads as before
+    with pytest.raises(ValueError, match=r"unknown keys \['left_rihgt'\].*left_right"):
+        HipMapping.from_config(plain.to_config() | {"left_rihgt": {"offset_rad": 0.05}})
+
+
 def test_a_schedule_switch_commands_the_new_gait_less_the_hind_delay():
     env = CPGQuadEnv(gait="trot", mapping=HipMapping(hind_delay_cycles=-0.1), terminate_when_unhealthy=False)
     _, _, infos = rollout(env, n_steps=80, options={"schedule": [{"time_s": 1.0, "gait": "pace"}]})

@@ -18,6 +18,7 @@ from cpg_env.metrics import (
     footfall_fidelity,
     format_summary,
     froude_number,
+    heading_change_turns,
     phase_errors,
     stride_frequency_hz,
     summarize,
@@ -290,6 +291,15 @@ def test_froude_number_known_value():
 # --- episode metrics ---------------------------------------------------------------------------
 
 
+def test_heading_change_counts_whole_turns_through_the_wrap():
+    t = np.linspace(0.0, 20.0, 20001)
+    # 2.5 turns to the right, recorded wrapped into (-pi, pi] as the robot reports it
+    yaw = np.angle(np.exp(-1j * 2 * np.pi * 2.5 * t / 20.0))
+    assert heading_change_turns(yaw) == pytest.approx(-2.5, abs=1e-6)
+    assert heading_change_turns(0.1 * np.sin(t)) == pytest.approx(0.1 * np.sin(20.0) / (2 * np.pi))
+    assert math.isnan(heading_change_turns(None))
+
+
 def test_episode_metrics_on_synthetic_trace():
     speed_m_s, amp_roll_rad, amp_pitch_rad, wobble_hz = 0.5, 0.08, 0.05, 2.0
     t = np.arange(0, 10001) * DT_S  # 0 .. 10 s inclusive: a whole number of wobble periods
@@ -310,9 +320,10 @@ def test_episode_metrics_on_synthetic_trace():
     expected_keys = {
         "duration_s", "fell", "distance_m", "mean_speed_m_s", "cost_of_transport", "energy_j",
         *FootfallFidelity.row_keys(), "stride_frequency_hz", "phase_error_cycles", "roll_rms_rad",
-        "pitch_rms_rad", "froude_number", "lateral_drift_m",
+        "pitch_rms_rad", "froude_number", "lateral_drift_m", "heading_change_turns",
     }  # fmt: skip
     assert set(m) == expected_keys
+    assert math.isnan(m["heading_change_turns"])  # no heading recorded
     assert not any(key.startswith("phase_") and key != "phase_error_cycles" for key in m)
     assert all(isinstance(v, float) for v in m.values())
     assert m["duration_s"] == pytest.approx(10.0)
@@ -339,7 +350,7 @@ def test_episode_metrics_on_synthetic_trace():
     assert m["phase_error_cycles"] < 0.01
     # The oscillator's phase may be passed wrapped or not.
     unwrapped = EpisodeTrace(**{**trace.__dict__, "oscillator_phase_rad": 2 * np.pi * 1.7 * t})
-    assert episode_metrics(unwrapped, **kwargs) == pytest.approx(m)
+    assert episode_metrics(unwrapped, **kwargs) == pytest.approx(m, nan_ok=True)
     assert m["roll_rms_rad"] == pytest.approx(amp_roll_rad / math.sqrt(2), rel=1e-3)
     assert m["pitch_rms_rad"] == pytest.approx(amp_pitch_rad / math.sqrt(2), rel=1e-3)
     assert m["froude_number"] == pytest.approx(speed_m_s**2 / (9.81 * 0.3))

@@ -124,9 +124,10 @@ def test_benchmark_table_has_a_line_per_gait_and_agent_and_shows_infinite_cot():
     table = markdown_table(rows, BENCHMARK_COLUMNS, group_keys=("gait", "agent")).splitlines()
     assert len(table) == 2 + 2
     assert table[0].startswith(
-        "| gait | agent | speed (m/s) | fell | entrained | touchdowns/cycle LF/LH/RH/RF |"
+        "| gait | agent | speed (m/s) | turns | fell | entrained | touchdowns/cycle LF/LH/RH/RF |"
     )
-    assert table[2].startswith("| trot | cpg | 0.200 ± 0.100 | 1/2 | 1/2 | 1.50/1.50/1.50/1.50 |")
+    # no heading recorded in these rows: the turns cell says so instead of a number
+    assert table[2].startswith("| trot | cpg | 0.200 ± 0.100 | – | 1/2 | 1/2 | 1.50/1.50/1.50/1.50 |")
     assert "5.00, inf ×1" in table[2]
     assert "| inf ×1 |" in table[3] and "| 0/1 | –/–/–/– |" in table[3]
 
