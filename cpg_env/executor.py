@@ -129,8 +129,22 @@ class PoolExecutor(Executor):
         return f"PoolExecutor(workers={self.workers})"
 
 
+INLINE_FN_BYTES = 100_000
+"""Ray: a mapped function pickled smaller than this is sent with every task, not stored once."""
+
+
+def _pickled_size(obj: Any) -> float:
+    """Pickled bytes of ``obj`` (inf if the standard pickle cannot take it: store it then)."""
+    import pickle
+
+    try:
+        return len(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
+    except Exception:  # lambdas, closures: Ray's cloudpickle takes them, through the store
+        return float("inf")
+
+
 def _call(fn: Callable[[Any], Any], task: Any) -> Any:
-    """The one Ray task: ``fn(task)`` (``fn`` travels once per map, through the object store)."""
+    """The one Ray task: ``fn(task)`` (``fn`` inline if small, else once per map via the object store)."""
     return fn(task)
 
 
@@ -171,8 +185,11 @@ class RayExecutor(Executor):
 
     def imap(self, fn: Callable[[T], R], tasks: Iterable[T]) -> Iterator[R]:
         ray = import_ray()
-        fn_ref = ray.put(fn)
-        refs = [self._remote.remote(fn_ref, task) for task in tasks]
+        # A small function rides inside each task spec, which Ray inlines; fetching it from the
+        # object store instead cost each task ~0.3 ms more (measured). A big one (a benchmark
+        # task's policy, ~800 kB) goes to the store once per map.
+        fn_arg = fn if _pickled_size(fn) < INLINE_FN_BYTES else ray.put(fn)
+        refs = [self._remote.remote(fn_arg, task) for task in tasks]
         done = 0
         try:
             for ref in refs:

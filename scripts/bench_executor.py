@@ -9,8 +9,9 @@ One run prints: the sweep's wall time serially, on a pool of --workers processes
 "cold" (the first map, starting the workers counted) and "warm" (the fastest of --repeats later
 maps, the backends taking turns), and the speed-ups over serial, after checking that every map
 gave the serial rows bit for bit; each backend's time per no-op task (a map of --noop-tasks);
-the machine's ceiling (the speed-up of --workers processes of pure arithmetic, before and after:
-a VM's cores and other load set it); and the pickled size of the biggest task and result of the
+the CPU-seconds the machine was busy during each warm map and how many more than serial's (what
+the backend's own processes and hand-offs cost); the machine's ceiling (the speed-up of --workers
+processes of pure arithmetic, before and after: a VM's cores and other load set it); and the pickled size of the biggest task and result of the
 sweep, the benchmark, the tuner and the transition runs.
 """
 
@@ -93,12 +94,28 @@ def timed(fn: Callable[[], Any]) -> tuple[float, Any]:
     return time.perf_counter() - start, out
 
 
+def cpu_busy_s() -> float:
+    """Seconds the machine's CPUs have been busy (every process, steal excluded); nan without psutil.
+
+    A map's busy seconds less the serial map's are what the backend itself costs: its daemons,
+    the driver, the hand-offs, and the work running slower beside them."""
+    try:
+        import psutil
+    except ImportError:
+        return float("nan")
+    t = psutil.cpu_times()
+    return float(
+        sum(v for k, v in t._asdict().items() if k not in ("idle", "iowait", "steal", "guest", "guest_nice"))
+    )
+
+
 def measure(
     backends: dict[str, Callable[[], Executor]], fn: Callable, tasks: list, repeats: int, noop_tasks: int
 ) -> dict[str, dict[str, float]]:
     """Per backend: the first map's seconds with the executor's start ("cold"), the fastest of
     ``repeats`` later maps ("warm"; the backends take turns, so a busy machine slows them alike)
-    and ms per no-op task; every map's rows are checked against the serial ones."""
+    with the CPU-seconds the machine was busy during it, and ms per no-op task; every map's rows
+    are checked against the serial ones."""
     serial = SerialExecutor().map(fn, tasks)
     executors: dict[str, Executor] = {"serial": SerialExecutor()}
     figures: dict[str, dict[str, float]] = {"serial": {}}
@@ -112,9 +129,12 @@ def measure(
             print(f"{name}: cold {figures[name]['cold_s']:.1f} s", flush=True)
         for _ in range(repeats):
             for name, executor in executors.items():
+                busy = cpu_busy_s()
                 seconds, rows = timed(lambda executor=executor: executor.map(fn, tasks))
+                busy = cpu_busy_s() - busy
                 np.testing.assert_equal(rows, serial)
-                figures[name]["warm_s"] = min(figures[name].get("warm_s", np.inf), seconds)
+                if seconds < figures[name].get("warm_s", np.inf):
+                    figures[name] |= {"warm_s": seconds, "busy_s": busy}
         figures["serial"]["cold_s"] = figures["serial"]["warm_s"]
         for name, executor in executors.items():
             seconds, _ = timed(lambda executor=executor: executor.map(noop, range(noop_tasks)))
@@ -189,13 +209,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"\nfastest of {args.repeats} maps each, the backends taking turns; cold = the first map, starting the workers\n"
     )
     print(
-        f"| backend ({args.workers} workers) | cold (s) | speed-up | warm (s) | speed-up | no-op task (ms) |"
+        f"| backend ({args.workers} workers) | cold (s) | speed-up | warm (s) | speed-up | "
+        "CPU busy in the warm map (core-s) | beyond serial's | no-op task (ms) |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
+    serial_busy = figures["serial"]["busy_s"]
     for name, f in figures.items():
+        extra = f["busy_s"] - serial_busy
         print(
             f"| {name} | {f['cold_s']:.1f} | {serial_s / f['cold_s']:.2f}× | {f['warm_s']:.1f} | "
-            f"{serial_s / f['warm_s']:.2f}× | {f['noop_per_task_ms']:.2f} |"
+            f"{serial_s / f['warm_s']:.2f}× | {f['busy_s']:.2f} | {extra:+.2f} ({100 * extra / serial_busy:+.1f} %) | "
+            f"{f['noop_per_task_ms']:.2f} |"
         )
     print("\nrows bit-identical to serial on every backend: yes\n")
     print("| payload (pickled) | task (bytes) | result (bytes) |")

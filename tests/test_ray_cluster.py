@@ -27,7 +27,7 @@ cloudpickle = pytest.importorskip("ray.cloudpickle")
 from agents.config import DEFAULT_CONFIG  # noqa: E402
 from agents.grid import GridSpec, grid_trials, run_grid, run_trial, trial_run_dir  # noqa: E402
 from agents.runs import COMMAND_FILE, step_checkpoints  # noqa: E402
-from cpg_env.executor import RayExecutor  # noqa: E402
+from cpg_env.executor import INLINE_FN_BYTES, RayExecutor, _pickled_size  # noqa: E402
 from cpg_env.sweeps import sweep, sweep_episode  # noqa: E402
 
 # The cluster's workers cannot import this file: ship its functions by value.
@@ -143,6 +143,20 @@ def test_the_cluster_has_two_nodes_and_a_sweep_gives_the_serial_rows(on_cluster)
     assert len([n for n in ray.nodes() if n["Alive"]]) == 2
     assert on_cluster.workers == 2
     np.testing.assert_equal(sweep(*SWEEP, executor=on_cluster), sweep(*SWEEP, workers=1))
+
+
+def _offset_by(task: int, table: np.ndarray) -> float:
+    return float(table[task])
+
+
+def test_a_small_function_travels_inline_and_a_big_one_through_the_store(on_cluster):
+    small = partial(_offset_by, table=np.arange(10.0))
+    big = partial(_offset_by, table=np.arange(50_000.0))  # 400 kB: over INLINE_FN_BYTES
+    assert _pickled_size(small) < INLINE_FN_BYTES < _pickled_size(big)
+    assert _pickled_size(lambda task: task) == float("inf")  # the standard pickle refuses it
+    assert on_cluster.map(small, [3, 1, 2]) == [3.0, 1.0, 2.0]
+    assert on_cluster.map(big, [49_999, 7]) == [49_999.0, 7.0]
+    assert on_cluster.map(lambda task: task + 1, [1, 2]) == [2, 3]  # cloudpickled via the store
 
 
 def _die_on_first_attempt(task, marker: str, run):
