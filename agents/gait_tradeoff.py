@@ -124,7 +124,7 @@ def tradeoff_figure(summaries: Mapping[str, Sequence[Mapping[str, Any]]]) -> Fig
     """Speed against the share of episodes that kept the gait, one line per gait through its
     weights (labelled), and the hand-tuned CPG as a hollow marker of the gait's colour.
 
-    Speeds, not gains: a gain over a CPG that marches in place (rotary gallop, 0.004 m/s) would
+    Speeds, not gains: a gain over a CPG that covers no x-distance (the rotary gallop turns in circles, 0.004 m/s) would
     dwarf every other line."""
     fig = Figure(figsize=(7.0, 4.6))
     ax = fig.subplots()
