@@ -186,7 +186,7 @@ class RayExecutor(Executor):
     def imap(self, fn: Callable[[T], R], tasks: Iterable[T]) -> Iterator[R]:
         ray = import_ray()
         # A small function rides inside each task spec, which Ray inlines; fetching it from the
-        # object store instead cost each task ~0.3 ms more (measured). A big one (a benchmark
+        # object store instead cost each task ~0.25 ms more (measured). A big one (a benchmark
         # task's policy, ~800 kB) goes to the store once per map.
         fn_arg = fn if _pickled_size(fn) < INLINE_FN_BYTES else ray.put(fn)
         refs = [self._remote.remote(fn_arg, task) for task in tasks]

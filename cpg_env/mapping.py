@@ -10,11 +10,11 @@ difference: how much later in its own hip cycle a hind foot lands than a front o
 given the table's lags less this delay (:meth:`HipMapping.commanded`), so the footfalls, not the
 hips, follow the table. 0 is the seed's plain network.
 
-``left_right_offset_rad`` steers. A gait whose left and right feet land at different times (the
-gallops) leaves a yaw moment over each cycle, and on this body it spins: the rotary gallop's set
-from before this trim existed turned 8.2 times in 20 s while its x-speed read ~0, so it looked as
-if it marched in place. Leaning the left hips forward and the right ones back (or the reverse)
-cancels it; 0 leaves every hip as the seed's mapping has it.
+``left_right_offset_rad`` steers: it leans the left hips forward and the right ones back (or the
+reverse). A gait whose left and right feet land at different times (the gallops) turns on this
+body: the shipped rotary gallop turns 8.2 times in 20 s, so its x-speed reads ~0 although it
+keeps its footfalls. The trim can stop the turning, but on this body only by moving the feet off
+the gallop's table (:mod:`cpg_env.turning`). 0 leaves every hip as the seed's mapping has it.
 """
 
 from __future__ import annotations

@@ -138,10 +138,9 @@ class SearchSpace:
 
     def clip(self, mapping: HipMapping) -> HipMapping:
         """The nearest mapping within the bounds (a trim that is not searched: the fixed one)."""
-        values = {
-            n: float(np.clip(v, *self._bounds(n))) if n in self.names else self.fixed_left_right_rad
-            for n, v in asdict(mapping).items()
-        }
+        values = {n: float(np.clip(v, *self._bounds(n))) for n, v in asdict(mapping).items()}
+        if not self.tune_left_right:
+            values[LEFT_RIGHT_PARAM] = self.fixed_left_right_rad
         return HipMapping(**values)
 
     def decode(self, unit: np.ndarray) -> tuple[HipMapping, float]:
