@@ -426,7 +426,7 @@ class CPGQuadEnv(gym.Env):
         if frequency is None:
             frequency = self._default_frequency_hz
         if frequency is None:
-            frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
+            frequency = tuned.frequency_hz_or_default
         frequency = check_frequency(frequency)
 
         # the feet should land on the table; the CPG runs it less the hind legs' measured delay

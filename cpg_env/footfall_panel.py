@@ -26,17 +26,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from cpg_env.metrics import (
-    DEFAULT_CONTACT_DEBOUNCE_S,
-    LEGS,
-    EpisodeTrace,
-    FootfallFidelity,
-    cycle_starts,
-    debounce_contacts,
-    debounce_samples,
-    footfall_fidelity,
-    table_touchdowns,
-)
+from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S, LEGS, EpisodeTrace, footfall_marks
 from cpg_env.rollout import RolloutExtras, default_warmup_s
 
 STANCE_RGB = (20, 20, 20)
@@ -69,20 +59,12 @@ class FootfallPanel:
         self.window_s, self.ahead_s = float(window_s), float(ahead_s)
         t = np.asarray(trace.t_s, dtype=float)
         self.t_s, self.dt = t, float(extras.control_dt_s)
-        k = debounce_samples(self.dt, contact_debounce_s)
         self.raw = np.asarray(trace.contacts, dtype=bool)
-        self.stance = debounce_contacts(self.raw, k) if k else self.raw
         target = [extras.gait_table[leg] for leg in LEGS]
         warmup = default_warmup_s(float(t[-1] - t[0])) if warmup_s is None else float(warmup_s)
-        self.fidelity: FootfallFidelity | None
-        try:
-            self.fidelity = footfall_fidelity(
-                t, self.raw, trace.oscillator_phase_rad, target, warmup_s=warmup, debounce_samples=k
-            )
-        except ValueError:  # too short, or no generator (direct mode): nothing to score
-            self.fidelity = None
-        self.cycle_starts = cycle_starts(t, trace.oscillator_phase_rad)
-        self.targets = table_touchdowns(self.fidelity, self.cycle_starts, target)
+        marks = footfall_marks(trace, target, self.dt, warmup, contact_debounce_s)
+        self.stance, self.fidelity = marks.stance, marks.fidelity
+        self.cycle_starts, self.targets = marks.cycle_starts, marks.table_touchdowns
         self.background = self._draw_background(extras)
 
     # --- per frame --------------------------------------------------------------------------

@@ -33,6 +33,8 @@ from cpg_env.gaits import CONFIG_DIR, LEGS, Gait, phase_table
 MAPPING_FILE = CONFIG_DIR / "mapping.yaml"
 """The tuned sets shipped as package data (``cpg_env/configs/mapping.yaml``); the loaders take any path."""
 SHARED_KEY = "shared"
+DEFAULT_FREQUENCY_HZ = 1.0
+"""The stride frequency of a set that names none."""
 """The mapping.yaml key of the set used for every gait without its own entry."""
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
 """Mask of the front legs in LEGS order (LF and RF)."""
@@ -130,6 +132,11 @@ class TunedGait:
 
     mapping: HipMapping
     frequency_hz: float | None = None
+
+    @property
+    def frequency_hz_or_default(self) -> float:
+        """The tuned frequency, else DEFAULT_FREQUENCY_HZ (an entry written by hand without one)."""
+        return DEFAULT_FREQUENCY_HZ if self.frequency_hz is None else float(self.frequency_hz)
 
 
 @dataclass(frozen=True)

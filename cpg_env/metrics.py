@@ -68,9 +68,8 @@ class EpisodeTrace:
         # The dataclass is frozen so callers cannot mutate a trace after it has been checked;
         # object.__setattr__ is the sanctioned way to store the coerced arrays.
         object.__setattr__(self, "t_s", t_s)
-        for name in ("x_m", "y_m", "power_w", "roll_rad", "pitch_rad", "oscillator_phase_rad", "yaw_rad"):
-            if name == "yaw_rad" and self.yaw_rad is None:
-                continue
+        series = ("x_m", "y_m", "power_w", "roll_rad", "pitch_rad", "oscillator_phase_rad")
+        for name in series + (() if self.yaw_rad is None else ("yaw_rad",)):  # yaw is optional
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (n,):
                 raise ValueError(f"EpisodeTrace.{name} has shape {value.shape}, expected ({n},) to match t_s")
@@ -473,6 +472,47 @@ def table_touchdowns(
     period = float(np.mean(np.diff(starts)))
     starts = np.concatenate([[starts[0] - period], starts])  # so the ticks do not begin late
     return [starts + (fidelity.touchdown_phase[0] + lag) * period for lag in table]
+
+
+@dataclass(frozen=True)
+class FootfallMarks:
+    """What a footfall chart draws of one episode (the diagram and the video's panel alike)."""
+
+    stance: np.ndarray
+    """(N, 4) debounced contacts: the black bars."""
+    fidelity: FootfallFidelity | None
+    """The verdict from ``warmup_s`` on; None if there is nothing to score (too short, or direct
+    mode, which runs no generator)."""
+    cycle_starts: np.ndarray
+    """:func:`cycle_starts`: the dotted lines."""
+    table_touchdowns: list[np.ndarray]
+    """:func:`table_touchdowns`, per leg: the red ticks."""
+
+
+def footfall_marks(
+    trace: EpisodeTrace,
+    table: Sequence[float],
+    dt_s: float,
+    warmup_s: float,
+    contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
+) -> FootfallMarks:
+    """The bars, verdict, cycle lines and table ticks of ``trace`` against ``table`` (LEGS order)."""
+    k = debounce_samples(dt_s, contact_debounce_s)
+    try:
+        fidelity = footfall_fidelity(
+            trace.t_s,
+            trace.contacts,
+            trace.oscillator_phase_rad,
+            table,
+            warmup_s=warmup_s,
+            debounce_samples=k,
+        )
+    except ValueError:  # too short, or a generator that never ran (direct mode)
+        fidelity = None
+    starts = cycle_starts(trace.t_s, trace.oscillator_phase_rad)
+    return FootfallMarks(
+        debounce_contacts(trace.contacts, k), fidelity, starts, table_touchdowns(fidelity, starts, table)
+    )
 
 
 def _clean_cycle_fraction(touchdowns: np.ndarray, mean_phase: float, start: float, end: float) -> float:

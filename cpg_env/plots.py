@@ -19,11 +19,7 @@ from cpg_env.metrics import (
     LEGS,
     EpisodeTrace,
     FootfallFidelity,
-    cycle_starts,
-    debounce_contacts,
-    debounce_samples,
-    footfall_fidelity,
-    table_touchdowns,
+    footfall_marks,
 )
 from cpg_env.rollout import RolloutExtras
 from cpg_env.transitions import TransitionResult
@@ -100,17 +96,14 @@ def gait_diagram(
         t1 = t0 + span_s
         window = (t >= t0) & (t <= t1)
         dt = extras.control_dt_s
-        k = debounce_samples(dt, contact_debounce_s)
-        contacts = debounce_contacts(trace.contacts, k)
         target = [extras.gait_table[leg] for leg in LEGS]
-        try:
-            fidelity = footfall_fidelity(
-                t, trace.contacts, trace.oscillator_phase_rad, target, warmup_s=t0, debounce_samples=k
-            )
-        except ValueError:  # too short, or a generator that never ran (direct mode)
-            fidelity = None
-        starts = cycle_starts(t, trace.oscillator_phase_rad)
-        due_per_leg = table_touchdowns(fidelity, starts, target)
+        marks = footfall_marks(trace, target, dt, t0, contact_debounce_s)
+        contacts, fidelity, starts, due_per_leg = (
+            marks.stance,
+            marks.fidelity,
+            marks.cycle_starts,
+            marks.table_touchdowns,
+        )
         for c in starts[(starts >= t0) & (starts <= t1)]:
             ax.axvline(c, color="tab:blue", lw=0.6, ls=":")
         for leg in range(n_legs):

@@ -51,13 +51,6 @@ def _validation_seeds(validation_seeds: int = len(DEFAULT_VALIDATION_SEEDS)) -> 
     return tuple(range(FIRST_VALIDATION_SEED, FIRST_VALIDATION_SEED + validation_seeds))
 
 
-def _start_mapping(
-    start: tuple[float, float, float, float, float] | None = None,
-) -> HipMapping | None:
-    """On the command line: FRONT_OFFSET FRONT_SCALE HIND_OFFSET HIND_SCALE HIND_DELAY (None: GhostDog's)."""
-    return None if start is None else HipMapping(*start)
-
-
 # ---------------------------------------------------------------------------------------------
 # One search
 # ---------------------------------------------------------------------------------------------
@@ -115,9 +108,9 @@ def tune(
     ``start``, step ``sigma0`` of the cube) or "de" (SciPy's differential evolution).
     ``restarts`` independent searches share the budget and the best of them wins: the gaits'
     landscapes are multimodal enough that one search's result depends on its seed.
-    ``start`` defaults to GhostDog's mapping (clipped into the bounds), ``start_frequency_hz``
-    to the space's ``fixed_frequency_hz`` (clipped into the bounds) when the frequency is tuned;
-    a start whose steering trim is 0 takes the space's ``fixed_left_right_rad``.
+    ``start`` defaults to GhostDog's mapping (clipped into the bounds) with the space's
+    ``fixed_left_right_rad`` as its steering trim, ``start_frequency_hz`` to the space's
+    ``fixed_frequency_hz`` (clipped into the bounds) when the frequency is tuned.
     Each generation's candidates run through ``executor`` (:mod:`cpg_env.executor`, left open),
     else a pool of ``workers`` processes; deterministic given ``seed`` whatever runs them.
     ``on_batch(evaluations_so_far, best_objective)`` is called after every generation.
@@ -134,10 +127,7 @@ def tune(
     if start_frequency_hz is None and space.tune_frequency:
         start_frequency_hz = float(np.clip(space.fixed_frequency_hz, *space.frequency_hz))
     if start is None:
-        start = space.clip(HipMapping())
-    elif start.left_right_offset_rad == 0.0:
-        # a start of the five front/hind numbers (--start): its trim is the space's, like its frequency
-        start = replace(start, left_right_offset_rad=space.fixed_left_right_rad)
+        start = replace(space.clip(HipMapping()), left_right_offset_rad=space.fixed_left_right_rad)
     x0 = space.encode(start, start_frequency_hz)
     best: dict[str, Any] = {"score": -math.inf, "episodes": [], "spent": 0}
 
@@ -355,8 +345,9 @@ class TuningConfig:
     """Fresh seeds each tuned set is validated on (never a search seed)."""
     validation_episode_s: float = 20.0
     """Length of each validation episode (simulated s)."""
-    start: Annotated[HipMapping | None, tyro.conf.arg(constructor=_start_mapping)] = None
-    """Where each search starts (None: GhostDog's mapping, clipped into the bounds)."""
+    start: tuple[float, float, float, float, float] | None = None
+    """Where each search starts: FRONT_OFFSET FRONT_SCALE HIND_OFFSET HIND_SCALE HIND_DELAY, with
+    the space's steering trim (--left-right-rad). None: GhostDog's mapping, clipped into the bounds."""
     generator: Literal["cpg", "sine", "cpg_reset"] = "cpg"
     """The rhythm generator the mappings are tuned for ("cpg", or "cpg_reset" with feedback)."""
 
@@ -371,10 +362,18 @@ class TuningConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
         if not self.validation_seeds:
             raise ValueError("validation_seeds must name at least one seed")
+        _ = self.start_mapping  # a start HipMapping refuses (non-finite, a delay past half a cycle), now
         if set(self.validation_seeds) & set(range(max(self.search_seeds, self.shared_search_seeds))):
             raise ValueError(
                 f"validation_seeds {self.validation_seeds} overlap the search seeds 0..{self.search_seeds - 1}"
             )
+
+    @property
+    def start_mapping(self) -> HipMapping | None:
+        """``start`` as a mapping, its trim the space's (None: :func:`tune`'s default)."""
+        if self.start is None:
+            return None
+        return HipMapping(*self.start, left_right_offset_rad=self.space.fixed_left_right_rad)
 
     def objective(self, gaits: Sequence[str], n_seeds: int) -> Objective:
         """The objective over ``gaits`` with seeds 0..n_seeds-1."""
@@ -437,7 +436,7 @@ def _tune_and_validate(
         budget,
         seed=config.seed + offset,
         method=config.method,  # type: ignore[arg-type]
-        start=config.start,
+        start=config.start_mapping,
         on_batch=hook,
         restarts=config.restarts,
         executor=executor,

@@ -98,7 +98,7 @@ def split_tasks(
             f"{set_name}'s set, {order} split",
             split_bound(order, split),
             tuned.mapping,
-            tuned.frequency_hz or 1.0,
+            tuned.frequency_hz_or_default,
             seed,
             episode_s,
             split,
@@ -117,7 +117,7 @@ def trim_tasks(
             f"{gait}, trimmed",
             resolve_gait(gait),
             dataclasses.replace(tuned.mapping, left_right_offset_rad=float(trim)),
-            tuned.frequency_hz or 1.0,
+            tuned.frequency_hz_or_default,
             seed,
             episode_s,
         )

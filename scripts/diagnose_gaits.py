@@ -32,7 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = []
     for gait in args.gaits:
         tuned = load_mapping(gait, args.mapping_yaml)
-        frequency_hz = tuned.frequency_hz or 1.0
+        frequency_hz = tuned.frequency_hz_or_default
         body = gait_body(
             gait, tuned.mapping, frequency_hz, seed=args.seed, episode_s=args.episode_s, xml_file=args.xml
         )

@@ -14,12 +14,14 @@ import pytest
 
 from cpg_env.metrics import (
     LEGS,
+    EpisodeTrace,
     FootfallFidelity,
     cycle_starts,
     cycles_until_entrained,
     debounce_contacts,
     debounce_samples,
     footfall_fidelity,
+    footfall_marks,
     table_touchdowns,
 )
 
@@ -377,3 +379,31 @@ def test_cycle_starts_fall_on_whole_cycles_and_the_table_ticks_on_each_legs_lag(
     assert cycle_starts(t, np.full(t.shape, np.nan)).size == 0
     assert cycle_starts(t, np.zeros(t.shape)).size == 0
     assert all(tick.size == 0 for tick in table_touchdowns(None, starts, table))
+
+
+def test_footfall_marks_are_the_debounced_bars_the_verdict_the_cycle_lines_and_the_ticks():
+    t, contacts, phase, _ = episode()
+    chattering = contacts.copy()
+    chattering[101, 0] = not chattering[101, 0]  # one 20 ms flicker, under the 40 ms debounce
+    trace = EpisodeTrace(t, np.zeros_like(t), np.zeros_like(t), np.zeros_like(t), chattering,
+                         np.zeros_like(t), np.zeros_like(t), phase, False)  # fmt: skip
+    table = [TROT[leg] for leg in LEGS]
+    marks = footfall_marks(trace, table, DT_S, warmup_s=2.0)
+    np.testing.assert_array_equal(marks.stance, debounce_contacts(chattering, debounce_samples(DT_S, 0.04)))
+    assert marks.stance[101, 0] == contacts[101, 0]  # the flicker is gone from the bars
+    assert marks.fidelity is not None and marks.fidelity.entrained
+    fid = footfall_fidelity(
+        t, chattering, phase, TROT, warmup_s=2.0, debounce_samples=debounce_samples(DT_S, 0.04)
+    )
+    assert marks.fidelity.as_row() == pytest.approx(fid.as_row(), nan_ok=True)
+    np.testing.assert_array_equal(marks.cycle_starts, cycle_starts(t, phase))
+    for got, want in zip(
+        marks.table_touchdowns, table_touchdowns(fid, marks.cycle_starts, table), strict=True
+    ):
+        np.testing.assert_array_equal(got, want)
+    # no generator (direct mode): bars, but no verdict, no cycle lines and no ticks
+    direct = footfall_marks(
+        EpisodeTrace(**{**trace.__dict__, "oscillator_phase_rad": np.full(t.shape, np.nan)}), table, DT_S, 2.0
+    )
+    assert direct.fidelity is None and direct.cycle_starts.size == 0
+    assert all(tick.size == 0 for tick in direct.table_touchdowns)

@@ -480,6 +480,9 @@ def test_episode_trace_rejects_mismatched_field_shapes():
     good = make_trace(t, gait_contacts(t, 1.7, GAITS["trot"], 0.6)).__dict__
     with pytest.raises(ValueError, match=r"EpisodeTrace\.x_m has shape \(999,\), expected \(1000,\)"):
         EpisodeTrace(**{**good, "x_m": np.zeros(999)})
+    with pytest.raises(ValueError, match=r"EpisodeTrace\.yaw_rad has shape \(999,\), expected \(1000,\)"):
+        EpisodeTrace(**{**good, "yaw_rad": np.zeros(999)})
+    assert EpisodeTrace(**{**good, "yaw_rad": [0.0] * 1000}).yaw_rad.dtype == float  # coerced like the rest
     with pytest.raises(ValueError, match=r"contacts has shape \(1000, 2\), expected \(1000, 4\)"):
         EpisodeTrace(**{**good, "contacts": np.zeros((1000, 2), dtype=bool)})
     with pytest.raises(ValueError, match=r"EpisodeTrace\.fell must be a bool"):

@@ -13,7 +13,7 @@ from cpg_env.baselines import ZeroResidual
 from cpg_env.benchmark import gait_kept
 from cpg_env.evaluation import evaluate
 from cpg_env.gaits import gait_min_duty
-from cpg_env.mapping import MAPPING_FILE, HipMapping, TunedGait, load_mapping
+from cpg_env.mapping import DEFAULT_FREQUENCY_HZ, MAPPING_FILE, HipMapping, TunedGait, load_mapping
 from cpg_env.metrics import LEGS, FootfallFidelity
 from cpg_env.objective import INFEASIBLE_SCORE, Objective, footfall_violation
 from cpg_env.search_space import SearchSpace
@@ -69,6 +69,18 @@ def test_tuned_values_are_rounded_to_what_the_yaml_holds():
     for value in (*vars(result.mapping).values(), result.frequency_hz):
         assert value == round(value, 4)
     assert result.objective == pytest.approx(np.mean([e.score for e in result.episodes]))
+
+
+def test_the_search_starts_from_the_spaces_steering_trim():
+    steered = SearchSpace(tune_left_right=True, fixed_left_right_rad=-0.1)
+    # one evaluation: the start point itself, GhostDog's mapping with the space's trim
+    result = tune(replace(tiny_objective(episode_s=1.0), space=steered), budget=1)
+    assert result.mapping.left_right_offset_rad == -0.1
+    # the command line's five --start numbers take the trim from --left-right-rad
+    config = TuningConfig(gaits=("trot",), start=(0.1, 0.5, -0.2, 0.4, -0.2), space=steered)
+    assert config.start_mapping == HipMapping(0.1, 0.5, -0.2, 0.4, -0.2, left_right_offset_rad=-0.1)
+    with pytest.raises(ValueError, match="hind_delay_cycles"):
+        TuningConfig(gaits=("trot",), start=(0.1, 0.5, -0.2, 0.4, 0.7))
 
 
 def test_a_fall_is_infeasible():
@@ -256,6 +268,11 @@ def test_load_mapping_sees_a_rewritten_file(tmp_path):
     assert load_mapping("pace", path).mapping == first
 
 
+def test_a_set_without_a_frequency_runs_at_the_default_one():
+    assert TunedGait(HipMapping()).frequency_hz_or_default == DEFAULT_FREQUENCY_HZ == 1.0
+    assert TunedGait(HipMapping(), 2.5).frequency_hz_or_default == 2.5
+
+
 def test_the_repo_mapping_file_loads_for_every_gait():
     from cpg_env.gaits import gait_names
 
@@ -281,7 +298,7 @@ def test_every_command_recorded_in_the_mapping_file_still_parses(load_script, ca
     args = script.parse_args(
         ["--gaits", "trot", "--validation-seeds", "2", "--start", "0", "0.5", "-0.1", "0.6", "0.1"]
     )
-    assert args.tuning.validation_seeds == (1000, 1001) and args.tuning.start == HipMapping(
+    assert args.tuning.validation_seeds == (1000, 1001) and args.tuning.start_mapping == HipMapping(
         0, 0.5, -0.1, 0.6, 0.1
     )
     with pytest.raises(SystemExit):
