@@ -15,6 +15,14 @@ reverse). A gait whose left and right feet land at different times (the gallops)
 body: the shipped rotary gallop turns 8.2 times in 20 s, so its x-speed reads ~0 although it
 keeps its footfalls. The trim can stop the turning, but on this body only by moving the feet off
 the gallop's table (:mod:`cpg_env.turning`). 0 leaves every hip as the seed's mapping has it.
+
+Three more trims make every leg's offset and scale its own (4 + 4 instead of front/hind pairs),
+in a basis that says what each one does to the body: ``left_right_scale_frac`` lengthens the left
+strides and shortens the right ones (differential steering, without moving where in its swing a
+foot lands), and ``diagonal_offset_rad`` / ``diagonal_scale_frac`` do the same between the
+diagonal pairs (LF with RH, LH with RF). Scale trims are fractions, so no trim can turn a scale
+negative (which would run that leg half a cycle off its chain). :meth:`HipMapping.from_legs`
+builds a mapping from four offsets and four scales; every trim at 0 is the seed's front/hind map.
 """
 
 from __future__ import annotations
@@ -38,10 +46,18 @@ DEFAULT_FREQUENCY_HZ = 1.0
 """The mapping.yaml key of the set used for every gait without its own entry."""
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
 """Mask of the front legs in LEGS order (LF and RF)."""
-ENTRY_KEYS: tuple[str, ...] = ("front", "hind", "left_right", "frequency_hz", "figures")
+ENTRY_KEYS: tuple[str, ...] = ("front", "hind", "left_right", "diagonal", "frequency_hz", "figures")
 """The keys a mapping.yaml entry may have."""
+TRIM_KEYS: tuple[str, ...] = ("offset_rad", "scale_frac")
+"""The keys of an entry's ``left_right`` and ``diagonal`` trims."""
 LEFT = np.array([leg.startswith("L") for leg in LEGS])
 """Mask of the left legs in LEGS order (LF and LH)."""
+DIAGONAL = np.array([leg in ("LF", "RH") for leg in LEGS])
+"""Mask of the LF-RH diagonal in LEGS order (the other diagonal is LH-RF)."""
+
+
+def _signs(mask: np.ndarray) -> np.ndarray:
+    return np.where(mask, 1.0, -1.0)
 
 
 @dataclass(frozen=True)
@@ -57,6 +73,12 @@ class HipMapping:
     """How much later in its hip cycle a hind foot lands than a front foot; in (-0.5, 0.5)."""
     left_right_offset_rad: float = 0.0
     """Added to both left hips' offsets and taken from both right hips': a steering trim."""
+    left_right_scale_frac: float = 0.0
+    """The left hips' scales times (1 + it), the right hips' times (1 - it); in (-1, 1)."""
+    diagonal_offset_rad: float = 0.0
+    """Added to the LF and RH offsets and taken from the LH and RF ones."""
+    diagonal_scale_frac: float = 0.0
+    """The LF and RH scales times (1 + it), the LH and RF ones times (1 - it); in (-1, 1)."""
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
@@ -66,16 +88,70 @@ class HipMapping:
             raise ValueError(
                 f"HipMapping.hind_delay_cycles must lie in (-0.5, 0.5) cycle, got {self.hind_delay_cycles!r}"
             )
+        for name in ("left_right_scale_frac", "diagonal_scale_frac"):
+            if not -1.0 < getattr(self, name) < 1.0:
+                raise ValueError(f"HipMapping.{name} must lie in (-1, 1), got {getattr(self, name)!r}")
 
     def offsets(self) -> np.ndarray:
         """Per-leg offsets (4,), LEGS order."""
-        return np.where(FRONT, self.front_offset_rad, self.hind_offset_rad) + np.where(
-            LEFT, self.left_right_offset_rad, -self.left_right_offset_rad
+        return (
+            np.where(FRONT, self.front_offset_rad, self.hind_offset_rad)
+            + self.left_right_offset_rad * _signs(LEFT)
+            + self.diagonal_offset_rad * _signs(DIAGONAL)
         )
 
     def scales(self) -> np.ndarray:
         """Per-leg scales (4,), LEGS order."""
-        return np.where(FRONT, self.front_scale_rad, self.hind_scale_rad)
+        return (
+            np.where(FRONT, self.front_scale_rad, self.hind_scale_rad)
+            * (1.0 + self.left_right_scale_frac * _signs(LEFT))
+            * (1.0 + self.diagonal_scale_frac * _signs(DIAGONAL))
+        )
+
+    @property
+    def per_leg(self) -> bool:
+        """Whether any leg's offset or scale differs from its front/hind partner's."""
+        return any(
+            getattr(self, name) != 0.0
+            for name in (
+                "left_right_offset_rad",
+                "left_right_scale_frac",
+                "diagonal_offset_rad",
+                "diagonal_scale_frac",
+            )
+        )
+
+    @classmethod
+    def from_legs(
+        cls, offsets_rad: Mapping[str, float], scales_rad: Mapping[str, float], hind_delay_cycles: float = 0.0
+    ) -> HipMapping:
+        """The mapping whose :meth:`offsets` and :meth:`scales` are these, keyed by leg code
+        (every scale > 0): the inverse of the trims' basis."""
+        for name, given in (("offsets_rad", offsets_rad), ("scales_rad", scales_rad)):
+            if sorted(given) != sorted(LEGS):
+                raise ValueError(f"{name} must name each of {list(LEGS)} once, got {sorted(given)}")
+        o = {leg: float(v) for leg, v in offsets_rad.items()}
+        s = {leg: float(v) for leg, v in scales_rad.items()}
+        if not all(v > 0 for v in s.values()):
+            raise ValueError(f"every scale must be > 0 (a trim cannot flip one), got {s}")
+        # offsets: LF = f + a + d, RF = f - a - d, LH = h + a - d, RH = h - a + d
+        front_diff, hind_diff = (o["LF"] - o["RF"]) / 2, (o["LH"] - o["RH"]) / 2
+        # scales the same in logs: log LF = log f + log(1 + a) + log(1 + d), ...
+        lf, rf, lh, rh = (math.log(s[leg]) for leg in ("LF", "RF", "LH", "RH"))
+        lr_log = ((lf - rf) + (lh - rh)) / 4  # atanh(a), since log((1 + a) / (1 - a)) / 2 = atanh(a)
+        diagonal_log = ((lf - rf) - (lh - rh)) / 4
+        a, d = math.tanh(lr_log), math.tanh(diagonal_log)
+        return cls(
+            front_offset_rad=(o["LF"] + o["RF"]) / 2,
+            front_scale_rad=math.sqrt(s["LF"] * s["RF"] / ((1 - a * a) * (1 - d * d))),
+            hind_offset_rad=(o["LH"] + o["RH"]) / 2,
+            hind_scale_rad=math.sqrt(s["LH"] * s["RH"] / ((1 - a * a) * (1 - d * d))),
+            hind_delay_cycles=hind_delay_cycles,
+            left_right_offset_rad=(front_diff + hind_diff) / 2,
+            left_right_scale_frac=a,
+            diagonal_offset_rad=(front_diff - hind_diff) / 2,
+            diagonal_scale_frac=d,
+        )
 
     def commanded(self, gait: Gait) -> Gait:
         """The gait the CPG runs so that the feet land on ``gait``'s table: each hind leg's
@@ -91,8 +167,8 @@ class HipMapping:
     @classmethod
     def from_config(cls, entry: Mapping) -> HipMapping:
         """From a ``{front: {offset_rad, scale_rad}, hind: {offset_rad, scale_rad,
-        delay_cycles}, left_right: {offset_rad}}`` entry of mapping.yaml (a missing
-        ``delay_cycles`` or ``left_right`` is 0)."""
+        delay_cycles}, left_right: {offset_rad, scale_frac}, diagonal: {offset_rad, scale_frac}}``
+        entry of mapping.yaml (a missing ``delay_cycles`` or trim is 0)."""
         # a misspelt key would otherwise leave its value at the default without a word
         unknown = sorted(set(entry) - set(ENTRY_KEYS)) if isinstance(entry, Mapping) else []
         if unknown:
@@ -104,7 +180,8 @@ class HipMapping:
                 hind_offset_rad=float(entry["hind"]["offset_rad"]),
                 hind_scale_rad=float(entry["hind"]["scale_rad"]),
                 hind_delay_cycles=float(entry["hind"].get("delay_cycles", 0.0)),
-                left_right_offset_rad=float((entry.get("left_right") or {}).get("offset_rad", 0.0)),
+                **_trims_from_config(entry, "left_right"),
+                **_trims_from_config(entry, "diagonal"),
             )
         except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(
@@ -112,8 +189,9 @@ class HipMapping:
             ) from error
 
     def to_config(self) -> dict:
-        """The inverse of :meth:`from_config` (``left_right`` only when the trim is not 0)."""
-        config = {
+        """The inverse of :meth:`from_config` (each trim only when it is not 0, so a front/hind set
+        reads as the seed's mapping)."""
+        config: dict = {
             "front": {"offset_rad": self.front_offset_rad, "scale_rad": self.front_scale_rad},
             "hind": {
                 "offset_rad": self.hind_offset_rad,
@@ -121,9 +199,24 @@ class HipMapping:
                 "delay_cycles": self.hind_delay_cycles,
             },
         }
-        if self.left_right_offset_rad != 0.0:
-            config["left_right"] = {"offset_rad": self.left_right_offset_rad}
+        for key in ("left_right", "diagonal"):
+            trims = {k: getattr(self, f"{key}_{k}") for k in TRIM_KEYS if getattr(self, f"{key}_{k}") != 0.0}
+            if trims:
+                config[key] = trims
         return config
+
+
+def _trims_from_config(entry: Mapping, key: str) -> dict[str, float]:
+    """An entry's ``left_right`` or ``diagonal`` trims as HipMapping fields (absent: none)."""
+    trims = entry.get(key) or {}
+    if not isinstance(trims, Mapping):
+        raise ValueError(f"mapping entry's {key} must be a mapping of {list(TRIM_KEYS)}, got {trims!r}")
+    unknown = sorted(set(trims) - set(TRIM_KEYS))
+    if unknown:
+        raise ValueError(
+            f"mapping entry's {key} has unknown keys {unknown}; valid keys are {list(TRIM_KEYS)}"
+        )
+    return {f"{key}_{k}": float(v) for k, v in trims.items()}
 
 
 @dataclass(frozen=True)

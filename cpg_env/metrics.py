@@ -217,6 +217,10 @@ CLEAN_WINDOW_CYCLES = 0.1
 """How far from its mean phase a clean cycle's single touchdown may be."""
 ENTRAINED_MAX_LAG_ERROR_CYCLES = 0.1
 """Largest |footfall lag behind LF - the table's| of an entrained gait."""
+SPLIT_PAIR_MAX_CYCLES = 2 * ENTRAINED_MAX_LAG_ERROR_CYCLES
+"""Two feet the table puts this close apart (but not together) must land in its order: within
+the lag bound alone, the gallops' 0.1-cycle splits could close or turn round, and a bound would
+pass for a gallop."""
 
 
 def _flip_short_runs(column: np.ndarray, value: bool, max_len: int) -> np.ndarray:
@@ -284,11 +288,20 @@ class FootfallFidelity:
     """(4,) lag - table, wrapped to [-0.5, 0.5) (positive: lands late); nan if lag is nan."""
     leg_entrained: np.ndarray
     """(4,) bool, the leg meets every per-leg bound (rate, locking, clean cycles, lag)."""
+    order_violation: float = 0.0
+    """Summed cycles by which the feet of each split pair (:data:`SPLIT_PAIR_MAX_CYCLES`) land on
+    the wrong side of each other (0: every such pair in the table's order; nan if a leg never lands)."""
+
+    @property
+    def order_kept(self) -> bool:
+        """Every pair the table splits by at most SPLIT_PAIR_MAX_CYCLES lands in its order."""
+        return self.order_violation == 0.0
 
     @property
     def entrained(self) -> bool:
-        """Every leg lands once a cycle, phase-locked, cleanly and at the table's lag."""
-        return bool(np.all(self.leg_entrained))
+        """Every leg lands once a cycle, phase-locked, cleanly and at the table's lag, and the
+        table's split pairs land in its order."""
+        return bool(np.all(self.leg_entrained)) and self.order_kept
 
     _ROW_FIELDS: ClassVar[tuple[tuple[str, str], ...]] = (
         ("touchdowns_per_cycle", "touchdowns_per_cycle"),
@@ -303,7 +316,7 @@ class FootfallFidelity:
     @classmethod
     def row_keys(cls) -> list[str]:
         """The keys of :meth:`as_row`, in order."""
-        keys = ["cycles", "entrained", "legs_entrained", "max_abs_lag_error_cycles"]
+        keys = ["cycles", "entrained", "legs_entrained", "max_abs_lag_error_cycles", "order_violation_cycles"]
         return keys + [f"{prefix}_{leg}" for prefix, _ in cls._ROW_FIELDS for leg in LEGS]
 
     def as_row(self) -> dict[str, float]:
@@ -319,6 +332,7 @@ class FootfallFidelity:
             "max_abs_lag_error_cycles": float(np.max(lag_errors))
             if np.all(np.isfinite(lag_errors))
             else math.nan,
+            "order_violation_cycles": float(self.order_violation),
         }
         for prefix, field_name in self._ROW_FIELDS:
             values = getattr(self, field_name)
@@ -405,7 +419,32 @@ def footfall_fidelity(
         lag=lag,
         lag_error=lag_error,
         leg_entrained=leg_ok,
+        order_violation=split_order_violation(lag, target),
     )
+
+
+def split_order_violation(lag: np.ndarray, target: np.ndarray) -> float:
+    """Cycles by which the table's split pairs land on the wrong side of each other, summed.
+
+    For every two legs the table puts 0 < |d| <= SPLIT_PAIR_MAX_CYCLES apart (d wrapped to
+    [-0.5, 0.5)), the measured lag difference m must have d's sign; each pair adds max(0, -m sign d).
+    Only the gallops have such pairs among the shipped tables. nan if a leg of a pair never lands.
+    """
+
+    def signed(x: np.ndarray | float) -> np.ndarray:
+        return _wrap_unit(np.asarray(x) + 0.5) - 0.5
+
+    total = 0.0
+    for i in range(_N_LEGS):
+        for j in range(i + 1, _N_LEGS):
+            d = float(signed(target[j] - target[i]))
+            if d == 0.0 or abs(d) > SPLIT_PAIR_MAX_CYCLES + 1e-9:
+                continue
+            wrong_way = -float(signed(lag[j] - lag[i])) * math.copysign(1.0, d)
+            if not math.isfinite(wrong_way):
+                return math.nan  # a leg of the pair never landed: its order is unknown, not kept
+            total += max(0.0, wrong_way)
+    return total
 
 
 def cycles_until_entrained(

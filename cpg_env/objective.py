@@ -79,7 +79,8 @@ class EpisodeScore:
 def footfall_violation(row: Mapping[str, Any], min_duty: float = 0.0) -> float:
     """The summed amounts by which a scored episode (a :func:`score_episode` row) misses each
     bound of feasibility: per leg its touchdowns per cycle, locking, clean cycles, lag error and
-    duty, plus 1 for a fall. 0 exactly when the episode is entrained, upright and ``min_duty`` is
+    duty, the table's split pairs' order (:func:`cpg_env.metrics.split_order_violation`), plus 1
+    for a fall. 0 exactly when the episode is entrained, upright and ``min_duty`` is
     met (:func:`cpg_env.benchmark.gait_kept`), so the constraint is the acceptance rule itself."""
     low, high = ENTRAINED_TOUCHDOWNS_PER_CYCLE
     total = float(bool(row["fell"]))
@@ -97,7 +98,9 @@ def footfall_violation(row: Mapping[str, Any], min_duty: float = 0.0) -> float:
             else UNLANDED_LAG_VIOLATION_CYCLES
         )
         total += max(0.0, min_duty - float(row[f"duty_{leg}"]))
-    return total
+    order = float(row["order_violation_cycles"])
+    # nan: a leg of a split pair never landed, which its lag error has already counted
+    return total + (order if math.isfinite(order) else 0.0)
 
 
 @dataclass(frozen=True)

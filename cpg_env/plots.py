@@ -55,6 +55,8 @@ def _fidelity_text(fidelity: FootfallFidelity | None, target: Sequence[float]) -
         lines.append(
             f"{leg}   {fidelity.touchdowns_per_cycle[i]:5.2f}  {fidelity.locking[i]:4.2f}  {lag} ({target[i]:.2f}){mark}"
         )
+    if not fidelity.order_kept:
+        lines.append("split pair out of order ✗")
     lines.append("entrained" if fidelity.entrained else "NOT entrained")
     return "\n".join(lines)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Annotated
 
 import numpy as np
@@ -26,6 +26,8 @@ MAPPING_PARAMS: tuple[str, ...] = (
     "hind_delay_cycles",
 )
 LEFT_RIGHT_PARAM = "left_right_offset_rad"
+PER_LEG_PARAMS: tuple[str, ...] = ("left_right_scale_frac", "diagonal_offset_rad", "diagonal_scale_frac")
+"""With the steering trim, what gives every leg its own offset and scale (``tune_per_leg``)."""
 FREQUENCY_PARAM = "frequency_hz"
 DECIMALS = 4
 """Decimals of every tuned value."""
@@ -61,6 +63,20 @@ class SearchSpace:
     without it); otherwise it stays at ``fixed_left_right_rad``."""
     fixed_left_right_rad: Annotated[float, tyro.conf.arg(name="left-right-rad")] = 0.0
     """The steering trim: where its search starts, or its value when it is not searched."""
+    tune_per_leg: bool = False
+    """Search every leg's own offset and scale (4 + 4): the steering trim, the left/right scale
+    trim and the diagonal offset and scale trims (HipMapping's); otherwise those last three stay 0."""
+    diagonal_rad: Annotated[tuple[float, float], tyro.conf.arg(name="diagonal-bounds")] = (-0.3, 0.3)
+    """The diagonal offset trim (LF and RH + it, LH and RF - it), when ``tune_per_leg``."""
+    scale_trim_frac: Annotated[tuple[float, float], tyro.conf.arg(name="scale-trim-bounds")] = (-0.6, 0.6)
+    """The left/right and diagonal scale trims (fractions of the scale), when ``tune_per_leg``."""
+    fixed_per_leg: Annotated[tuple[float, float, float], tyro.conf.arg(name="per-leg-trims")] = (
+        0.0,
+        0.0,
+        0.0,
+    )
+    """LR_SCALE_FRAC DIAGONAL_OFFSET DIAGONAL_SCALE_FRAC: where their search starts, or their values
+    when they are not searched."""
     frequency_hz: Annotated[tuple[float, float], tyro.conf.arg(name="frequency-bounds")] = (0.5, 3.0)
     """CPG frequency, when ``tune_frequency``."""
     tune_frequency: bool = False
@@ -76,7 +92,23 @@ class SearchSpace:
         object.__setattr__(
             self, "left_right_rad", _interval("left_right_rad", self.left_right_rad, hip_low, hip_high)
         )
+        object.__setattr__(
+            self, "diagonal_rad", _interval("diagonal_rad", self.diagonal_rad, hip_low, hip_high)
+        )
+        object.__setattr__(
+            self, "scale_trim_frac", _interval("scale_trim_frac", self.scale_trim_frac, -0.99, 0.99)
+        )
         object.__setattr__(self, "frequency_hz", _interval("frequency_hz", self.frequency_hz, 1e-3, 20.0))
+        try:
+            held = tuple(float(v) for v in self.fixed_per_leg)
+        except (TypeError, ValueError):
+            held = ()
+        if len(held) != len(PER_LEG_PARAMS) or not all(map(math.isfinite, held)):
+            raise ValueError(
+                f"fixed_per_leg must be three finite numbers {PER_LEG_PARAMS}, got {self.fixed_per_leg!r}"
+            )
+        HipMapping(**dict(zip(PER_LEG_PARAMS, held, strict=True)))  # a scale trim outside (-1, 1) raises
+        object.__setattr__(self, "fixed_per_leg", held)
         trim = float(self.fixed_left_right_rad)
         if not (math.isfinite(trim) and hip_low <= trim <= hip_high):
             raise ValueError(
@@ -93,9 +125,15 @@ class SearchSpace:
         """The searched parameters, in vector order."""
         return (
             MAPPING_PARAMS
-            + ((LEFT_RIGHT_PARAM,) if self.tune_left_right else ())
+            + ((LEFT_RIGHT_PARAM,) if self.searches_left_right else ())
+            + (PER_LEG_PARAMS if self.tune_per_leg else ())
             + ((FREQUENCY_PARAM,) if self.tune_frequency else ())
         )
+
+    @property
+    def searches_left_right(self) -> bool:
+        """Whether the steering trim is searched (on its own, or as one of the per-leg trims)."""
+        return self.tune_left_right or self.tune_per_leg
 
     @property
     def lower(self) -> np.ndarray:
@@ -114,14 +152,28 @@ class SearchSpace:
             return self.delay_cycles
         if name == LEFT_RIGHT_PARAM:
             return self.left_right_rad
+        if name == "diagonal_offset_rad":
+            return self.diagonal_rad
+        if name.endswith("scale_frac"):
+            return self.scale_trim_frac
         return self.offset_rad if name.endswith("offset_rad") else self.scale_rad
 
     def encode(self, mapping: HipMapping, frequency_hz: float | None = None) -> np.ndarray:
         """A mapping (and frequency) as a point of [0, 1]^d, checking it lies within the bounds."""
-        if not self.tune_left_right and mapping.left_right_offset_rad != self.fixed_left_right_rad:
+        if not self.searches_left_right and mapping.left_right_offset_rad != self.fixed_left_right_rad:
             raise ValueError(
                 f"start point left_right_offset_rad={mapping.left_right_offset_rad!r} differs from the "
                 f"fixed trim {self.fixed_left_right_rad!r}: set fixed_left_right_rad to it, or search it"
+            )
+        held = [
+            f"{n}={getattr(mapping, n)!r}"
+            for n, fixed in self.per_leg_defaults.items()
+            if getattr(mapping, n) != fixed
+        ]
+        if held and not self.tune_per_leg:
+            raise ValueError(
+                f"start point {', '.join(held)} differs from fixed_per_leg {self.fixed_per_leg}: set "
+                "fixed_per_leg to it, or search it with tune_per_leg"
             )
         values = asdict(mapping) | {
             FREQUENCY_PARAM: self.fixed_frequency_hz if frequency_hz is None else frequency_hz
@@ -139,9 +191,20 @@ class SearchSpace:
     def clip(self, mapping: HipMapping) -> HipMapping:
         """The nearest mapping within the bounds (a trim that is not searched: the fixed one)."""
         values = {n: float(np.clip(v, *self._bounds(n))) for n, v in asdict(mapping).items()}
-        if not self.tune_left_right:
+        if not self.searches_left_right:
             values[LEFT_RIGHT_PARAM] = self.fixed_left_right_rad
+        if not self.tune_per_leg:
+            values |= self.per_leg_defaults
         return HipMapping(**values)
+
+    @property
+    def per_leg_defaults(self) -> dict[str, float]:
+        """``fixed_per_leg`` as HipMapping fields."""
+        return dict(zip(PER_LEG_PARAMS, self.fixed_per_leg, strict=True))
+
+    def held_fixed(self, mapping: HipMapping) -> HipMapping:
+        """``mapping`` with the space's fixed trims: where a search starts from five numbers."""
+        return replace(mapping, left_right_offset_rad=self.fixed_left_right_rad, **self.per_leg_defaults)
 
     def decode(self, unit: np.ndarray) -> tuple[HipMapping, float]:
         """A point of [0, 1]^d as (mapping, frequency_hz); out-of-range coordinates are clipped."""
@@ -151,7 +214,16 @@ class SearchSpace:
         values = dict(zip(self.names, (round(float(v), DECIMALS) for v in raw), strict=True))
         frequency = values.pop(FREQUENCY_PARAM, self.fixed_frequency_hz)
         values.setdefault(LEFT_RIGHT_PARAM, self.fixed_left_right_rad)
+        for name, fixed in self.per_leg_defaults.items():
+            values.setdefault(name, fixed)
         return HipMapping(**values), float(frequency)
 
 
-__all__ = ["DECIMALS", "FREQUENCY_PARAM", "LEFT_RIGHT_PARAM", "MAPPING_PARAMS", "SearchSpace"]
+__all__ = [
+    "DECIMALS",
+    "FREQUENCY_PARAM",
+    "LEFT_RIGHT_PARAM",
+    "MAPPING_PARAMS",
+    "PER_LEG_PARAMS",
+    "SearchSpace",
+]

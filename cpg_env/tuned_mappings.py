@@ -24,6 +24,9 @@ YAML_HEADER = """\
 # chains are given the gait table's lags less it, so that the footfalls follow the table.
 # left_right.offset_rad (only where it is not 0) is added to the left hips' offsets and taken from
 # the right ones': the trim that stops a gait whose left and right feet land apart from turning.
+# left_right.scale_frac multiplies the left hips' scales by (1 + it) and the right ones' by (1 - it);
+# diagonal.offset_rad and diagonal.scale_frac do the same for LF and RH against LH and RF. With them
+# every leg has its own offset and scale (cpg_env.mapping.HipMapping).
 #
 # `shared` is the one set used for every gait without its own entry (and for gait schedules);
 # `gaits` holds per-gait sets with their tuned frequency_hz. Written by scripts/tune_mapping.py:

@@ -17,7 +17,7 @@ import time
 import typing
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -97,7 +97,7 @@ def tune(
     start: HipMapping | None = None,
     start_frequency_hz: float | None = None,
     workers: int = 1,
-    sigma0: float = 0.25,
+    sigma0: float | None = None,
     on_batch: Callable[[int, float], None] | None = None,
     restarts: int = 1,
     executor: Executor | None = None,
@@ -105,11 +105,12 @@ def tune(
     """Maximise ``objective`` with ``budget`` candidate evaluations, starting from ``start``.
 
     ``method``: "hybrid" (a Latin-hypercube sweep, then CMA-ES from its best), "cmaes" (from
-    ``start``, step ``sigma0`` of the cube) or "de" (SciPy's differential evolution).
+    ``start``, first step ``sigma0`` of the cube, default 0.25) or "de" (SciPy's differential
+    evolution); hybrid's CMA-ES starts with ``sigma0`` too (default 0.15).
     ``restarts`` independent searches share the budget and the best of them wins: the gaits'
     landscapes are multimodal enough that one search's result depends on its seed.
     ``start`` defaults to GhostDog's mapping (clipped into the bounds) with the space's
-    ``fixed_left_right_rad`` as its steering trim, ``start_frequency_hz`` to the space's
+    fixed trims (``fixed_left_right_rad``, ``fixed_per_leg``), ``start_frequency_hz`` to the space's
     ``fixed_frequency_hz`` (clipped into the bounds) when the frequency is tuned.
     Each generation's candidates run through ``executor`` (:mod:`cpg_env.executor`, left open),
     else a pool of ``workers`` processes; deterministic given ``seed`` whatever runs them.
@@ -127,8 +128,9 @@ def tune(
     if start_frequency_hz is None and space.tune_frequency:
         start_frequency_hz = float(np.clip(space.fixed_frequency_hz, *space.frequency_hz))
     if start is None:
-        start = replace(space.clip(HipMapping()), left_right_offset_rad=space.fixed_left_right_rad)
+        start = space.held_fixed(space.clip(HipMapping()))
     x0 = space.encode(start, start_frequency_hz)
+    step = {} if sigma0 is None else {"sigma0": float(sigma0)}  # else each optimiser's own default
     best: dict[str, Any] = {"score": -math.inf, "episodes": [], "spent": 0}
 
     with executor_or(executor, workers) as runner:
@@ -150,9 +152,9 @@ def tune(
             rng = np.random.default_rng(seed if restart == 0 else (seed, restart))
             share = budget // restarts + (restart < budget % restarts)
             if method == "hybrid":
-                points, scores = explore_then_refine(evaluate_batch, x0, share, rng)
+                points, scores = explore_then_refine(evaluate_batch, x0, share, rng, **step)
             elif method == "cmaes":
-                points, scores = cma_es(evaluate_batch, x0, share, rng, sigma0=sigma0)
+                points, scores = cma_es(evaluate_batch, x0, share, rng, **step)
             else:
                 points, scores = differential_evolution(evaluate_batch, x0, share, rng)
             all_points.append(points)
@@ -332,6 +334,9 @@ class TuningConfig:
     """The optimiser: explore_then_refine, cma_es or differential_evolution."""
     restarts: int = 1
     """Independent searches per set, sharing its budget (the best wins)."""
+    sigma0: float | None = None
+    """CMA-ES's first step as a fraction of the cube: with --method cmaes from --start (default
+    0.25), with hybrid from the sweep's best (default 0.15). Small to refine a known set."""
     seed: int = 0
     """Seeds the optimiser: gait k of gaits.yaml searches with seed + k, the shared set with seed + 9."""
     workers: int = 2
@@ -347,7 +352,8 @@ class TuningConfig:
     """Length of each validation episode (simulated s)."""
     start: tuple[float, float, float, float, float] | None = None
     """Where each search starts: FRONT_OFFSET FRONT_SCALE HIND_OFFSET HIND_SCALE HIND_DELAY, with
-    the space's steering trim (--left-right-rad). None: GhostDog's mapping, clipped into the bounds."""
+    the space's trims (--left-right-rad, --per-leg-trims). None: GhostDog's mapping, clipped into
+    the bounds."""
     generator: Literal["cpg", "sine", "cpg_reset"] = "cpg"
     """The rhythm generator the mappings are tuned for ("cpg", or "cpg_reset" with feedback)."""
 
@@ -360,6 +366,8 @@ class TuningConfig:
         for name in ("budget", "shared_budget", "search_seeds", "shared_search_seeds", "restarts", "workers"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if self.sigma0 is not None and not (math.isfinite(self.sigma0) and 0.0 < self.sigma0 <= 1.0):
+            raise ValueError(f"sigma0 must lie in (0, 1] (a fraction of the cube), got {self.sigma0!r}")
         if not self.validation_seeds:
             raise ValueError("validation_seeds must name at least one seed")
         _ = self.start_mapping  # a start HipMapping refuses (non-finite, a delay past half a cycle), now
@@ -370,10 +378,10 @@ class TuningConfig:
 
     @property
     def start_mapping(self) -> HipMapping | None:
-        """``start`` as a mapping, its trim the space's (None: :func:`tune`'s default)."""
+        """``start`` as a mapping, its trims the space's (None: :func:`tune`'s default)."""
         if self.start is None:
             return None
-        return HipMapping(*self.start, left_right_offset_rad=self.space.fixed_left_right_rad)
+        return self.space.held_fixed(HipMapping(*self.start))
 
     def objective(self, gaits: Sequence[str], n_seeds: int) -> Objective:
         """The objective over ``gaits`` with seeds 0..n_seeds-1."""
@@ -440,6 +448,7 @@ def _tune_and_validate(
         on_batch=hook,
         restarts=config.restarts,
         executor=executor,
+        sigma0=config.sigma0,
     )
     validations = tuple(
         validate(

@@ -12,7 +12,7 @@ from typing import Any
 
 from cpg_env.mapping import SHARED_KEY
 from cpg_env.reporting import CellFormat, Column, Rows, column, markdown_table, write_csv
-from cpg_env.search_space import LEFT_RIGHT_PARAM, MAPPING_PARAMS
+from cpg_env.search_space import LEFT_RIGHT_PARAM, MAPPING_PARAMS, PER_LEG_PARAMS
 from cpg_env.tuned_mappings import entry_for, shared_entry_for, write_mapping_yaml
 from cpg_env.tuning import TunedSet, TuningResult, Validation
 
@@ -72,6 +72,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "gaits",
     *MAPPING_PARAMS,
     LEFT_RIGHT_PARAM,
+    *PER_LEG_PARAMS,
     "frequency_hz",
     "objective",
     "evaluations",
@@ -136,6 +137,10 @@ SUMMARY_TABLE: tuple[Column, ...] = (
     Column("hind off/scale", _offset_scale("hind")),
     Column("hind delay", _signed("hind_delay_cycles")),
     Column("left/right", _signed(LEFT_RIGHT_PARAM)),
+    Column(
+        "lr scale / diag off / diag scale",
+        lambda rows: " / ".join(f"{rows[0][k]:+.3f}" for k in PER_LEG_PARAMS),
+    ),
     column("f (Hz)", "frequency_hz", 2),
     Column("speed (m/s)", _speed),
     column("fell", "fell"),

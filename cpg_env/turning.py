@@ -15,6 +15,11 @@ they are on the same side and partly cancel. Two measurements show it:
 
 :func:`turn_episode` scores one such episode (speed along x, turns of the torso, the footfall
 verdict); ``scripts/diagnose_turning.py`` prints them.
+
+The same episodes answer a question about the diagonal walk, the other slow gait: do its hind feet
+follow their hips or the body? :func:`delay_tasks` runs a gait's table with another gait's set and
+its hind delay swept (``scripts/diagnose_walks.py``): on the lateral walk's set the diagonal walk's
+hind feet land half a cycle off its table, in the lateral walk's order, whatever the delay.
 """
 
 from __future__ import annotations
@@ -77,10 +82,12 @@ def turn_episode(task: TurnTask) -> dict[str, Any]:
             "label": task.label,
             "split": task.split,
             "trim_rad": task.mapping.left_right_offset_rad,
+            "hind_delay_cycles": task.mapping.hind_delay_cycles,
             "seed": task.seed,
         }
         | {k: row[k] for k in ("mean_speed_m_s", "heading_change_turns", "entrained", "fell")}
         | {f"lag_error_{leg}": row[f"lag_error_{leg}"] for leg in ("LH", "RH", "RF")}
+        | {f"touchdowns_per_cycle_{leg}": row[f"touchdowns_per_cycle_{leg}"] for leg in ("LH", "RH")}
     )
 
 
@@ -112,18 +119,52 @@ def trim_tasks(
     gait: str, tuned: TunedGait, trims: Sequence[float], seeds: Sequence[int], episode_s: float = 20.0
 ) -> list[TurnTask]:
     """``gait``'s table and ``tuned`` set with its steering trim set to each of ``trims``."""
+    return _swept(f"{gait}, trimmed", gait, tuned, "left_right_offset_rad", trims, seeds, episode_s)
+
+
+def delay_tasks(
+    gait: str,
+    tuned: TunedGait,
+    set_name: str,
+    delays: Sequence[float],
+    seeds: Sequence[int],
+    episode_s: float = 20.0,
+) -> list[TurnTask]:
+    """``gait``'s table run by ``tuned`` (named ``set_name``) with its hind delay set to each of
+    ``delays``: if the hind feet followed their hips, their footfalls would move with it."""
+    return _swept(f"{gait} on {set_name}'s set", gait, tuned, "hind_delay_cycles", delays, seeds, episode_s)
+
+
+def _swept(
+    label: str,
+    gait: str,
+    tuned: TunedGait,
+    field: str,
+    values: Sequence[float],
+    seeds: Sequence[int],
+    episode_s: float,
+) -> list[TurnTask]:
+    """``gait``'s table run by ``tuned`` with one HipMapping ``field`` set to each of ``values``."""
     return [
         TurnTask(
-            f"{gait}, trimmed",
+            label,
             resolve_gait(gait),
-            dataclasses.replace(tuned.mapping, left_right_offset_rad=float(trim)),
+            dataclasses.replace(tuned.mapping, **{field: float(value)}),
             tuned.frequency_hz_or_default,
             seed,
             episode_s,
         )
-        for trim in trims
+        for value in values
         for seed in seeds
     ]
 
 
-__all__ = ["SPLIT_ORDERS", "TurnTask", "split_bound", "split_tasks", "trim_tasks", "turn_episode"]
+__all__ = [
+    "SPLIT_ORDERS",
+    "TurnTask",
+    "delay_tasks",
+    "split_bound",
+    "split_tasks",
+    "trim_tasks",
+    "turn_episode",
+]

@@ -1,5 +1,6 @@
 """CPGQuad-v0: the Gymnasium contract, the residual's bit-for-bit zero, rewards, and real walking."""
 
+import math
 import pickle
 
 import gymnasium as gym
@@ -13,6 +14,7 @@ from cpg_env.env import CPGQuadEnv, HealthLimits
 from cpg_env.gaits import phase_vector, resolve_gait
 from cpg_env.generators import CPGGenerator, SineGenerator
 from cpg_env.mapping import HipMapping
+from cpg_env.metrics import LEGS
 
 
 def rollout(env, actions=None, n_steps=100, seed=0, options=None):
@@ -267,6 +269,65 @@ def test_the_steering_trim_leans_the_left_hips_forward_and_the_right_ones_back()
     assert "left_right" not in plain.to_config()  # an untrimmed entry reads as before
     with pytest.raises(ValueError, match=r"unknown keys \['left_rihgt'\].*left_right"):
         HipMapping.from_config(plain.to_config() | {"left_rihgt": {"offset_rad": 0.05}})
+
+
+def test_every_leg_can_have_its_own_offset_and_scale():
+    offsets = {"LF": 0.3, "LH": -0.1, "RH": -0.35, "RF": 0.05}
+    scales = {"LF": 0.6, "LH": 0.2, "RH": 0.45, "RF": 0.3}
+    mapping = HipMapping.from_legs(offsets, scales, hind_delay_cycles=-0.1)
+    assert mapping.per_leg and mapping.hind_delay_cycles == -0.1
+    np.testing.assert_allclose(mapping.offsets(), [offsets[leg] for leg in LEGS], atol=1e-12)
+    np.testing.assert_allclose(mapping.scales(), [scales[leg] for leg in LEGS], atol=1e-12)
+    # the env drives each hip with its own pair: hip_i = offset_i + scale_i * y_i
+    env = CPGQuadEnv(gait="trot", mapping=mapping)
+    _, _, infos = rollout(env, n_steps=30)
+    angles = 2 * np.pi * phase_vector(mapping.commanded(resolve_gait("trot")))
+    for info in infos[1:]:
+        expected = mapping.offsets() + mapping.scales() * np.cos(info["oscillator_phase"] - angles)
+        np.testing.assert_allclose(info["hip_targets"], expected, atol=1e-6)
+    # written only where they are not 0, and read back exactly
+    config = mapping.to_config()
+    assert set(config) == {"front", "hind", "left_right", "diagonal"}
+    assert HipMapping.from_config(config) == mapping
+    assert set(HipMapping(0.1, 0.5, -0.2, 0.4, diagonal_scale_frac=0.2).to_config()) == {
+        "front",
+        "hind",
+        "diagonal",
+    }
+
+
+@pytest.mark.parametrize(
+    ("build", "named"),
+    [
+        (
+            lambda: HipMapping(left_right_scale_frac=1.0),
+            r"left_right_scale_frac must lie in \(-1, 1\), got 1\.0",
+        ),
+        (lambda: HipMapping(diagonal_scale_frac=-1.5), r"diagonal_scale_frac must lie in \(-1, 1\)"),
+        (lambda: HipMapping(diagonal_offset_rad=math.nan), "diagonal_offset_rad must be a finite number"),
+        (
+            lambda: HipMapping.from_legs({"LF": 0, "LH": 0, "RH": 0}, dict.fromkeys(LEGS, 0.5)),
+            r"LF.*LH.*RH.*RF",
+        ),
+        (
+            lambda: HipMapping.from_legs(
+                dict.fromkeys(LEGS, 0.0), dict(zip(LEGS, (0.5, 0.5, -0.1, 0.5), strict=True))
+            ),
+            "> 0",
+        ),
+        (
+            lambda: HipMapping.from_config({**HipMapping().to_config(), "diagonal": {"scale": 0.2}}),
+            r"diagonal has unknown keys \['scale'\]; valid keys are \['offset_rad', 'scale_frac'\]",
+        ),
+        (
+            lambda: HipMapping.from_config({**HipMapping().to_config(), "left_right": 0.1}),
+            "left_right must be a mapping",
+        ),
+    ],
+)
+def test_bad_per_leg_trims_raise_naming_the_value(build, named):
+    with pytest.raises(ValueError, match=named):
+        build()
 
 
 def test_a_schedule_switch_commands_the_new_gait_less_the_hind_delay():

@@ -137,6 +137,37 @@ def test_locked_leg_off_its_lag_is_entrained_only_within_a_tenth_of_a_cycle(late
     assert fid.entrained is entrained
 
 
+ROTARY = {"LF": 0.0, "LH": 0.4, "RH": 0.5, "RF": 0.9}
+
+
+@pytest.mark.parametrize(
+    ("landed", "kept", "violation"),
+    [
+        (ROTARY, True, 0.0),
+        # the hind pair lands together: a gallop closed into a bound, at the edge of the lag bound
+        ({**ROTARY, "LH": 0.46, "RH": 0.44}, False, 0.02),
+        # both pairs split half as wide as the table, in its order: still the gallop
+        ({**ROTARY, "LH": 0.45, "RF": 0.95}, True, 0.0),
+    ],
+)
+def test_a_gallops_split_pairs_must_land_in_the_tables_order(landed, kept, violation):
+    t, contacts, phase, _ = episode(phases=landed)
+    fid = footfall_fidelity(t, contacts, phase, ROTARY)
+    # every leg alone is within a tenth of a cycle of its lag...
+    np.testing.assert_array_equal(fid.leg_entrained, True)
+    # ...but the verdict also wants LH before RH and RF before LF, as the table has them
+    assert fid.order_kept is kept and fid.entrained is kept
+    assert fid.order_violation == pytest.approx(violation, abs=2 * ONE_SAMPLE)
+    assert fid.as_row()["order_violation_cycles"] == fid.order_violation
+
+
+def test_tables_without_split_pairs_never_fail_on_order():
+    # a trot whose hind feet land 0.08 late keeps its verdict: its pairs are together or half apart
+    t, contacts, phase, _ = episode(phases={**TROT, "LH": 0.58, "RH": 0.08})
+    fid = footfall_fidelity(t, contacts, phase, TROT)
+    assert fid.order_violation == 0.0 and fid.entrained
+
+
 @pytest.mark.parametrize(("early", "late"), [(0.03, 0.03), (0.05, 0.03)])  # mean phase 0.007, 0.997
 def test_touchdowns_jittering_across_the_cycle_wrap_are_locked_and_counted_once(early, late):
     t, contacts, phase, cycle = episode()
@@ -290,7 +321,7 @@ def test_as_row_flattens_every_figure_by_leg():
         "lag": fid.lag,
         "lag_error": fid.lag_error,
     }
-    keys = ["cycles", "entrained", "legs_entrained", "max_abs_lag_error_cycles"]
+    keys = ["cycles", "entrained", "legs_entrained", "max_abs_lag_error_cycles", "order_violation_cycles"]
     assert list(row) == [*keys, *(f"{prefix}_{leg}" for prefix in fields for leg in LEGS)]
     assert list(row) == FootfallFidelity.row_keys()
     assert all(type(value) is float for value in row.values())

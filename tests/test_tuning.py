@@ -185,6 +185,30 @@ def test_bad_settings_raise_naming_the_value():
         tiny_objective(episode_s=0.0)
     with pytest.raises(ValueError, match="overlap"):
         TuningConfig(gaits=("trot",), validation_seeds=(0, 1000))
+    with pytest.raises(ValueError, match=r"sigma0 must lie in \(0, 1\].*got 0\.0"):
+        TuningConfig(gaits=("trot",), sigma0=0.0)
+
+
+def test_a_small_first_step_refines_around_the_start():
+    # every candidate of a CMA-ES run with a tiny first step lies next to the start, so the best does
+    start = HipMapping(0.1, 0.5, -0.2, 0.4, -0.1)
+    result = tune(tiny_objective(episode_s=1.0), budget=8, method="cmaes", start=start, sigma0=0.002)
+    width = np.subtract(*SearchSpace().offset_rad[::-1])
+    assert abs(result.mapping.front_offset_rad - start.front_offset_rad) < 0.02 * width
+    assert abs(result.mapping.hind_scale_rad - start.hind_scale_rad) < 0.02
+
+
+def test_a_per_leg_search_starts_from_the_spaces_trims():
+    space = SearchSpace(tune_per_leg=True, fixed_left_right_rad=0.01, fixed_per_leg=(-0.1, 0.05, 0.13))
+    config = TuningConfig(gaits=("canter",), start=(0.3, 0.9, 0.4, 0.03, -0.08), space=space)
+    assert config.start_mapping == HipMapping(0.3, 0.9, 0.4, 0.03, -0.08, 0.01, -0.1, 0.05, 0.13)
+    # one evaluation: the start itself, kept whole
+    result = tune(replace(tiny_objective(episode_s=1.0), space=space), budget=1, start=config.start_mapping)
+    assert result.mapping == config.start_mapping
+    with pytest.raises(ValueError, match=r"fixed_per_leg must be three finite numbers.*got \(0\.1, 0\.2\)"):
+        SearchSpace(fixed_per_leg=(0.1, 0.2))
+    with pytest.raises(ValueError, match=r"left_right_scale_frac must lie in \(-1, 1\)"):
+        SearchSpace(fixed_per_leg=(1.2, 0.0, 0.0))
 
 
 def validation(speeds, fell, entrained, gait="trot", duty=0.6) -> Validation:
@@ -293,8 +317,13 @@ def test_every_command_recorded_in_the_mapping_file_still_parses(load_script, ca
     for command in commands:
         argv = shlex.split(" ".join(command.split()))[2:]
         args = script.parse_args(argv)
-        assert args.tuning.space.tune_frequency and args.tuning.space.frequency_hz == (0.8, 3.0)
+        low, high = args.tuning.space.frequency_hz
+        assert args.tuning.space.tune_frequency and 0.8 <= low < high <= 3.0
         assert args.tuning.search_seeds >= 3 and args.tuning.episode_s == 20.0
+    # the canter's set has every leg's own offset and scale: its command searched them
+    (canter,) = [c for c in commands if "--gaits canter" in " ".join(c.split())]
+    assert script.parse_args(shlex.split(" ".join(canter.split()))[2:]).tuning.space.tune_per_leg
+    assert load_mapping("canter", MAPPING_FILE).mapping.per_leg
     args = script.parse_args(
         ["--gaits", "trot", "--validation-seeds", "2", "--start", "0", "0.5", "-0.1", "0.6", "0.1"]
     )

@@ -4,7 +4,7 @@ import pytest
 
 from cpg_env.gaits import phase_vector
 from cpg_env.mapping import HipMapping, TunedGait
-from cpg_env.turning import split_bound, split_tasks, trim_tasks, turn_episode
+from cpg_env.turning import delay_tasks, split_bound, split_tasks, trim_tasks, turn_episode
 
 # the bound's set shipped when this was measured (pinned, so a re-tune does not move the test)
 BOUND_SET = TunedGait(HipMapping(0.0588, 0.8392, -0.5325, 0.4309, -0.3803), 2.8323)
@@ -33,3 +33,22 @@ def test_splitting_the_bounds_footfalls_spins_the_body_and_the_trim_is_what_the_
     (trimmed,) = trim_tasks("rotary_gallop", BOUND_SET, (-0.1,), seeds=(2000,), episode_s=1.0)
     assert trimmed.mapping.left_right_offset_rad == -0.1
     assert turn_episode(trimmed)["trim_rad"] == -0.1
+
+
+# the lateral walk's set shipped when this was measured (pinned like the bound's)
+WALK_LATERAL_SET = TunedGait(HipMapping(-0.094, 0.5642, 0.3027, 0.1185, -0.0282), 1.1689)
+
+
+def test_the_diagonal_walks_hind_feet_follow_the_body_not_their_hips():
+    tasks = delay_tasks(
+        "walk_diagonal", WALK_LATERAL_SET, "walk_lateral", (-0.028, 0.4), seeds=(2000,), episode_s=8.0
+    )
+    assert [t.mapping.hind_delay_cycles for t in tasks] == [-0.028, 0.4]
+    for row in map(turn_episode, tasks):
+        # whatever the hips are told, each hind foot lands once a cycle, half a cycle off the table
+        # (in the lateral walk's order), while the front feet keep theirs
+        assert not row["entrained"]
+        for leg in ("LH", "RH"):
+            assert row[f"touchdowns_per_cycle_{leg}"] == pytest.approx(1.0, abs=0.1)
+            assert abs(row[f"lag_error_{leg}"]) > 0.35
+        assert abs(row["lag_error_RF"]) < 0.05

@@ -2,6 +2,11 @@
 # offset/H"), set front and hind. Angles in radians; a positive angle swings the foot forward.
 # hind.delay_cycles is how much later in its hip cycle a hind foot lands than a front one; the CPG's
 # chains are given the gait table's lags less it, so that the footfalls follow the table.
+# left_right.offset_rad (only where it is not 0) is added to the left hips' offsets and taken from
+# the right ones': the trim that stops a gait whose left and right feet land apart from turning.
+# left_right.scale_frac multiplies the left hips' scales by (1 + it) and the right ones' by (1 - it);
+# diagonal.offset_rad and diagonal.scale_frac do the same for LF and RH against LH and RF. With them
+# every leg has its own offset and scale (cpg_env.mapping.HipMapping).
 #
 # `shared` is the one set used for every gait without its own entry (and for gait schedules);
 # `gaits` holds per-gait sets with their tuned frequency_hz. Written by scripts/tune_mapping.py:
@@ -9,7 +14,8 @@
 # (speed = distance / time survived, mean ± std over seeds; entrained_seeds = seeds on which every
 # leg lands once per CPG cycle, phase-locked, at the table's lag (cpg_env.metrics.footfall_fidelity),
 # without a fall and, in the walks, with every duty >= 0.5; per-leg lists are LF LH RH RF means over
-# seeds; accepted = >= 4 of 5 seeds entrained; fast_seeds = seeds at >= 0.3 m/s for the whole episode).
+# seeds; accepted = >= 4 of 5 seeds entrained; fast_seeds = seeds at >= 0.3 m/s for the whole episode;
+# heading_change_turns = how far each seed's torso turned, in turns, + to the left).
 # Each entry's figures.command names the run that produced it: with --keep-better, a later run
 # replaces an entry only if its search scored higher under the same objective (search seeds only).
 shared:
@@ -247,38 +253,43 @@ gaits:
         3 --episode-s 20 --budget 500 --restarts 2 --shared --shared-budget 240 --shared-seeds 1 --workers 2 --write
         configs/mapping.yaml --out results/tuning
   transverse_gallop:
-    front: {offset_rad: 0.6921, scale_rad: 0.4758}
-    hind: {offset_rad: -0.1827, scale_rad: 0.3865, delay_cycles: 0.0908}
-    frequency_hz: 2.8222
+    front: {offset_rad: 0.0141, scale_rad: 0.6747}
+    hind: {offset_rad: -0.6595, scale_rad: 0.4301, delay_cycles: -0.42}
+    left_right: {offset_rad: 0.0376, scale_frac: -0.3071}
+    diagonal: {offset_rad: -0.0742, scale_frac: 0.0492}
+    frequency_hz: 2.9776
     figures:
       search:
-        method: hybrid
-        seed: 206
-        restarts: 2
-        evaluations: 400
+        method: cmaes
+        seed: 968
+        restarts: 1
+        evaluations: 291
         search_seeds: [0, 1, 2]
         episode_s: 20.0
         objective_kind: speed subject to entrainment
-        objective: -6.6889
-        start_objective: -24.7654
+        generator: cpg
+        objective: 0.6431
+        start_objective: -10.0055
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: -0.032
-        speed_m_s_std: 0.016
-        speeds_m_s: [-0.062, -0.015, -0.032, -0.034, -0.019]
+        speed_m_s_mean: 0.644
+        speed_m_s_std: 0.002
+        speeds_m_s: [0.644, 0.647, 0.643, 0.644, 0.641]
         fell: 0/5
-        entrained_seeds: 4/5
-        fast_seeds: 0/5
-        touchdowns_per_cycle: [1.004, 1.004, 1.016, 1.004]
-        locking: [0.992, 0.942, 0.95, 0.99]
-        duty: [0.314, 0.384, 0.595, 0.309]
-        lag_error_cycles: [0.0, 0.047, 0.092, -0.093]
-        cost_of_transport_median: null
+        entrained_seeds: 5/5
+        fast_seeds: 5/5
+        heading_change_turns: [0.02, 0.02, 0.02, 0.02, 0.02]
+        touchdowns_per_cycle: [1.008, 1.008, 0.963, 0.989]
+        locking: [0.988, 0.984, 0.977, 0.99]
+        duty: [0.301, 0.297, 0.283, 0.315]
+        lag_error_cycles: [0.0, -0.004, -0.049, -0.045]
+        cost_of_transport_median: 4.727
         accepted: true
-      command: python scripts/tune_mapping.py --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds
-        3 --episode-s 20 --budget 400 --restarts 2 --seed 200 --workers 2 --keep-better --write configs/mapping.yaml
-        --out results/tuning_seed200
+      command: python scripts/tune_mapping.py --gaits transverse_gallop --seeds 3 --episode-s 20 --budget 300 --restarts
+        1 --tune-frequency --frequency-hz 2.8323 --frequency-bounds 1.0 3.0 --start 0.0588 0.8392 -0.5325 0.4309
+        -0.3803 --tune-per-leg --method cmaes --sigma0 0.08 --workers 2 --seed 962 --write cpg_env/configs/mapping.yaml
+        --out results/tuning_transverse
   rotary_gallop:
     front: {offset_rad: 0.1083, scale_rad: 0.7047}
     hind: {offset_rad: -0.1898, scale_rad: 0.4044, delay_cycles: -0.36}
@@ -313,35 +324,40 @@ gaits:
         3 --episode-s 20 --budget 400 --restarts 2 --seed 100 --workers 2 --keep-better --write configs/mapping.yaml
         --out results/tuning_seed100
   canter:
-    front: {offset_rad: -0.0045, scale_rad: 0.478}
-    hind: {offset_rad: 0.7447, scale_rad: 0.0432, delay_cycles: 0.278}
-    frequency_hz: 1.0585
+    front: {offset_rad: 0.3543, scale_rad: 0.8283}
+    hind: {offset_rad: 0.3515, scale_rad: 0.0741, delay_cycles: -0.0801}
+    left_right: {offset_rad: 0.0237, scale_frac: -0.0083}
+    diagonal: {offset_rad: 0.037, scale_frac: 0.1392}
+    frequency_hz: 1.8805
     figures:
       search:
-        method: hybrid
-        seed: 308
-        restarts: 2
-        evaluations: 400
-        search_seeds: [0, 1, 2]
+        method: cmaes
+        seed: 950
+        restarts: 1
+        evaluations: 231
+        search_seeds: [0, 1, 2, 3, 4, 5, 6, 7]
         episode_s: 20.0
         objective_kind: speed subject to entrainment
-        objective: -6.7199
-        start_objective: -12.9057
+        generator: cpg
+        objective: 0.4468
+        start_objective: -2.1648
       validation:
         validation_seeds: [1000, 1001, 1002, 1003, 1004]
         episode_s: 20.0
-        speed_m_s_mean: -0.019
+        speed_m_s_mean: 0.448
         speed_m_s_std: 0.002
-        speeds_m_s: [-0.021, -0.019, -0.016, -0.02, -0.021]
+        speeds_m_s: [0.45, 0.447, 0.449, 0.445, 0.446]
         fell: 0/5
-        entrained_seeds: 4/5
-        fast_seeds: 0/5
-        touchdowns_per_cycle: [0.997, 0.997, 1.018, 0.997]
-        locking: [0.995, 0.998, 0.928, 0.992]
-        duty: [0.63, 0.574, 0.678, 0.551]
-        lag_error_cycles: [0.0, -0.012, 0.007, 0.071]
-        cost_of_transport_median: null
+        entrained_seeds: 5/5
+        fast_seeds: 5/5
+        heading_change_turns: [0.07, 0.08, 0.07, 0.06, 0.07]
+        touchdowns_per_cycle: [1.004, 1.004, 0.969, 0.993]
+        locking: [0.998, 0.953, 0.976, 0.966]
+        duty: [0.301, 0.308, 0.663, 0.481]
+        lag_error_cycles: [0.0, 0.041, 0.085, -0.046]
+        cost_of_transport_median: 3.352
         accepted: true
-      command: python scripts/tune_mapping.py --gaits walk_diagonal transverse_gallop rotary_gallop canter --seed
-        300 --tune-frequency --frequency-hz 1.5 --frequency-bounds 0.8 3.0 --seeds 3 --episode-s 20 --budget 400
-        --restarts 2 --workers 2 --keep-better --write configs/mapping.yaml --out results/tuning_seed300
+      command: python scripts/tune_mapping.py --gaits canter --seeds 8 --episode-s 20 --budget 240 --restarts 1
+        --tune-frequency --frequency-hz 1.9459 --frequency-bounds 1.0 2.8 --tune-per-leg --left-right-rad -0.0002
+        --per-leg-trims -0.1099 0.0553 0.1299 --start 0.3369 0.9178 0.3659 0.0265 -0.077 --method cmaes --sigma0
+        0.04 --workers 2 --seed 942 --write cpg_env/configs/mapping.yaml --out results/tuning_canter

@@ -1,20 +1,14 @@
 # Resolved CPGQuad residual-PPO config (agents/config.py); every field is spelled out.
 env:
-  env_id: CPGQuad-v0
   gait: trot
-  multi_gait:
-  - walk_lateral
-  - walk_diagonal
-  - trot
-  - pace
-  - bound
-  - pronk
-  - transverse_gallop
-  - rotary_gallop
-  - canter
   frequency_hz: null
+  g: 5.0
+  r0: 1.0
+  zero_lag: exact
   mapping: null
   generator: cpg
+  cpg_start: settled
+  switch_ramp_cycles: 0.0
   action_mode: residual
   max_offset_rad: 0.15
   max_scale_frac: 0.25
@@ -36,6 +30,18 @@ env:
   reset_noise_scale: 0.01
   spine_target_rad: 0.0
   time_limit_s: 20.0
+  xml_file: ghostdog.xml
+  env_id: CPGQuad-v0
+  multi_gait:
+  - walk_lateral
+  - walk_diagonal
+  - trot
+  - pace
+  - bound
+  - pronk
+  - transverse_gallop
+  - rotary_gallop
+  - canter
   n_envs: 16
   vec_env: dummy
   norm_obs: true
@@ -68,7 +74,7 @@ train:
   seed: 0
   checkpoint_every_steps: 100000
   log_every_steps: 20000
-  run_root: runs/distill
+  run_root: runs/distill2
   progress_bar: true
   tensorboard: true
   stats_window_episodes: 20
