@@ -89,6 +89,11 @@ class TuningResult:
         return {g: sum(e.fell for e in self.episodes if e.gait == g) for g in self.gaits}
 
 
+def _check_sigma0(sigma0: float | None) -> None:
+    if sigma0 is not None and not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
+        raise ValueError(f"sigma0 must lie in (0, 1] (a fraction of the cube), got {sigma0!r}")
+
+
 def tune(
     objective: Objective,
     budget: int,
@@ -118,6 +123,7 @@ def tune(
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    _check_sigma0(sigma0)
     if not (isinstance(restarts, int) and restarts >= 1):
         raise ValueError(f"restarts must be an int >= 1, got {restarts!r}")
     if not (isinstance(budget, int) and budget >= restarts):
@@ -366,8 +372,7 @@ class TuningConfig:
         for name in ("budget", "shared_budget", "search_seeds", "shared_search_seeds", "restarts", "workers"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
-        if self.sigma0 is not None and not (math.isfinite(self.sigma0) and 0.0 < self.sigma0 <= 1.0):
-            raise ValueError(f"sigma0 must lie in (0, 1] (a fraction of the cube), got {self.sigma0!r}")
+        _check_sigma0(self.sigma0)
         if not self.validation_seeds:
             raise ValueError("validation_seeds must name at least one seed")
         _ = self.start_mapping  # a start HipMapping refuses (non-finite, a delay past half a cycle), now

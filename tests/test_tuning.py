@@ -187,6 +187,8 @@ def test_bad_settings_raise_naming_the_value():
         TuningConfig(gaits=("trot",), validation_seeds=(0, 1000))
     with pytest.raises(ValueError, match=r"sigma0 must lie in \(0, 1\].*got 0\.0"):
         TuningConfig(gaits=("trot",), sigma0=0.0)
+    with pytest.raises(ValueError, match=r"sigma0 must lie in \(0, 1\].*got -0\.1"):
+        tune(tiny_objective(), budget=5, sigma0=-0.1)
 
 
 def test_a_small_first_step_refines_around_the_start():
