@@ -224,3 +224,13 @@ def test_a_shipped_policy_pickles_and_acts_the_same_so_a_pool_or_ray_can_run_it(
     copy = pickle.loads(pickle.dumps(agent))
     np.testing.assert_array_equal(copy.predict(observations)[0], agent.predict(observations)[0])
     assert copy.obs_normalizer.training is False and copy.config == agent.config
+
+
+def test_a_policy_on_a_per_leg_set_pins_every_legs_offset_and_scale():
+    # the shipped canter policy was trained on the per-leg canter; its config must carry the trims,
+    # or a later re-tuning (or a front/hind-only loader) would change the gait under the policy
+    pinned = load_pretrained("canter").config.env.mapping
+    assert pinned.per_leg and pinned.diagonal_scale_frac == 0.1392
+    env = load_pretrained("canter").make_env()
+    _, info = env.reset(seed=0)
+    assert env.unwrapped.mapping == pinned and info["mapping"]["diagonal_offset_rad"] == 0.037

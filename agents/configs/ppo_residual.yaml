@@ -44,6 +44,17 @@ gaits:
     env:
       reward_weights:
         gait: 2.0                 # at 0.5 the policy kept the gait on 3/10 episodes, at 2.0 on 10/10
+  # the per-leg canter and transverse gallop (seeds 3000-3009 choose, 4000-4009 judge): at 2.0 the
+  # policies kept them on 9/10 and 8/10 choosing but 6/10 and 4/10 judged; at 4.0 on 10/10 and 10/10
+  # choosing, 10/10 and 9/10 judged (at 0.5, 0/10 judged)
+  canter:
+    env:
+      reward_weights:
+        gait: 4.0
+  transverse_gallop:
+    env:
+      reward_weights:
+        gait: 4.0
 
 # One policy for every gait (--multi-gait ...): the gait is drawn at each reset. 16 envs of 128
 # steps put many gaits into every 2048-step rollout; 4 envs of 512 steps held only 2-4, and the

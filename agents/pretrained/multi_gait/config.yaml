@@ -74,7 +74,7 @@ train:
   seed: 0
   checkpoint_every_steps: 100000
   log_every_steps: 20000
-  run_root: runs/distill2
+  run_root: runs/distill3
   progress_bar: true
   tensorboard: true
   stats_window_episodes: 20
