@@ -41,9 +41,9 @@ from cpg_env.gaits import CONFIG_DIR, LEGS, Gait, phase_table
 MAPPING_FILE = CONFIG_DIR / "mapping.yaml"
 """The tuned sets shipped as package data (``cpg_env/configs/mapping.yaml``); the loaders take any path."""
 SHARED_KEY = "shared"
+"""The mapping.yaml key of the set used for every gait without its own entry."""
 DEFAULT_FREQUENCY_HZ = 1.0
 """The stride frequency of a set that names none."""
-"""The mapping.yaml key of the set used for every gait without its own entry."""
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
 """Mask of the front legs in LEGS order (LF and RF)."""
 ENTRY_KEYS: tuple[str, ...] = ("front", "hind", "left_right", "diagonal", "frequency_hz", "figures")
@@ -54,6 +54,13 @@ LEFT = np.array([leg.startswith("L") for leg in LEGS])
 """Mask of the left legs in LEGS order (LF and LH)."""
 DIAGONAL = np.array([leg in ("LF", "RH") for leg in LEGS])
 """Mask of the LF-RH diagonal in LEGS order (the other diagonal is LH-RF)."""
+TRIMS: tuple[str, ...] = (
+    "left_right_offset_rad",
+    "left_right_scale_frac",
+    "diagonal_offset_rad",
+    "diagonal_scale_frac",
+)
+"""The HipMapping fields that set a leg apart from its front/hind partner (all 0: the seed's map)."""
 
 
 def _signs(mask: np.ndarray) -> np.ndarray:
@@ -111,15 +118,7 @@ class HipMapping:
     @property
     def per_leg(self) -> bool:
         """Whether any leg's offset or scale differs from its front/hind partner's."""
-        return any(
-            getattr(self, name) != 0.0
-            for name in (
-                "left_right_offset_rad",
-                "left_right_scale_frac",
-                "diagonal_offset_rad",
-                "diagonal_scale_frac",
-            )
-        )
+        return any(getattr(self, name) != 0.0 for name in TRIMS)
 
     @classmethod
     def from_legs(

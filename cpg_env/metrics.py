@@ -156,6 +156,11 @@ def _wrap_unit(phase: np.ndarray | float) -> np.ndarray:
     return np.where(wrapped >= 1.0, 0.0, wrapped)
 
 
+def _wrap_signed(phase: np.ndarray | float) -> np.ndarray:
+    """Wrap phase differences into [-0.5, 0.5) cycle."""
+    return _wrap_unit(np.asarray(phase) + 0.5) - 0.5
+
+
 # ---------------------------------------------------------------------------------------------
 # Gait statistics from contact sequences
 # ---------------------------------------------------------------------------------------------
@@ -399,7 +404,7 @@ def footfall_fidelity(
         clean[leg] = _clean_cycle_fraction(at, mean_phase[leg], cycle[0], cycle[-1])
     lag = _wrap_unit(mean_phase - mean_phase[0])  # nan propagates
     # the table's lags behind LF (every shipped table has LF at 0, a custom one need not)
-    lag_error = _wrap_unit(lag - (target - target[0]) + 0.5) - 0.5
+    lag_error = _wrap_signed(lag - (target - target[0]))
     low, high = ENTRAINED_TOUCHDOWNS_PER_CYCLE
     with np.errstate(invalid="ignore"):
         leg_ok = (
@@ -430,17 +435,13 @@ def split_order_violation(lag: np.ndarray, target: np.ndarray) -> float:
     [-0.5, 0.5)), the measured lag difference m must have d's sign; each pair adds max(0, -m sign d).
     Only the gallops have such pairs among the shipped tables. nan if a leg of a pair never lands.
     """
-
-    def signed(x: np.ndarray | float) -> np.ndarray:
-        return _wrap_unit(np.asarray(x) + 0.5) - 0.5
-
     total = 0.0
     for i in range(_N_LEGS):
         for j in range(i + 1, _N_LEGS):
-            d = float(signed(target[j] - target[i]))
+            d = float(_wrap_signed(target[j] - target[i]))
             if d == 0.0 or abs(d) > SPLIT_PAIR_MAX_CYCLES + 1e-9:
                 continue
-            wrong_way = -float(signed(lag[j] - lag[i])) * math.copysign(1.0, d)
+            wrong_way = -float(_wrap_signed(lag[j] - lag[i])) * math.copysign(1.0, d)
             if not math.isfinite(wrong_way):
                 return math.nan  # a leg of the pair never landed: its order is unknown, not kept
             total += max(0.0, wrong_way)
@@ -583,7 +584,7 @@ def phase_errors(
     m = _as_phase_array(measured, "measured")
     g = _as_phase_array(target, "target")
     # Positive means the leg lands later in the stride than the table asks for.
-    return _wrap_unit(m - g + 0.5) - 0.5
+    return _wrap_signed(m - g)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from typing import Annotated
 import numpy as np
 import tyro
 
-from cpg_env.mapping import HipMapping
+from cpg_env.mapping import TRIMS, HipMapping
 from cpg_env.robot import HIP_RANGE_RAD
 
 MAPPING_PARAMS: tuple[str, ...] = (
@@ -25,8 +25,8 @@ MAPPING_PARAMS: tuple[str, ...] = (
     "hind_scale_rad",
     "hind_delay_cycles",
 )
-LEFT_RIGHT_PARAM = "left_right_offset_rad"
-PER_LEG_PARAMS: tuple[str, ...] = ("left_right_scale_frac", "diagonal_offset_rad", "diagonal_scale_frac")
+LEFT_RIGHT_PARAM = TRIMS[0]
+PER_LEG_PARAMS: tuple[str, ...] = TRIMS[1:]
 """With the steering trim, what gives every leg its own offset and scale (``tune_per_leg``)."""
 FREQUENCY_PARAM = "frequency_hz"
 DECIMALS = 4

@@ -162,8 +162,9 @@ def test_a_gallops_split_pairs_must_land_in_the_tables_order(landed, kept, viola
 
 
 def test_tables_without_split_pairs_never_fail_on_order():
-    # a trot whose hind feet land 0.08 late keeps its verdict: its pairs are together or half apart
-    t, contacts, phase, _ = episode(phases={**TROT, "LH": 0.58, "RH": 0.08})
+    # a trot whose RH and RF land 0.08 early keeps its verdict: its pairs are together or half
+    # apart, so RH landing before LF (and RF before LH) is no order to keep
+    t, contacts, phase, _ = episode(phases={**TROT, "RH": 0.92, "RF": 0.42})
     fid = footfall_fidelity(t, contacts, phase, TROT)
     assert fid.order_violation == 0.0 and fid.entrained
 

@@ -77,7 +77,7 @@ def test_the_per_leg_trims_are_searched_together_and_otherwise_held_at_zero():
         plain.encode(HipMapping(diagonal_offset_rad=0.1))
     mapping, _ = plain.decode(np.full(len(plain.names), 0.5))
     assert not mapping.per_leg
-    assert not plain.clip(start.__class__(diagonal_scale_frac=0.4)).per_leg
+    assert not plain.clip(HipMapping(diagonal_scale_frac=0.4)).per_leg
     # searched, each trim is held within its own bounds
     assert per_leg.clip(HipMapping(diagonal_scale_frac=0.9)).diagonal_scale_frac == 0.6
     assert per_leg.clip(HipMapping(diagonal_offset_rad=-0.5)).diagonal_offset_rad == -0.3

@@ -4,7 +4,7 @@ counts, YAML round-trips, the script writes its outputs."""
 import math
 import re
 import shlex
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
@@ -15,7 +15,7 @@ from cpg_env.evaluation import evaluate
 from cpg_env.gaits import gait_min_duty
 from cpg_env.mapping import DEFAULT_FREQUENCY_HZ, MAPPING_FILE, HipMapping, TunedGait, load_mapping
 from cpg_env.metrics import LEGS, FootfallFidelity
-from cpg_env.objective import INFEASIBLE_SCORE, Objective, footfall_violation
+from cpg_env.objective import INFEASIBLE_SCORE, EpisodeScore, Objective, footfall_violation
 from cpg_env.search_space import SearchSpace
 from cpg_env.tuned_mappings import entry_for, write_mapping_yaml
 from cpg_env.tuning import TuningConfig, Validation, tune, validate
@@ -191,13 +191,26 @@ def test_bad_settings_raise_naming_the_value():
         tune(tiny_objective(), budget=5, sigma0=-0.1)
 
 
-def test_a_small_first_step_refines_around_the_start():
-    # every candidate of a CMA-ES run with a tiny first step lies next to the start, so the best does
+@dataclass(frozen=True)
+class RecordingObjective(Objective):
+    """Scores every candidate 0 without an episode, and keeps the points it was asked about."""
+
+    seen: list = field(default_factory=list)
+
+    def episodes(self, unit):
+        self.seen.append(np.asarray(unit, dtype=float))
+        return [EpisodeScore("trot", 0, 0.0, False, 1.0, True, 0.5, 0.0, 0.0)]
+
+
+@pytest.mark.parametrize(("sigma0", "near"), [(0.002, True), (None, False)])
+def test_cmaes_first_step_is_sigma0_of_the_cube(sigma0, near):
+    # a tiny first step keeps every candidate next to the start; the default (0.25) does not
+    objective = RecordingObjective(SearchSpace(), ("trot",))
     start = HipMapping(0.1, 0.5, -0.2, 0.4, -0.1)
-    result = tune(tiny_objective(episode_s=1.0), budget=8, method="cmaes", start=start, sigma0=0.002)
-    width = np.subtract(*SearchSpace().offset_rad[::-1])
-    assert abs(result.mapping.front_offset_rad - start.front_offset_rad) < 0.02 * width
-    assert abs(result.mapping.hind_scale_rad - start.hind_scale_rad) < 0.02
+    tune(objective, budget=16, method="cmaes", start=start, sigma0=sigma0)
+    x0 = SearchSpace().encode(start)
+    farthest = max(float(np.max(np.abs(x - x0))) for x in objective.seen)
+    assert len(objective.seen) > 1 and (farthest < 0.02) is near
 
 
 def test_a_per_leg_search_starts_from_the_spaces_trims():
