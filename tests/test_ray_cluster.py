@@ -8,6 +8,7 @@ also when a test fails.
 
 import contextlib
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -60,6 +61,16 @@ TAG = "CPGQUAD_RAY_TEST_NODES"
 (its value, our temp dir), which tells them from any other Ray on the machine."""
 
 
+TOKEN_VAR = "RAY_AUTH_TOKEN"
+
+
+def _reset_token_cache() -> None:
+    """Make this process's Ray read its token afresh (it caches what it read first)."""
+    from ray._raylet import AuthenticationTokenLoader
+
+    AuthenticationTokenLoader.instance().reset_cache()
+
+
 def _is_ours(proc: Path, temp_dir: str) -> bool:
     """Whether the process carries our tag, names our temp dir, or holds a file in it open (Ray's
     agents retitle themselves over their environment, but keep their logs in the temp dir open)."""
@@ -105,6 +116,11 @@ def _stop_nodes(temp_dir: str, env: dict) -> None:
 def ray_cluster():
     """The address of a two-node cluster on 127.0.0.1 (a head and one worker node, 1 CPU each)."""
     temp_dir = tempfile.mkdtemp(prefix="rayt")  # short: Ray's socket paths must fit 107 bytes
+    # Ray 2.61 starts clusters with token authentication on, and a fresh machine has no
+    # ~/.ray/auth_token: the nodes and this driver share a token made for this cluster alone.
+    token, previous_token = secrets.token_hex(32), os.environ.get(TOKEN_VAR)
+    os.environ[TOKEN_VAR] = token
+    _reset_token_cache()
     env = os.environ | {"RAY_USAGE_STATS_ENABLED": "0", TAG: temp_dir}
     port = _free_port()
     address = f"127.0.0.1:{port}"
@@ -130,6 +146,11 @@ def ray_cluster():
             _stop_nodes(temp_dir, env)
         finally:
             shutil.rmtree(temp_dir, ignore_errors=True)
+            if previous_token is None:
+                os.environ.pop(TOKEN_VAR, None)
+            else:
+                os.environ[TOKEN_VAR] = previous_token
+            _reset_token_cache()
 
 
 @pytest.fixture
