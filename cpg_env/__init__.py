@@ -26,12 +26,20 @@ if ENV_ID not in registry:
 
 def make(env_id: str = ENV_ID, **kwargs):
     """``gym.make(env_id, **kwargs)`` with ``max_episode_steps`` matched to the settings'
-    ``time_limit_s`` and ``control_dt`` (unless given), so the TimeLimit and the env agree."""
+    ``time_limit_s`` and ``control_dt`` or ``frame_skip`` (unless given), so the TimeLimit and the
+    env agree."""
     import gymnasium as gym
 
+    from cpg_env.env import frame_skip_control_dt
     from cpg_env.env_config import CPGQuadConfig
+    from cpg_env.robot import load_model
 
     if "max_episode_steps" not in kwargs:
         settings = {k: v for k, v in kwargs.items() if k in CPGQuadConfig.__dataclass_fields__}
+        if kwargs.get("frame_skip") is not None:  # a control_dt in physics steps of the MJCF's timestep
+            timestep = load_model(CPGQuadConfig(**settings).xml_file).opt.timestep
+            settings["control_dt"] = frame_skip_control_dt(
+                kwargs["frame_skip"], timestep, settings.get("control_dt")
+            )
         kwargs["max_episode_steps"] = CPGQuadConfig(**settings).max_episode_steps
     return gym.make(env_id, **kwargs)

@@ -28,11 +28,12 @@ from cpg_env.gaits import LEGS, Gait, gait_min_duty, resolve_gait
 from cpg_env.generators import make_generator
 from cpg_env.mapping import load_mapping_table
 from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S
+from cpg_env.rendering import OFFSCREEN_MODES, OffscreenFrames, resolve_camera
 from cpg_env.robot import HIP_RANGE_RAD, GhostDog, load_model
 
 RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
 HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-RENDER_MODES: tuple[str, ...] = ("rgb_array", "depth_array") + (("human",) if HAS_DISPLAY else ())
+RENDER_MODES: tuple[str, ...] = OFFSCREEN_MODES + (("human",) if HAS_DISPLAY else ())
 """The render modes this machine can serve: ``human`` needs a display, so a headless machine does
 not advertise it (then Gymnasium's ``check_env`` checks every advertised mode, headless too)."""
 _DIVERGENCE_WARNINGS = [
@@ -42,8 +43,6 @@ _DIVERGENCE_WARNINGS = [
 ]
 _divergence_counts = operator.itemgetter(*_DIVERGENCE_WARNINGS)
 _FLOAT64 = np.dtype(np.float64)
-DEFAULT_CAMERA = "track"
-"""The MJCF's camera that follows the torso."""
 OBSERVATION_PARTS: tuple[tuple[str, int], ...] = (
     ("gravity_in_torso", 3),
     ("torso_linear_velocity", 3),
@@ -113,6 +112,22 @@ def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry
             )
         entries.append(ScheduleEntry(time_s, gait, frequency))
     return tuple(entries)
+
+
+def frame_skip_control_dt(frame_skip: object, timestep: float, control_dt: float | None = None) -> float:
+    """The ``control_dt`` of ``frame_skip`` physics steps of ``timestep`` s (Gymnasium's MuJoCo
+    keyword), or a ValueError if it is no whole number >= 1 or disagrees with a ``control_dt`` also given."""
+    if not (
+        isinstance(frame_skip, int | np.integer) and not isinstance(frame_skip, bool) and frame_skip >= 1
+    ):
+        raise ValueError(f"frame_skip must be a whole number of physics steps >= 1, got {frame_skip!r}")
+    seconds = int(frame_skip) * timestep
+    if control_dt is not None and not math.isclose(float(control_dt), seconds, rel_tol=1e-9):
+        raise ValueError(
+            f"frame_skip={frame_skip!r} is a control_dt of {seconds!r} s (physics timestep {timestep!r} s), "
+            f"but control_dt={control_dt!r} was also given; give one of them"
+        )
+    return seconds
 
 
 class CPGQuadEnv(gym.Env):
@@ -195,10 +210,21 @@ class CPGQuadEnv(gym.Env):
 
     ## Arguments
     ``CPGQuadEnv(config=None, *, render_mode=None, width=480, height=360, camera_name=None,
-    camera_id=None, default_camera_config=None, **settings)``: rendering as in Gymnasium's MuJoCo
-    envs (the tracking camera unless a name or id is given; ``camera_id=-1`` is the free camera that
-    ``default_camera_config`` places; a bad camera or a missing GL context is an error here, not at
-    the first ``render()``); the settings are the fields of :class:`cpg_env.env_config.CPGQuadConfig`, where
+    camera_id=None, default_camera_config=None, frame_skip=None, **settings)``.
+
+    Rendering is as in Gymnasium's MuJoCo envs (:mod:`cpg_env.rendering`): frames of any size the
+    machine's OpenGL renders (the MJCF's 640 x 480 offscreen buffer is grown to fit). The camera is
+    the one named by ``camera_name`` or ``camera_id`` (-1: the free camera), else the free camera
+    placed by ``default_camera_config`` if one is given, else the MJCF's tracking camera (the free
+    camera in an MJCF without it); a config beside a fixed MJCF camera, which would ignore it, is
+    an error. A bad camera or camera setting is an error here; the GL context is made at the first
+    ``render()`` (a missing one is an error there), because one made before a fork leaves the
+    forked child hanging, and Gymnasium's async vector env makes an env in the parent before it
+    forks. ``frame_skip`` (physics steps per ``step``, Gymnasium's MuJoCo keyword) sets
+    ``control_dt`` to ``frame_skip`` times the MJCF's timestep (2 ms), as a keyword changes a
+    ``config``'s field; a ``control_dt`` keyword beside it that disagrees is an error.
+
+    The settings are the fields of :class:`cpg_env.env_config.CPGQuadConfig`, where
     each is documented and checked, given as one ``config``, as keywords (``gym.make("CPGQuad-v0",
     gait="pace", r0=0.8)``), or both (the keywords change the config's fields). They are ``gait``
     (name or leg -> phase table), ``frequency_hz`` (in (0, ``MAX_FREQUENCY_HZ`` = 10] Hz; None: the
@@ -231,7 +257,8 @@ class CPGQuadEnv(gym.Env):
     for those envs reaches for, with the same meaning: ``dt`` (= ``control_dt``), ``frame_skip``
     (physics steps per ``step``), ``init_qpos``/``init_qvel`` (the stand keyframe, before reset
     noise), ``state_vector()``, ``set_state(qpos, qvel)``, ``camera_name``/``camera_id``/
-    ``default_camera_config``, the ``rgb_array`` and ``depth_array`` modes, and a
+    ``default_camera_config``, the ``frame_skip`` keyword, the ``rgb_array``, ``depth_array`` and
+    ``rgbd_tuple`` modes (depth in metres, as ``mujoco.Renderer`` gives it), and a
     ``metadata["render_fps"]`` of ``1 / dt``. Why not the base class: it owns the step
     (``do_simulation`` runs ``mj_step`` in a Python loop) and builds its renderer its own way,
     while this env runs each control step's substeps in C through ``mujoco.rollout`` with the CPG
@@ -261,6 +288,7 @@ class CPGQuadEnv(gym.Env):
         camera_name: str | None = None,
         camera_id: int | None = None,
         default_camera_config: Mapping[str, Any] | None = None,
+        frame_skip: int | None = None,
         **settings: Any,
     ) -> None:
         if config is not None and not isinstance(config, CPGQuadConfig):
@@ -269,6 +297,10 @@ class CPGQuadEnv(gym.Env):
                 "keywords, e.g. CPGQuadEnv(gait='trot')"
             )
         config = CPGQuadConfig.from_kwargs(config, **settings) if settings else config or CPGQuadConfig()
+        model = load_model(config.xml_file)
+        if frame_skip is not None:
+            control_dt = frame_skip_control_dt(frame_skip, model.opt.timestep, settings.get("control_dt"))
+            config = CPGQuadConfig.from_kwargs(config, control_dt=control_dt)
         if render_mode is not None:
             if render_mode == "human" and not HAS_DISPLAY:
                 raise ValueError(
@@ -300,7 +332,7 @@ class CPGQuadEnv(gym.Env):
         self._tuned_mappings = load_mapping_table()
         """cpg_env/configs/mapping.yaml, read once here: each episode's tuned set is looked up, not re-read."""
 
-        self.model = load_model(config.xml_file)
+        self.model = model
         self.data = mujoco.MjData(self.model)
         self.robot = GhostDog(self.model, self.data)
         self.robot.set_spine_target(config.spine_target_rad)
@@ -332,24 +364,28 @@ class CPGQuadEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
 
         self.render_mode = render_mode
-        self.width, self.height = int(width), int(height)
-        if self.width < 1 or self.height < 1:
-            raise ValueError(f"width and height must be >= 1 pixel, got {width!r} x {height!r}")
-        self.camera_name, self.camera_id = self._resolve_camera(camera_name, camera_id)
+        if default_camera_config is not None and not isinstance(default_camera_config, Mapping):
+            raise ValueError(
+                f"default_camera_config must be a mapping such as {{'distance': 3.0}} or None, "
+                f"got {default_camera_config!r}"
+            )
         self.default_camera_config = dict(default_camera_config or {})
-        """Free-camera settings (``distance``, ``azimuth``, ``elevation``, ``lookat``), used when
-        ``camera_id`` is -1, as in Gymnasium's MuJoCo envs."""
-        self._check_camera_config()
+        """Free-camera settings (``distance``, ``azimuth``, ``elevation``, ``lookat``,
+        ``trackbodyid``, ``type``), as in Gymnasium's MuJoCo envs: they place the free camera,
+        which frames come from when no camera is named (or ``camera_id`` is -1)."""
+        self.camera_name, self.camera_id = resolve_camera(
+            self.model, camera_name, camera_id, self.default_camera_config
+        )
+        # the camera is checked now, the GL context made at the first frame (fork-safe)
+        self._frames = OffscreenFrames(self.model, width, height, self.camera_id, self.default_camera_config)
+        self.width, self.height = self._frames.width, self._frames.height
         self.frame_skip = self.n_substeps
         """Physics steps per control step (Gymnasium's MuJoCo name for it)."""
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.dt)}
-        self._renderer: mujoco.Renderer | None = None
         robot = self.robot
         robot.reset_to_stand()
         self.init_qpos, self.init_qvel = self.data.qpos.copy(), self.data.qvel.copy()
         """The stand keyframe's state, which ``reset`` adds its noise to."""
-        if render_mode in ("rgb_array", "depth_array"):
-            self._renderer = self._make_renderer()  # a missing GL context is an error here, not at render()
         self._viewer = None
         self._prev_action = np.zeros(n_actions)
         self._schedule: tuple[ScheduleEntry, ...] = ()
@@ -704,17 +740,14 @@ class CPGQuadEnv(gym.Env):
 
     def render(self):
         """``rgb_array``: an (height, width, 3) uint8 frame from the camera (the tracking one by
-        default); ``depth_array``: an (height, width) float32 depth image in metres."""
+        default); ``depth_array``: an (height, width) float32 depth image in metres;
+        ``rgbd_tuple``: both, as ``(rgb, depth)``. The first frame makes the GL context."""
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
             return None
         if self.render_mode == "human":
             return self._render_human()
-        if self._renderer is None:  # (unpickled: GL contexts are not pickled)
-            self._renderer = self._make_renderer()
-        renderer = self._renderer
-        renderer.update_scene(self.data, camera=self._camera)
-        return renderer.render()
+        return self._frames.render(self.data, self.render_mode)
 
     @property
     def dt(self) -> float:
@@ -739,56 +772,6 @@ class CPGQuadEnv(gym.Env):
         self.data.qpos[:], self.data.qvel[:] = qpos, qvel
         mujoco.mj_forward(self.model, self.data)
 
-    def _resolve_camera(self, camera_name: str | None, camera_id: int | None) -> tuple[str | None, int]:
-        """The camera's name and id: a named camera (by default the tracking one), an id, or -1
-        (the free camera, set by ``default_camera_config``)."""
-        model = self.model
-        cameras = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
-        if camera_name is not None and camera_id is not None:
-            raise ValueError(
-                f"give camera_name or camera_id, not both (got {camera_name!r} and {camera_id!r})"
-            )
-        if camera_id is not None:
-            if not (isinstance(camera_id, int) and -1 <= camera_id < model.ncam):
-                raise ValueError(
-                    f"camera_id must be -1 (free camera) or in 0..{model.ncam - 1}, got {camera_id!r}"
-                )
-            return (cameras[camera_id] if camera_id >= 0 else None), camera_id
-        camera_name = DEFAULT_CAMERA if camera_name is None else camera_name
-        if camera_name not in cameras:
-            raise ValueError(f"camera_name {camera_name!r} is not in the model; its cameras are {cameras}")
-        return camera_name, cameras.index(camera_name)
-
-    def _check_camera_config(self) -> None:
-        valid = ("distance", "azimuth", "elevation", "lookat", "trackbodyid", "type")
-        unknown = sorted(set(self.default_camera_config) - set(valid))
-        if unknown:
-            raise ValueError(f"default_camera_config: unknown keys {unknown}; valid keys are {list(valid)}")
-
-    def _make_renderer(self) -> mujoco.Renderer:
-        try:
-            renderer = mujoco.Renderer(self.model, self.height, self.width)
-        except Exception as error:  # MuJoCo raises its own FatalError types here
-            raise RuntimeError(
-                f"MuJoCo could not create a GL context for rendering ({error}). MuJoCo picks its GL "
-                "backend when it is first imported: on a headless machine set MUJOCO_GL=egl before "
-                "importing mujoco (importing cpg_env first does this)"
-            ) from error
-        if self.render_mode == "depth_array":
-            renderer.enable_depth_rendering()
-        if self.camera_id == -1:
-            camera = mujoco.MjvCamera()
-            mujoco.mjv_defaultFreeCamera(self.model, camera)
-            for key, value in self.default_camera_config.items():
-                if key == "lookat":
-                    camera.lookat[:] = value
-                else:
-                    setattr(camera, key, value)
-            self._camera = camera
-        else:
-            self._camera = self.camera_id
-        return renderer
-
     def _render_human(self) -> None:
         if self._viewer is None:
             if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
@@ -803,19 +786,15 @@ class CPGQuadEnv(gym.Env):
 
     def close(self) -> None:
         """Release the renderer and viewer."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._frames.close()
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
 
     def __getstate__(self):
-        # MuJoCo's renderer and viewer hold GL contexts that cannot be pickled; rebuild lazily.
+        # the viewer holds a GL context, which cannot be pickled (the frames drop their own)
         state = self.__dict__.copy()
-        state["_renderer"] = None
         state["_viewer"] = None
-        state.pop("_camera", None)  # an MjvCamera: rebuilt with the renderer
         return state
 
     def __setstate__(self, state):
@@ -912,5 +891,6 @@ __all__ = [
     "RewardWeights",
     "ScheduleEntry",
     "check_frequency",
+    "frame_skip_control_dt",
     "parse_schedule",
 ]

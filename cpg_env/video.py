@@ -116,7 +116,7 @@ def record_video(
         if diagram:
             panel_width = width if diagram_width is None else int(diagram_width)
             panel = FootfallPanel(trace, extras, panel_width, height, window_s=window_s, ahead_s=ahead_s)
-        fast_render_flags(base._renderer)  # made with the env (render_mode="rgb_array")
+        fast_render_flags(base._frames.renderer)  # (made now: the env makes it at the first frame)
         model, data = base.model, base.data
         with imageio.get_writer(path, fps=fps, macro_block_size=1) as writer:
             for sample, qpos in states.frames:

@@ -85,3 +85,17 @@ def test_python_m_agents_video_films_a_shipped_policy(tmp_path):
     with imageio.get_reader(tmp_path / "video_pretrained_trot.mp4", "ffmpeg") as reader:
         assert np.asarray(reader.get_data(0)).shape == (48, 64 + 64, 3)
     assert main(["--pretrained", "no_such_policy", *argv]) == 2
+
+
+def test_a_clip_wider_than_the_mjcf_offscreen_buffer_is_recorded(tmp_path):
+    path = record_video(
+        CPGBaseline(),
+        {"gait": "trot", "time_limit_s": 0.2},
+        tmp_path / "wide.mp4",
+        width=800,
+        height=64,
+        diagram=False,
+    )  # ghostdog.xml's offscreen buffer is 640 x 480: the env grows it to the frame
+    with imageio.get_reader(path, "ffmpeg") as reader:
+        frames = [np.asarray(frame) for frame in reader]
+    assert len(frames) == 1 + 10 // 2 and frames[0].shape == (64, 800, 3) and frames[-1].std() > 0
