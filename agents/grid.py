@@ -9,7 +9,13 @@ worker process (or node) dies is restarted by Tune (``max_failures``) and the re
 run folder from the newest whole checkpoint (agents/runs.py), so it loses at most
 ``train.checkpoint_every_steps`` of work; rerunning a killed grid with the same ``name`` resumes
 every trial the same way. :func:`grid_markdown` is the summary table across trials
-(scripts/train_grid.py prints it).
+(scripts/train_grid.py prints it); a trial is "done" there only if it finished and trained.
+
+Resources: each trial holds ``cpus_per_trial`` CPUs, by default its ``env.n_envs`` or, where no
+node has that many, what the largest node has. A grid that asks for more than any node has fails
+with :class:`GridResourcesError`, naming what it asked for and what the cluster has: at once on a
+fresh local cluster, and after ``schedule_timeout_s`` with no trial able to start on a running one
+(where an autoscaler may yet add a node that fits).
 """
 
 from __future__ import annotations
@@ -221,6 +227,92 @@ def _tune_trainable(params: dict[str, Any]) -> None:
 
 Trainable = Callable[[dict[str, Any]], None]
 
+DEFAULT_SCHEDULE_TIMEOUT_S = 30.0
+"""How long a grid on a running cluster waits with no trial able to start, before it fails."""
+
+
+class GridResourcesError(ConfigError):
+    """The grid's trials ask for more than any node of the cluster has (the message names both)."""
+
+
+def node_resources(ray: Any) -> list[dict[str, float]]:
+    """The resources (``{"CPU": 2.0, ...}``) of each live node of the connected cluster."""
+    return [dict(node["Resources"]) for node in ray.nodes() if node["Alive"]]
+
+
+def _fits_a_node(asked: Mapping[str, float], nodes: Sequence[Mapping[str, float]]) -> bool:
+    return any(all(node.get(key, 0.0) >= value for key, value in asked.items()) for node in nodes)
+
+
+def _resources_error(
+    asked: Mapping[str, float], nodes: Sequence[Mapping[str, float]], when: str
+) -> GridResourcesError:
+    cpus = [node.get("CPU", 0.0) for node in nodes]
+    return GridResourcesError(
+        f"each trial asks for {dict(asked)}, but no node of the cluster has that much{when}: "
+        f"{len(nodes)} node(s) with {cpus} CPUs ({sum(cpus):g} in all). Ask for at most "
+        f"{max(cpus, default=0.0):g} (cpus_per_trial, --cpus-per-trial) or add a node that has it"
+    )
+
+
+def default_cpus_per_trial(configs: Sequence[Config], nodes: Sequence[Mapping[str, float]]) -> float:
+    """The trials' largest ``env.n_envs``, or the largest node's CPUs where that is fewer (a trial
+    steps its envs in turn however many CPUs it holds; holding more than a node has never starts)."""
+    wanted = float(max(c.env.n_envs for c in configs))
+    largest = max((node.get("CPU", 0.0) for node in nodes), default=0.0)
+    return min(wanted, largest) if largest > 0 else wanted
+
+
+def _schedule_watchdog(ray: Any, asked: Mapping[str, float], timeout_s: float) -> Any:
+    """A Tune callback that raises :class:`GridResourcesError` once trials have waited
+    ``timeout_s`` with none running and their request fits no live node (Tune itself only warns,
+    and waits for ever)."""
+    from ray import tune
+    from ray.tune.experiment import Trial
+
+    class ScheduleWatchdog(tune.Callback):
+        def __init__(self) -> None:
+            self.waiting_since: float | None = None
+
+        def on_step_begin(self, iteration: int, trials: list[Trial], **info: Any) -> None:
+            statuses = {trial.status for trial in trials}
+            if Trial.RUNNING in statuses or Trial.PENDING not in statuses:
+                self.waiting_since = None
+                return
+            now = time.monotonic()
+            if self.waiting_since is None:
+                self.waiting_since = now
+            elif now - self.waiting_since >= timeout_s:
+                nodes = node_resources(ray)
+                if not _fits_a_node(asked, nodes):
+                    raise _resources_error(asked, nodes, f" (no trial could start in {timeout_s:g} s)")
+                self.waiting_since = now  # it fits now (a node joined): the cluster is only busy
+
+    return ScheduleWatchdog()
+
+
+def trial_status(row: Mapping[str, Any], error: object | None) -> str:
+    """A trial's summary status: "error" (its last attempt failed), "not trained" (it ended
+    without a step checkpoint, or never started) or "done"."""
+    if error is not None:
+        return "error"
+    return "done" if row["timesteps"] > 0 else "not trained"
+
+
+def _check_grid_args(
+    cpus_per_trial: float | None, max_failures: int, max_concurrent: int | None, schedule_timeout_s: float
+) -> None:
+    """Refuse settings :func:`run_grid` cannot run with, naming the bad value."""
+    problems = [
+        ("cpus_per_trial", cpus_per_trial, cpus_per_trial is None or cpus_per_trial > 0, "> 0"),
+        ("max_failures", max_failures, max_failures >= 0, ">= 0"),
+        ("max_concurrent", max_concurrent, max_concurrent is None or max_concurrent >= 1, ">= 1"),
+        ("schedule_timeout_s", schedule_timeout_s, schedule_timeout_s > 0, "> 0"),
+    ]
+    for name, value, ok, valid in problems:
+        if not ok:
+            raise ConfigError(f"{name} must be {valid}, got {value!r}")
+
 
 def run_grid(
     spec: GridSpec,
@@ -230,36 +322,44 @@ def run_grid(
     cpus_per_trial: float | None = None,
     max_failures: int = 3,
     max_concurrent: int | None = None,
+    schedule_timeout_s: float = DEFAULT_SCHEDULE_TIMEOUT_S,
     trainable: Trainable | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``trials`` as Tune trials and give one summary row per trial, in ``trials`` order.
 
     ``address``: a running Ray cluster (``"auto"``, ``host:6379``), None or ``"local"`` a fresh
-    local one (shut down after). ``cpus_per_trial`` (None: the trials' largest ``env.n_envs``) is
-    what Tune reserves for each trial. ``max_failures``: restarts of a trial whose worker died (each
-    resumes from the newest checkpoint). ``trainable`` replaces :func:`_tune_trainable` (tests).
+    local one (shut down after). ``cpus_per_trial`` (None: :func:`default_cpus_per_trial`) is
+    what Tune reserves for each trial; more than any node has is a :class:`GridResourcesError`,
+    at once on a fresh local cluster, after ``schedule_timeout_s`` without a trial able to start
+    on a running one. ``max_failures``: restarts of a trial whose worker died (each resumes from
+    the newest checkpoint). ``trainable`` replaces :func:`_tune_trainable` (tests).
     """
-    ray = import_ray()
-    from ray import tune
-
     names = [t.name for t in trials]
     if len(set(names)) != len(names):
         raise ConfigError(f"grid trials must differ, got {names}")
-    # a bad override fails here, before any cluster starts
+    _check_grid_args(cpus_per_trial, max_failures, max_concurrent, schedule_timeout_s)
+    # a bad override fails here, before Ray is even imported
     configs = [trial_config(spec, trial) for trial in trials]
-    if cpus_per_trial is None:
-        cpus_per_trial = float(max(c.env.n_envs for c in configs))
+    ray = import_ray()
+    from ray import tune
+
     owns = not ray.is_initialized()
+    local = owns and address in (None, "local")
     sigint = signal.getsignal(signal.SIGINT)  # Tune installs its own and leaves it
     if owns:
-        local = address in (None, "local")
         ray.init(
             address="local" if local else address,
             logging_level="WARNING",
             **({"include_dashboard": False} if local else {}),
         )
-    spec.grid_root.mkdir(parents=True, exist_ok=True)
     try:
+        nodes = node_resources(ray)
+        if cpus_per_trial is None:
+            cpus_per_trial = default_cpus_per_trial(configs, nodes)
+        asked = {"CPU": float(cpus_per_trial)}
+        if local and not _fits_a_node(asked, nodes):
+            raise _resources_error(asked, nodes, "")  # a fresh local cluster never grows
+        spec.grid_root.mkdir(parents=True, exist_ok=True)
         tuner = tune.Tuner(
             tune.with_resources(trainable or _tune_trainable, {"cpu": cpus_per_trial}),
             param_space={"spec": spec, "trial": tune.grid_search(list(trials))},
@@ -268,6 +368,7 @@ def run_grid(
                 name="tune",
                 storage_path=str(spec.grid_root),
                 failure_config=tune.FailureConfig(max_failures=max_failures),
+                callbacks=[_schedule_watchdog(ray, asked, schedule_timeout_s)],
                 verbose=0,
             ),
         )
@@ -276,12 +377,13 @@ def run_grid(
         signal.signal(signal.SIGINT, sigint)
         if owns:
             ray.shutdown()
-    failed = {r.config["trial"].name: r.error for r in results if r.error is not None}
+    errors = {r.config["trial"].name: r.error for r in results}
     rows = []
     for trial in trials:
         row = trial_row(trial, trial_run_dir(spec, trial))
-        row["status"] = "error" if trial.name in failed else "done"
-        row["error"] = str(failed.get(trial.name, ""))
+        error = errors.get(trial.name)
+        row["status"] = trial_status(row, error)
+        row["error"] = "" if error is None else str(error)
         rows.append(row)
     return rows
 
@@ -315,17 +417,22 @@ def default_name() -> str:
 
 
 __all__ = [
+    "DEFAULT_SCHEDULE_TIMEOUT_S",
     "GRID_COLUMNS",
+    "GridResourcesError",
     "GridSpec",
     "GridTrial",
+    "default_cpus_per_trial",
     "default_name",
     "grid_markdown",
     "grid_trials",
     "nested",
+    "node_resources",
     "parse_sets",
     "run_grid",
     "run_trial",
     "trial_config",
     "trial_row",
     "trial_run_dir",
+    "trial_status",
 ]

@@ -7,8 +7,12 @@
 Each trial is one train.py run (agents/residual_ppo.train) in its ordinary run folder under
 ``--run-root/<name>/``; a trial whose worker dies is restarted by Tune and resumes from its newest
 checkpoint, and rerunning with the same ``--name`` resumes the whole grid. Needs the Ray extra
-(``pip install "cpgquad[ray]"``). Ends with one table across trials, also written to
-``<run-root>/<name>/summary.md``. The grid's logic is agents/grid.py.
+(``pip install "cpgquad[ray]"``); the arguments are checked before Ray is looked for. Each trial
+holds --cpus-per-trial CPUs (default: its env.n_envs, or what the cluster's largest node has
+where that is fewer); asking for more than any node has fails at once on a fresh local cluster,
+and after --schedule-timeout-s on a running one. Ends with one table across trials, also written
+to ``<run-root>/<name>/summary.md``; the exit code is 1 unless every trial is "done" (finished,
+with steps trained). The grid's logic is agents/grid.py.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ if __package__ in (None, ""):
 
 from agents.config import DEFAULT_CONFIG, ConfigError
 from agents.grid import (
+    DEFAULT_SCHEDULE_TIMEOUT_S,
     GridSpec,
     default_name,
     grid_markdown,
@@ -54,9 +59,17 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--name", default=None, help="the grid's folder under --run-root (default: grid-<time>)")
     p.add_argument("--run-root", type=Path, default=Path("runs"), help="folder for the grid's folder")
     p.add_argument(
-        "--cpus-per-trial", type=float, help="Ray CPUs each trial holds (default: the config's env.n_envs)"
+        "--cpus-per-trial",
+        type=float,
+        help="Ray CPUs each trial holds (default: the config's env.n_envs, at most the largest node's CPUs)",
     )
     p.add_argument("--max-failures", type=int, default=3, help="restarts of a trial whose worker died")
+    p.add_argument(
+        "--schedule-timeout-s",
+        type=float,
+        default=DEFAULT_SCHEDULE_TIMEOUT_S,
+        help="on a running cluster, fail after this long with no trial able to start (default: %(default)s)",
+    )
     p.add_argument(
         "--ray",
         nargs="?",
@@ -79,12 +92,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         trials = grid_trials(args.gaits, args.seeds, parse_sets(args.sets))
         print(f"{len(trials)} trial(s) in {spec.grid_root}")
         rows = run_grid(
-            spec, trials, address=args.ray, cpus_per_trial=args.cpus_per_trial, max_failures=args.max_failures
+            spec,
+            trials,
+            address=args.ray,
+            cpus_per_trial=args.cpus_per_trial,
+            max_failures=args.max_failures,
+            schedule_timeout_s=args.schedule_timeout_s,
         )
-    except (ConfigError, FileNotFoundError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except RayNotInstalledError as error:
+    except (ConfigError, FileNotFoundError, RayNotInstalledError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     table = grid_markdown(rows)
@@ -93,7 +108,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for row in rows:
         if row["status"] == "error":
             print(f"{row['trial']}: {row['error']}", file=sys.stderr)
-    return 1 if any(row["status"] == "error" for row in rows) else 0
+        elif row["status"] != "done":
+            print(f"{row['trial']}: {row['status']}: no step checkpoint in {row['run_dir']}", file=sys.stderr)
+    return 0 if all(row["status"] == "done" for row in rows) else 1
 
 
 if __name__ == "__main__":

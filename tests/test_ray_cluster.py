@@ -1,5 +1,7 @@
 """A real two-node Ray cluster on loopback: sweeps match the serial run bit for bit, a task whose
-worker process dies is retried, and a training grid's trials resume after their worker died.
+worker process dies is retried, a training grid's trials resume after their worker died, hold
+what a node can give, and a grid that asks more than any node has fails within a minute, saying
+so (also on a fresh local cluster).
 
 Skipped without the Ray extra (``pip install -e ".[ray]"``). The nodes are started with the
 ``ray`` CLI under a temporary --temp-dir and stopped (and their processes killed) afterwards,
@@ -8,6 +10,7 @@ also when a test fails.
 
 import contextlib
 import os
+import re
 import shutil
 import signal
 import socket
@@ -25,7 +28,15 @@ ray = pytest.importorskip("ray", reason='Ray is an optional extra: pip install -
 cloudpickle = pytest.importorskip("ray.cloudpickle")
 
 from agents.config import DEFAULT_CONFIG  # noqa: E402
-from agents.grid import GridSpec, grid_trials, run_grid, run_trial, trial_run_dir  # noqa: E402
+from agents.grid import (  # noqa: E402
+    GridResourcesError,
+    GridSpec,
+    grid_markdown,
+    grid_trials,
+    run_grid,
+    run_trial,
+    trial_run_dir,
+)
 from agents.runs import COMMAND_FILE, step_checkpoints  # noqa: E402
 from cpg_env.executor import INLINE_FN_BYTES, RayExecutor, _pickled_size  # noqa: E402
 from cpg_env.sweeps import sweep, sweep_episode  # noqa: E402
@@ -240,3 +251,63 @@ def test_a_grid_trial_resumes_after_its_worker_died(ray_cluster, tmp_path, ctrl_
         sessions = (run_dir / COMMAND_FILE).read_text().splitlines()
         assert len(sessions) == 2 and sessions[1].endswith("(resumed)")
         assert row["timesteps"] == 256 and row["sessions"] == 2
+
+
+def test_a_grid_asking_for_more_cpus_than_any_node_has_fails_within_a_minute_naming_both(
+    ray_cluster, tmp_path, ctrl_c_raises
+):
+    # 2 CPUs in all, but 1 on each node: a 2-CPU trial could never start (Tune only warns, for ever)
+    spec = GridSpec("grid", str(tmp_path), CONFIG, overrides=TINY)
+    started = time.monotonic()
+    with pytest.raises(
+        GridResourcesError,
+        match=re.escape(
+            "each trial asks for {'CPU': 2.0}, but no node of the cluster has that much (no trial could "
+            "start in 2 s): 2 node(s) with [1.0, 1.0] CPUs (2 in all). Ask for at most 1"
+        ),
+    ):
+        run_grid(
+            spec, grid_trials(["trot"], [0], {}), address=ray_cluster, cpus_per_trial=2, schedule_timeout_s=2
+        )
+    assert time.monotonic() - started < 60
+    assert not ray.is_initialized()
+
+
+def test_train_grid_on_a_fresh_local_cluster_refuses_more_cpus_than_it_has_at_once(
+    load_script, tmp_path, capsys, ctrl_c_raises
+):
+    started = time.monotonic()
+    argv = ["--run-root", str(tmp_path), "--cpus-per-trial", "1000", "--total-timesteps", "64"]
+    assert load_script("train_grid").main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.search(
+        r"error: each trial asks for \{'CPU': 1000\.0\}, but no node of the cluster has that much: "
+        r"1 node\(s\) with \[\d+\.0\] CPUs",
+        err,
+    ), err
+    assert time.monotonic() - started < 60
+
+
+def test_a_trial_with_more_envs_than_a_node_has_cpus_runs_on_what_the_node_has(
+    ray_cluster, tmp_path, ctrl_c_raises
+):
+    # the default used to be one CPU per env: 2 envs on these 1-CPU nodes waited for ever
+    two_envs = {"env": TINY["env"] | {"n_envs": 2}, "train": TINY["train"] | {"total_timesteps": 128}}
+    spec = GridSpec("grid", str(tmp_path), CONFIG, overrides=TINY | two_envs)
+    (row,) = run_grid(spec, grid_trials(["trot"], [0], {}), address=ray_cluster)
+    assert (row["status"], row["timesteps"]) == ("done", 128)
+
+
+def _report_without_training(params):
+    from ray import tune
+
+    tune.report({"trained": False})
+
+
+def test_a_grid_trial_that_trained_nothing_is_not_called_done(ray_cluster, tmp_path, ctrl_c_raises):
+    spec = GridSpec("grid", str(tmp_path), CONFIG, overrides=TINY)
+    (row,) = run_grid(
+        spec, grid_trials(["trot"], [0], {}), address=ray_cluster, trainable=_report_without_training
+    )
+    assert (row["status"], row["timesteps"], row["error"]) == ("not trained", 0, "")
+    assert "| not trained | 0 |" in grid_markdown([row])
