@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import math
+import os
 import signal
 import threading
 import time
@@ -20,7 +21,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from tqdm.auto import tqdm
 
 from agents.episode_stats import ENTRAINED_KEY, FELL_KEY
-from agents.runs import PROGRESS_FILE, save_checkpoint
+from agents.runs import PROGRESS_FILE, save_checkpoint, sigint_deferred
 from cpg_env.env import REWARD_NAMES
 
 REWARD_SCALARS: dict[str, str] = {
@@ -84,12 +85,24 @@ class CheckpointCallback(BaseCallback):
 
 class StopRequest:
     """Ctrl-C as a request to stop: the first asks training to end at its next env step (so that
-    the run saves its final checkpoint from a whole update); a second raises KeyboardInterrupt."""
+    the run saves its final checkpoint from a whole update); a later one aborts (``aborted``) by
+    raising KeyboardInterrupt, which code that must not be torn holds back until it is done
+    (agents.runs.sigint_deferred).
 
-    def __init__(self, label: str = "", print_fn: Callable[[str], None] = print) -> None:
+    ``ignore_after_stop``: once a stop was requested, leave Ctrl-C ignored when the block ends
+    instead of handing it back, for a program that exits next: no press during its exit can then
+    turn the exit code into a traceback (Python's own handler would raise in whatever code runs,
+    and from late in the interpreter's shutdown a SIGINT kills the process).
+    """
+
+    def __init__(
+        self, label: str = "", print_fn: Callable[[str], None] = print, ignore_after_stop: bool = False
+    ) -> None:
         self.label = label
         self.print_fn = print_fn
+        self.ignore_after_stop = ignore_after_stop
         self.requested = False
+        self.aborted = False
 
     @contextlib.contextmanager
     def handling_sigint(self) -> Iterator[None]:
@@ -105,10 +118,14 @@ class StopRequest:
         try:
             yield
         finally:
-            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
+            if self.requested and self.ignore_after_stop:
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+            else:
+                signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
 
     def _on_sigint(self, signum: int, frame: object) -> None:
         if self.requested:
+            self.aborted = True
             raise KeyboardInterrupt
         self.requested = True
         self.print_fn(
@@ -154,6 +171,12 @@ class ProgressCallback(BaseCallback):
         self._start_steps = self.num_timesteps
         self._log_time, self._log_steps = self._start_time, self.num_timesteps
         self._next_log = (self.num_timesteps // self.log_every_steps + 1) * self.log_every_steps
+        dropped = truncate_progress(self.csv_path, self.num_timesteps)
+        if dropped:
+            self.print_fn(
+                f"[{self.label}] {PROGRESS_FILE}: dropped {dropped} row(s) past step {self.num_timesteps:,}, "
+                "logged by a session that ended before its next checkpoint"
+            )
         # A resumed run's learning curve continues the wall clock of the sessions before it.
         self._wall_offset_s = _last_wall_time(self.csv_path)
         if self.show_bar:
@@ -204,7 +227,7 @@ class ProgressCallback(BaseCallback):
         new_file = not self.csv_path.exists()
         # a resumed run keeps its file's columns (one written before a column was added lacks it)
         columns = PROGRESS_COLUMNS if new_file else _header(self.csv_path) or PROGRESS_COLUMNS
-        with open(self.csv_path, "a", newline="") as file:
+        with sigint_deferred(), open(self.csv_path, "a", newline="") as file:  # a Ctrl-C tears no row
             writer = csv.DictWriter(file, fieldnames=columns, extrasaction="ignore")
             if new_file:
                 writer.writeheader()
@@ -242,6 +265,46 @@ class ProgressCallback(BaseCallback):
         return scalars
 
 
+def truncate_progress(csv_path: Path, num_timesteps: int) -> int:
+    """Drop the rows of progress.csv past ``num_timesteps`` (and a torn last row); return how many.
+
+    A session starts from a checkpoint (or from 0): rows logged after it belong to a session that
+    was killed before its next checkpoint, and its steps are trained again, so that keeping them
+    would log those steps twice. The file is rewritten under another name and renamed into place.
+    """
+    if not csv_path.exists():
+        return 0
+    with open(csv_path, newline="") as file:
+        text = file.read()
+    lines = text.splitlines(keepends=True)
+    header = next(csv.reader(lines[:1]), [])
+    if "timesteps" not in header or not lines[0].endswith("\n"):
+        return 0  # not a progress.csv this module wrote: left as it is
+    column = header.index("timesteps")
+    kept, dropped = [lines[0]], 0
+    for line in lines[1:]:
+        fields = next(csv.reader([line]), [])
+        # a kill mid-write leaves a row without its end (maybe inside the number)
+        whole = line.endswith("\n") and len(fields) == len(header)
+        try:
+            keep = whole and int(fields[column]) <= num_timesteps
+        except ValueError:
+            keep = False
+        if keep:
+            kept.append(line)
+        else:
+            dropped += 1
+    if dropped:
+        staged = csv_path.with_name(f".{csv_path.name}.tmp")
+        with sigint_deferred():
+            with open(staged, "w", newline="") as file:
+                file.write("".join(kept))
+                file.flush()
+                os.fsync(file.fileno())
+            os.replace(staged, csv_path)
+    return dropped
+
+
 def _header(csv_path: Path) -> tuple[str, ...]:
     with open(csv_path, newline="") as file:
         return tuple(next(csv.reader(file), ()))
@@ -267,4 +330,5 @@ __all__ = [
     "ProgressCallback",
     "StopOnRequest",
     "StopRequest",
+    "truncate_progress",
 ]

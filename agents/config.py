@@ -70,7 +70,9 @@ class EnvConfig(CPGQuadConfig):
     """``dummy``: all envs in this process; ``subproc``: one process each; ``auto``: subproc if n_envs > 1.
 
     One env step takes ~0.3 ms, less than a SubprocVecEnv round trip, so on few cores ``dummy``
-    is faster (2 cores: 1,400 vs 710 env steps/s with 2 envs)."""
+    is faster (2 cores: 1,400 vs 710 env steps/s with 2 envs). The choice is one of speed only:
+    both hand the policy float32 rewards (agents.residual_ppo.Float32RewardSubprocVecEnv), so the
+    same seed trains the same weights, bit for bit, with either (tested)."""
     norm_obs: bool = True
     """Normalise observations with running statistics (VecNormalize)."""
     norm_reward: bool = True

@@ -36,6 +36,7 @@ from agents.runs import (
     find_checkpoint,
     is_checkpoint,
     load_agent,
+    missing_files,
 )
 from cpg_env.gaits import gait_names
 from cpg_env.rollout import NamedAgent
@@ -67,12 +68,28 @@ def list_pretrained(root: str | Path = PRETRAINED_DIR) -> dict[str, Path]:
     }
 
 
+def _missing(folder: Path) -> list[str]:
+    """What a shipped policy folder lacks: a checkpoint's files and the run's config."""
+    return [*missing_files(folder), *([] if (folder / CONFIG_FILE).is_file() else [CONFIG_FILE])]
+
+
 def load_pretrained(gait: str, root: str | Path = PRETRAINED_DIR, device: str = "cpu") -> ResidualPolicyAgent:
-    """The shipped residual policy for ``gait`` (or ``"multi_gait"``, the policy for every gait);
-    :class:`PretrainedNotFoundError` lists the others."""
+    """The shipped residual policy for ``gait`` (or ``"multi_gait"``, the policy for every gait).
+
+    No folder for it is a :class:`PretrainedNotFoundError` listing the others; a folder that lacks
+    a file is one naming the file and the folder; a file that cannot be read is an
+    :class:`agents.runs.CheckpointReadError` naming it.
+    """
     available = list_pretrained(root)
+    folder = Path(root) / gait
     if gait not in available:
         shipped = ", ".join(available) if available else "none"
+        if folder.is_dir() and not gait.startswith("."):
+            raise PretrainedNotFoundError(
+                f"the pretrained policy folder {folder} has no {' and no '.join(_missing(folder))}; "
+                f"complete gaits in {root}: {shipped}. Reinstall it with "
+                "agents.pretrained.install_pretrained(run_dir, gait) or scripts/evaluate.py RUN_DIR --install-pretrained"
+            )
         raise PretrainedNotFoundError(
             f"no pretrained policy for gait {gait!r} in {root}; available gaits: {shipped}. "
             "Install one with agents.pretrained.install_pretrained(run_dir, gait) "

@@ -8,7 +8,10 @@ rollouts are the hand-tuned gait plus a little exploration noise.
 The wrapper stack, innermost first::
 
     CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> EpisodeStats -> Monitor      (one per env)
-    -> DummyVecEnv | SubprocVecEnv (env.vec_env) -> VecNormalize
+    -> DummyVecEnv | Float32RewardSubprocVecEnv (env.vec_env) -> VecNormalize
+
+Both vec envs hand float32 rewards on, so that a seed trains the same policy, bit for bit,
+whichever ``env.vec_env`` runs it (:class:`Float32RewardSubprocVecEnv`).
 
 A run's folder, its checkpoints and the loader of trained policies are agents/runs.py's.
 """
@@ -46,6 +49,7 @@ from agents.runs import (
     remove_orphan_temps,
     resume_checkpoint,
     save_checkpoint,
+    sigint_deferred,
 )
 
 ACTIVATIONS: dict[str, type[torch.nn.Module]] = {
@@ -130,11 +134,29 @@ def make_env_fn(env_cfg: EnvConfig, ignore_sigint: bool = False) -> Callable[[],
     return factory
 
 
+class Float32RewardSubprocVecEnv(SubprocVecEnv):
+    """SB3's SubprocVecEnv, handing rewards on as float32, as DummyVecEnv does.
+
+    DummyVecEnv stores each step's rewards in a float32 buffer; SubprocVecEnv stacks the envs'
+    float64 rewards. The two then differ by up to ~1e-6, and VecNormalize's return statistics,
+    the advantages and so the trained weights with them, so the same seed would train another
+    policy in processes than in one. Rounding here, where the rewards meet, makes them one.
+    """
+
+    def step_wait(self):
+        """The envs' step results, with the rewards as float32."""
+        obs, rewards, dones, infos = super().step_wait()
+        return obs, rewards.astype(np.float32), dones, infos
+
+
 def make_vec_env(env_cfg: EnvConfig, n_envs: int | None = None, seed: int | None = 0) -> VecEnv:
-    """``n_envs`` monitored envs (in processes as ``env_cfg.vec_env`` says), env i seeded with ``seed + i``."""
+    """``n_envs`` monitored envs (in processes as ``env_cfg.vec_env`` says), env i seeded with ``seed + i``;
+    float32 rewards either way, so that the choice moves no trained weight."""
     n_envs = env_cfg.n_envs if n_envs is None else n_envs
     if env_cfg.vec_env == "subproc" or (env_cfg.vec_env == "auto" and n_envs > 1):
-        venv: VecEnv = SubprocVecEnv([make_env_fn(env_cfg, ignore_sigint=True) for _ in range(n_envs)])
+        venv: VecEnv = Float32RewardSubprocVecEnv(
+            [make_env_fn(env_cfg, ignore_sigint=True) for _ in range(n_envs)]
+        )
     else:
         venv = DummyVecEnv([make_env_fn(env_cfg) for _ in range(n_envs)])
     if seed is not None:
@@ -219,6 +241,7 @@ def train(
     run_dir: str | Path | None = None,
     resume: str | Path | None = None,
     command: str | None = None,
+    exit_after_ctrl_c: bool = False,
 ) -> Path:
     """Train PPO as ``config`` says and return the run folder.
 
@@ -228,8 +251,12 @@ def train(
     one named).
 
     Ctrl-C asks the run to stop at the next env step; it then saves a final checkpoint, says
-    so and raises ``KeyboardInterrupt``. A second Ctrl-C during that save abandons it (the
-    checkpoint is written whole or not at all), names the last whole checkpoint and raises.
+    so and raises ``KeyboardInterrupt``. A second Ctrl-C, whenever it comes, aborts: it
+    abandons that save (or skips it, if the save had not begun: the model may be mid-update),
+    names the last whole checkpoint and raises. No file is torn by either: each checkpoint file,
+    progress.csv row and message is written whole before a Ctrl-C lands.
+    ``exit_after_ctrl_c``: the caller exits once a Ctrl-C stopped the run (train.py's main), so
+    Ctrl-C is left ignored then (:class:`agents.callbacks.StopRequest`).
     """
     command = command or shlex.join([Path(sys.executable).name, *sys.argv])
     if resume is not None:
@@ -279,7 +306,7 @@ def train(
         if config.train.tensorboard
         else Logger(None, [])
     )
-    stop = StopRequest(label)
+    stop = StopRequest(label, ignore_after_stop=exit_after_ctrl_c)
     callbacks = [
         CheckpointCallback(checkpoints, vec_normalize, config.train.checkpoint_every_steps),
         ProgressCallback(
@@ -296,39 +323,45 @@ def train(
         f"{remaining:,} more with {config.env.n_envs} env(s)"
     )
     started = time.perf_counter()
-    interrupted = False
-    try:
+    # Ctrl-C stays with the stop request until train() is done: through the final save, its
+    # message and the envs' closing, so that a second press is an abort wherever it lands.
+    with stop.handling_sigint():
         try:
-            with stop.handling_sigint():
+            interrupted = False
+            try:
                 model.learn(
                     remaining, callback=callbacks, reset_num_timesteps=resume is None, progress_bar=False
                 )
-        except KeyboardInterrupt:  # raised, not signalled (or a second Ctrl-C before the stop landed)
-            interrupted = True
-        interrupted = interrupted or stop.requested
-        _final_save(model, vec_normalize, run_dir, interrupted)
-        if interrupted:
-            raise KeyboardInterrupt
-        elapsed = time.perf_counter() - started
-        sps = (model.num_timesteps - start_steps) / max(elapsed, 1e-9)
-        print(
-            f"[{label}] done: {model.num_timesteps:,} steps, {elapsed:.0f} s, {sps:,.0f} env steps/s -> {run_dir}"
-        )
-    finally:
-        vec_normalize.close()
+            except KeyboardInterrupt:  # a second Ctrl-C before the stop landed, or raised by code
+                interrupted = True
+            if stop.aborted:
+                _say_abandoned(model, run_dir, "before the final save")
+                raise KeyboardInterrupt
+            saved = _final_save(model, vec_normalize, run_dir)
+            if interrupted or stop.requested:  # (a first Ctrl-C during the final save lets it finish)
+                with sigint_deferred():
+                    print(
+                        f"\n[{label}] interrupted at {model.num_timesteps:,} steps; checkpoint {saved.name} "
+                        f"saved. Resume with --resume {run_dir}",
+                        flush=True,
+                    )
+                raise KeyboardInterrupt
+            elapsed = time.perf_counter() - started
+            sps = (model.num_timesteps - start_steps) / max(elapsed, 1e-9)
+            print(
+                f"[{label}] done: {model.num_timesteps:,} steps, {elapsed:.0f} s, {sps:,.0f} env steps/s -> {run_dir}"
+            )
+        finally:
+            vec_normalize.close()
     return run_dir
 
 
-def _final_save(model: PPO, vec_normalize: VecNormalize, run_dir: Path, interrupted: bool) -> Path:
-    """Save the session's last checkpoint; a Ctrl-C during it names the last whole one and re-raises."""
-    label = run_dir.name
-    try:
-        saved = save_checkpoint(model, vec_normalize, checkpoint_dir(run_dir))
-    except KeyboardInterrupt:
+def _say_abandoned(model: PPO, run_dir: Path, when: str) -> None:
+    """Name the last whole checkpoint after a second Ctrl-C (``when``: where it came)."""
+    with sigint_deferred():  # a further press must not cut the message short
         last = newest_checkpoint(run_dir)
         print(
-            f"\n[{label}] interrupted {'again ' if interrupted else ''}during the final save at "
-            f"{model.num_timesteps:,} steps; "
+            f"\n[{run_dir.name}] interrupted again {when} at {model.num_timesteps:,} steps; "
             + (
                 f"the last whole checkpoint is {last.name}. Resume with --resume {run_dir}"
                 if last is not None
@@ -336,14 +369,15 @@ def _final_save(model: PPO, vec_normalize: VecNormalize, run_dir: Path, interrup
             ),
             flush=True,
         )
+
+
+def _final_save(model: PPO, vec_normalize: VecNormalize, run_dir: Path) -> Path:
+    """Save the session's last checkpoint; a Ctrl-C that abandons it names the last whole one and re-raises."""
+    try:
+        return save_checkpoint(model, vec_normalize, checkpoint_dir(run_dir))
+    except KeyboardInterrupt:
+        _say_abandoned(model, run_dir, "during the final save")
         raise
-    if interrupted:
-        print(
-            f"\n[{label}] interrupted at {model.num_timesteps:,} steps; checkpoint {saved.name} saved. "
-            f"Resume with --resume {run_dir}",
-            flush=True,
-        )
-    return saved
 
 
 # --- evaluation -----------------------------------------------------------------------------
@@ -410,6 +444,7 @@ class ResidualPolicyAgent:
 
 __all__ = [
     "EpisodeSpeed",
+    "Float32RewardSubprocVecEnv",
     "GaitSampler",
     "ResidualPolicyAgent",
     "build_model",

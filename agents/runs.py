@@ -13,14 +13,17 @@ A run folder ``<run_root>/<env>__<exp>_<gait>__<seed>__<YYYYmmdd-HHMMSS>/`` hold
 
 A checkpoint is one folder, written as ``checkpoints/.step_<n>.<random>.tmp/`` and renamed into
 place at once (``os.replace`` of the folder), so it is either there whole or not at all; a save
-killed halfway leaves only the hidden temporary folder, which the next run removes
+killed halfway leaves only the hidden temporary folder, which the next save (or run) removes
 (:func:`remove_orphan_temps`). A run's latest checkpoint is its newest ``step_<n>/`` folder.
 
 A shipped policy (``agents/pretrained/<gait>/``) is itself one checkpoint folder, with the run's
 config.yaml (and provenance files) beside model.zip and vecnormalize.pkl.
 
-:func:`load_agent` loads any of the three: a run folder (its newest checkpoint), a checkpoint
-folder, or a shipped policy folder.
+:func:`load_agent` loads any of the three: a run folder (its newest intact checkpoint), a
+checkpoint folder, or a shipped policy folder. A file that cannot be read is a
+:class:`CheckpointReadError` naming it; given a run folder, the loaders (:func:`load_agent`,
+:func:`resume_checkpoint`) fall back to the newest checkpoint that loads, and say which they
+skipped (:func:`newest_intact`).
 """
 
 from __future__ import annotations
@@ -33,11 +36,12 @@ import secrets
 import shutil
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import IO, TYPE_CHECKING
+from typing import IO, TYPE_CHECKING, TypeVar
 
 from stable_baselines3 import PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -63,8 +67,16 @@ OLD_LAYOUT = re.compile(r"(latest|step_\d+)(\.zip|_vecnormalize\.pkl)")
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
+T = TypeVar("T")
+
+
 class CheckpointLayoutError(FileNotFoundError):
     """A run folder from before checkpoints were folders (``checkpoints/<tag>.zip`` + ``<tag>_vecnormalize.pkl``)."""
+
+
+class CheckpointReadError(ValueError):
+    """A checkpoint file that cannot be used (truncated, corrupt, or not what its checkpoint saved);
+    the message names the file."""
 
 
 # --- the run folder -------------------------------------------------------------------------
@@ -105,11 +117,16 @@ def new_run_dir(config: Config, timestamp: str | None = None) -> Path:
 
 def record_session(run_dir: Path, config: Config, command: str) -> None:
     """Write the run's config.yaml and append the session's command line and git revision."""
-    to_yaml(config, run_dir / CONFIG_FILE)
-    with open(run_dir / COMMAND_FILE, "a") as file:
-        file.write(command + "\n")
-    with open(run_dir / GIT_REVISION_FILE, "a") as file:
-        file.write(git_revision() + "\n")
+    revision = git_revision()
+    # A resume rewrites config.yaml: renamed into place, so that no kill leaves a run without one.
+    staged = run_dir / f".{CONFIG_FILE}.tmp"
+    with sigint_deferred():
+        to_yaml(config, staged)
+        os.replace(staged, run_dir / CONFIG_FILE)
+        with open(run_dir / COMMAND_FILE, "a") as file:
+            file.write(command + "\n")
+        with open(run_dir / GIT_REVISION_FILE, "a") as file:
+            file.write(revision + "\n")
 
 
 def run_folder(path: str | Path) -> Path:
@@ -139,8 +156,12 @@ def step_name(num_timesteps: int) -> str:
 def is_checkpoint(path: str | Path) -> bool:
     """Whether ``path`` is a whole checkpoint folder (model.zip and vecnormalize.pkl); a shipped
     policy folder is one."""
-    path = Path(path)
-    return (path / MODEL_FILE).is_file() and (path / VECNORMALIZE_FILE).is_file()
+    return not missing_files(path)
+
+
+def missing_files(checkpoint: str | Path) -> list[str]:
+    """The files of a checkpoint folder that are not there (model.zip, vecnormalize.pkl)."""
+    return [name for name in (MODEL_FILE, VECNORMALIZE_FILE) if not (Path(checkpoint) / name).is_file()]
 
 
 def _old_layout_error(folder: Path) -> CheckpointLayoutError:
@@ -218,15 +239,29 @@ def checkpoint_config(checkpoint: str | Path) -> Config | None:
 # --- loading --------------------------------------------------------------------------------
 
 
+@contextlib.contextmanager
+def _reading(path: Path) -> Iterator[None]:
+    """Read ``path`` whole before a Ctrl-C lands (interrupted inside, torch or pickle could raise
+    an error of their own, which would blame the file), and name the file in any error."""
+    with sigint_deferred():
+        try:
+            yield
+        except Exception as error:  # truncated or corrupt: zipfile, torch and pickle raise many kinds
+            raise CheckpointReadError(f"cannot load {path}: {type(error).__name__}: {error}") from error
+
+
 def load_vec_normalize(path: Path) -> VecNormalize:
-    """Unpickle saved VecNormalize statistics without an env, frozen for evaluation.
+    """Unpickle saved VecNormalize statistics without an env, frozen for evaluation
+    (:class:`CheckpointReadError` naming the file if it cannot be).
 
     Only load files you wrote: this is ``pickle``.
     """
-    with open(path, "rb") as file:
+    with open(path, "rb") as file, _reading(path):
         vec_normalize = pickle.load(file)
     if not isinstance(vec_normalize, VecNormalize):
-        raise ValueError(f"{path} does not hold VecNormalize statistics (got {type(vec_normalize).__name__})")
+        raise CheckpointReadError(
+            f"{path} does not hold VecNormalize statistics (got {type(vec_normalize).__name__})"
+        )
     vec_normalize.training = False
     vec_normalize.norm_reward = False
     return vec_normalize
@@ -235,7 +270,7 @@ def load_vec_normalize(path: Path) -> VecNormalize:
 def _check_steps(checkpoint: Path, model: BaseAlgorithm) -> None:
     match = STEP_CHECKPOINT.fullmatch(checkpoint.name)
     if match and int(match.group(1)) != model.num_timesteps:
-        raise ValueError(
+        raise CheckpointReadError(
             f"{checkpoint / MODEL_FILE} holds a model of {model.num_timesteps} steps, not {int(match.group(1))}: "
             "not the file this checkpoint saved"
         )
@@ -245,38 +280,78 @@ def load_checkpoint(
     checkpoint: str | Path, device: str = "cpu", make_venv: Callable[[], VecEnv] | None = None
 ) -> tuple[PPO, VecNormalize]:
     """The model and its VecNormalize statistics of one checkpoint folder, checked to belong together
-    (a ``step_<n>`` folder's model has n steps).
+    (a ``step_<n>`` folder's model has n steps). A missing file is a FileNotFoundError, one that
+    cannot be read a :class:`CheckpointReadError`; both name it.
 
     Without ``make_venv`` the statistics are frozen for evaluation; with it they are attached to
     the env it builds and the model to them, to train on (n_envs may differ from the saved run's).
     """
     checkpoint = Path(checkpoint)
-    for name in (MODEL_FILE, VECNORMALIZE_FILE):
-        if not (checkpoint / name).is_file():
-            raise FileNotFoundError(f"checkpoint {checkpoint} has no {name}")
+    missing = missing_files(checkpoint)
+    if missing:
+        raise FileNotFoundError(f"checkpoint {checkpoint} has no {' and no '.join(missing)}")
     vec_normalize = load_vec_normalize(checkpoint / VECNORMALIZE_FILE)
-    if make_venv is None:
-        model = PPO.load(checkpoint / MODEL_FILE, device=device)
-    else:
+    if make_venv is not None:
         vec_normalize.set_venv(make_venv())
-        try:
-            model = PPO.load(checkpoint / MODEL_FILE, env=vec_normalize, device=device)
-        except BaseException:
-            vec_normalize.close()
-            raise
     try:
+        with _reading(checkpoint / MODEL_FILE):
+            model = PPO.load(
+                checkpoint / MODEL_FILE, env=None if make_venv is None else vec_normalize, device=device
+            )
         _check_steps(checkpoint, model)
-    except ValueError:
+    except BaseException:
         if make_venv is not None:
             vec_normalize.close()
         raise
     return model, vec_normalize
 
 
-def load_agent(path: str | Path, device: str = "cpu", action_mode: str | None = None) -> ResidualPolicyAgent:
-    """A trained policy from a run folder (its newest checkpoint), a checkpoint folder or a shipped
-    policy folder, with the config it was trained with (None where there is none).
+def newest_intact(
+    run: str | Path, load: Callable[[Path], T], doing: str, say: Callable[[str], None] = print
+) -> tuple[T, Path]:
+    """``load(checkpoint)`` of a run's newest step checkpoint that is whole and loads, and that
+    checkpoint. Where it skipped newer ones it says so through ``say``: ``[<run>] <doing>
+    step_<n>, the newest intact checkpoint; skipped ...`` with each one's reason.
 
+    Skips only what :func:`load_checkpoint` blames on the files (a missing one, a
+    :class:`CheckpointReadError`); any other error is raised. None intact is a FileNotFoundError
+    listing them all.
+    """
+    skipped: list[str] = []
+    for _, path in reversed(step_checkpoints(run)):
+        missing = missing_files(path)
+        if missing:
+            skipped.append(f"{path.name}: incomplete (no {' and no '.join(missing)})")
+            continue
+        try:
+            loaded = load(path)
+        except CheckpointReadError as error:
+            skipped.append(f"{path.name}: unreadable ({error})")
+            continue
+        if skipped:
+            say(
+                f"[{run_folder(run).name}] {doing} {path.name}, the newest intact checkpoint; skipped "
+                + "; ".join(skipped)
+            )
+        return loaded, path
+    raise FileNotFoundError(f"no intact checkpoint in {checkpoint_dir(run)}: " + "; ".join(skipped))
+
+
+def _is_run(path: Path) -> bool:
+    """Whether ``path`` is a run folder or its checkpoints/ folder (not one checkpoint)."""
+    return (
+        path.is_dir()
+        and not (path / MODEL_FILE).exists()
+        and (path.name == CHECKPOINT_DIR or (path / CHECKPOINT_DIR).is_dir())
+    )
+
+
+def load_agent(path: str | Path, device: str = "cpu", action_mode: str | None = None) -> ResidualPolicyAgent:
+    """A trained policy from a run folder (its newest intact checkpoint: a newer one that is
+    damaged is skipped, and named on stderr), a checkpoint folder or a shipped policy folder, with
+    the config it was trained with (None where there is none).
+
+    A file of the checkpoint that cannot be read is a :class:`CheckpointReadError` naming it.
     ``action_mode`` ("residual" / "direct"): also require a config with that action mode.
     """
     from agents.residual_ppo import ResidualPolicyAgent  # residual_ppo imports this module
@@ -292,7 +367,16 @@ def load_agent(path: str | Path, device: str = "cpu", action_mode: str | None = 
             raise ValueError(
                 f"{path} was trained with action_mode={config.env.action_mode!r}, expected {action_mode!r}"
             )
-    model, vec_normalize = load_checkpoint(checkpoint, device=device)
+    if _is_run(Path(path)):
+
+        def load(checkpoint: Path) -> tuple[PPO, VecNormalize]:
+            return load_checkpoint(checkpoint, device=device)
+
+        (model, vec_normalize), _ = newest_intact(
+            path, load, "loading", say=lambda note: print(note, file=sys.stderr)
+        )
+    else:
+        model, vec_normalize = load_checkpoint(checkpoint, device=device)
     return ResidualPolicyAgent(model, vec_normalize, config)
 
 
@@ -300,26 +384,13 @@ def resume_checkpoint(
     run_dir: Path, make_venv: Callable[[], VecEnv], device: str = "cpu"
 ) -> tuple[PPO, VecNormalize, Path]:
     """The newest checkpoint of a run that is whole and loads, attached to a fresh env to train on
-    (:func:`load_checkpoint`). Says which one when it skipped a newer one."""
-    skipped: list[str] = []
-    for _, path in reversed(step_checkpoints(run_dir)):
-        if not is_checkpoint(path):
-            skipped.append(f"{path.name}: incomplete")
-            continue
-        try:
-            model, vec_normalize = load_checkpoint(path, device=device, make_venv=make_venv)
-        except Exception as error:  # a truncated or corrupt file: SB3 and pickle raise many kinds
-            skipped.append(f"{path.name}: unreadable ({type(error).__name__}: {error})")
-            continue
-        if skipped:
-            print(
-                f"[{run_dir.name}] resuming from {path.name}, the newest intact checkpoint; skipped "
-                + "; ".join(skipped)
-            )
-        return model, vec_normalize, path
-    raise FileNotFoundError(
-        f"no intact checkpoint to resume from in {checkpoint_dir(run_dir)}: " + "; ".join(skipped)
-    )
+    (:func:`load_checkpoint`). Says which one, on stdout, when it skipped a newer one (:func:`newest_intact`)."""
+
+    def load(checkpoint: Path) -> tuple[PPO, VecNormalize]:
+        return load_checkpoint(checkpoint, device=device, make_venv=make_venv)
+
+    (model, vec_normalize), path = newest_intact(run_dir, load, "resuming from")
+    return model, vec_normalize, path
 
 
 # --- writing --------------------------------------------------------------------------------
@@ -377,16 +448,24 @@ def save_checkpoint(
 
     Both files go into a temporary folder, which is renamed into place at once. An exception (or
     Ctrl-C) before the rename removes the temporary folder and leaves every checkpoint as it was;
-    Ctrl-C during the rename waits until it is done. A checkpoint of the same name is replaced.
+    Ctrl-C while a file or the rename is being written waits until it is done. A checkpoint of the
+    same name is replaced. The temporary folders of earlier saves that were killed are removed
+    first (:func:`remove_orphan_temps`), so that repeated kills cannot pile them up.
     """
     folder.mkdir(parents=True, exist_ok=True)
+    remove_orphan_temps(folder)
     final = folder / (name or step_name(model.num_timesteps))
     tmp: Path | None = folder / _temp_name(final.name)
     try:
         tmp.mkdir()
-        # VecNormalize.save is pickle.dump(self) to a path; dumping to our own file lets us fsync it.
-        _write_file(tmp / VECNORMALIZE_FILE, lambda f: pickle.dump(vec_normalize, f))
-        _write_file(tmp / MODEL_FILE, model.save)
+        # Each file is written whole before a Ctrl-C lands: torch's zip writer, interrupted inside,
+        # raises its own error ("inline_container.cc ... unexpected pos") in place of the
+        # KeyboardInterrupt. A Ctrl-C held back here is raised between the files, abandoning the save.
+        with sigint_deferred():
+            # VecNormalize.save is pickle.dump(self) to a path; dumping to our own file lets us fsync it.
+            _write_file(tmp / VECNORMALIZE_FILE, lambda f: pickle.dump(vec_normalize, f))
+        with sigint_deferred():
+            _write_file(tmp / MODEL_FILE, model.save)
         _fsync_dir(tmp)
         with sigint_deferred():
             old = None
@@ -410,7 +489,10 @@ def save_checkpoint(
 
 
 def remove_orphan_temps(folder: Path) -> list[Path]:
-    """Delete the temporary folders (and files) a killed save left in ``folder``; return them."""
+    """Delete the temporary folders (and files) killed saves left in ``folder``; return them.
+
+    Only one process saves into a run's checkpoints/ at a time, so every temporary folder there
+    that is not the current save's is a killed save's."""
     orphans = sorted(folder.glob(".*.tmp")) if folder.is_dir() else []
     for path in orphans:
         if path.is_dir():
@@ -430,6 +512,7 @@ __all__ = [
     "TENSORBOARD_DIR",
     "VECNORMALIZE_FILE",
     "CheckpointLayoutError",
+    "CheckpointReadError",
     "checkpoint_config",
     "checkpoint_dir",
     "find_checkpoint",
@@ -438,8 +521,10 @@ __all__ = [
     "load_agent",
     "load_checkpoint",
     "load_vec_normalize",
+    "missing_files",
     "new_run_dir",
     "newest_checkpoint",
+    "newest_intact",
     "record_session",
     "remove_orphan_temps",
     "resume_checkpoint",

@@ -10,14 +10,20 @@
 so an installed wheel has it too; agents.config.DEFAULT_CONFIG).
 
 Each run gets a folder under --run-root (its layout: agents/runs.py). Ctrl-C stops at the next env
-step and saves a final checkpoint that --resume continues from; a second Ctrl-C abandons that
-save (the checkpoint is written whole or not at all) and names the last whole checkpoint.
+step and saves a final checkpoint that --resume continues from, and exits with 130; a second
+Ctrl-C, whenever it comes, abandons that save (or skips it, if it had not begun), names the last
+whole checkpoint and exits with 130 too. No file is torn either way: a checkpoint is written whole
+or not at all.
+
+--vec-env is a matter of speed only: both kinds hand the policy float32 rewards, so the same
+seed trains the same weights, bit for bit, with either.
 """
 
 from __future__ import annotations
 
 import argparse
 import shlex
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -65,7 +71,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--vec-env",
         choices=("auto", "dummy", "subproc"),
         default=None,
-        help="envs in this process, or one process each",
+        help="envs in this process, or one process each (speed only: the same seed trains the same weights)",
     )
     parser.add_argument(
         "--run-root", default=None, help="folder for run folders (default: the config's train.run_root)"
@@ -118,25 +124,48 @@ def invocation(argv: list[str] | None = None) -> str | None:
     return None
 
 
+def _interrupt_once(signum: int, frame: object) -> None:
+    """Ctrl-C before training starts: KeyboardInterrupt, and Ctrl-C ignored from then on (the
+    program is on its way out with 130; a second press must not make that a traceback)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Resolve the config, train, and return the exit code."""
-    args = parse_args(argv)
-    overrides = overrides_from(args)
-    command = invocation(argv)
+    """Resolve the config, train, and return the exit code (130 after Ctrl-C).
+
+    As the program (``argv`` None: ``python -m agents.train``, ``cpgquad-train``), a run stopped
+    by Ctrl-C leaves Ctrl-C ignored on the way out, so that no further press, even during the
+    interpreter's shutdown, turns exit code 130 into a traceback.
+    """
+    program = argv is None
+    previous = signal.getsignal(signal.SIGINT)
+    if program and previous is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _interrupt_once)
+    interrupted = False
     try:
+        args = parse_args(argv)
+        overrides = overrides_from(args)
+        command = invocation(argv)
         if args.resume is not None:
             if args.config is not None or args.gait is not None:
                 raise ConfigError("--resume uses the run's own config.yaml; drop --config and --gait")
             config = with_overrides(load_config(args.resume / CONFIG_FILE), overrides)
-            train(config, resume=args.resume, command=command)
+            train(config, resume=args.resume, command=command, exit_after_ctrl_c=program)
         else:
             config = resolve_config(args.config or DEFAULT_CONFIG, gait=args.gait, overrides=overrides)
-            train(config, command=command)
+            train(config, command=command, exit_after_ctrl_c=program)
     except (ConfigError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        interrupted = True
+        if program:  # (the handlers above have done so already; a KeyboardInterrupt raised by code has not)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         return 130
+    finally:
+        if program and not interrupted:
+            signal.signal(signal.SIGINT, previous)
     return 0
 
 

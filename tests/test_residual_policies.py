@@ -1,16 +1,21 @@
 """Issue 10's agent side: the multi-gait policy's train/install/load path, the residual analysis,
-the multi-gait and gait-weight summaries."""
+the multi-gait and gait-weight summaries; shipped policies with a damaged or missing file."""
 
 import math
+import re
+import shutil
 
 import numpy as np
 import pytest
+from test_training import damage
 
 from agents.config import DEFAULT_CONFIG, resolve_config, with_overrides
 from agents.gait_tradeoff import tradeoff_markdown, tradeoff_summary
 from agents.multi_gait import PER_GAIT, multi_gait_markdown, multi_gait_summary
 from agents.pretrained import (
     MULTI_GAIT,
+    PRETRAINED_DIR,
+    PretrainedNotFoundError,
     install_pretrained,
     list_pretrained,
     load_pretrained,
@@ -25,7 +30,7 @@ from agents.residual_analysis import (
     phase_binned,
 )
 from agents.residual_ppo import GaitSampler, ResidualPolicyAgent, train
-from agents.runs import find_checkpoint, load_agent, load_vec_normalize
+from agents.runs import CheckpointReadError, find_checkpoint, load_agent, load_vec_normalize
 
 TINY = {
     "env": {"n_envs": 1, "time_limit_s": 1.0, "multi_gait": ["trot", "pace", "bound"]},
@@ -42,8 +47,6 @@ TINY = {
 
 def test_a_shipped_policy_folder_is_one_checkpoint_that_loads_as_its_own_files():
     from stable_baselines3 import PPO
-
-    from agents.pretrained import PRETRAINED_DIR
 
     folder = PRETRAINED_DIR / "trot"
     assert find_checkpoint(folder) == folder  # the shipped folder is itself the checkpoint
@@ -234,3 +237,47 @@ def test_a_policy_on_a_per_leg_set_pins_every_legs_offset_and_scale():
     env = load_pretrained("canter").make_env()
     _, info = env.reset(seed=0)
     assert env.unwrapped.mapping == pinned and info["mapping"]["diagonal_offset_rad"] == 0.037
+
+
+def _damaged_copy(tmp_path, name: str):
+    """A copy of the shipped trot policy under ``tmp_path/pretrained/`` with ``name`` damaged (:func:`damage`)."""
+    return damage(shutil.copytree(PRETRAINED_DIR / "trot", tmp_path / "pretrained" / "trot"), name)
+
+
+@pytest.mark.parametrize("name", ["model.zip", "vecnormalize.pkl"])
+def test_a_shipped_policy_with_a_damaged_file_is_an_error_naming_it(tmp_path, name):
+    damaged = _damaged_copy(tmp_path, name)
+    with pytest.raises(CheckpointReadError, match=rf"cannot load {re.escape(str(damaged))}: \w+"):
+        load_pretrained("trot", root=tmp_path / "pretrained")
+
+
+@pytest.mark.parametrize("name", ["model.zip", "vecnormalize.pkl"])
+def test_evaluate_names_the_damaged_file_of_the_policy_it_was_given(tmp_path, capsys, load_script, name):
+    damaged = _damaged_copy(tmp_path, name)
+    argv = [
+        str(damaged.parent),
+        "--seeds",
+        "1",
+        "--episode-s",
+        "1",
+        "--no-plots",
+        "--out",
+        str(tmp_path / "out"),
+    ]
+    assert load_script("evaluate").main(argv) == 2
+    assert f"error: cannot load {damaged}: " in capsys.readouterr().err
+
+
+def test_a_shipped_policy_folder_without_its_statistics_says_which_file_is_missing_where(tmp_path):
+    folder = shutil.copytree(PRETRAINED_DIR / "trot", tmp_path / "pretrained" / "trot")
+    (folder / "vecnormalize.pkl").unlink()
+    with pytest.raises(
+        PretrainedNotFoundError,
+        match=rf"the pretrained policy folder {re.escape(str(folder))} has no vecnormalize.pkl; "
+        r"complete gaits in .*: none\. Reinstall it",
+    ):
+        load_pretrained("trot", root=tmp_path / "pretrained")
+    with pytest.raises(
+        PretrainedNotFoundError, match=r"no pretrained policy for gait 'pace' .* available gaits: none"
+    ):
+        load_pretrained("pace", root=tmp_path / "pretrained")

@@ -1,4 +1,6 @@
-"""Residual PPO: config layering and errors, run folders, resume, reload, zero initial residual, atomic checkpoints.
+"""Residual PPO: config layering and errors, run folders, resume, reload, zero initial residual,
+atomic checkpoints, damaged files, Ctrl-C and kills (real signals to real training processes), and
+the same weights from either vec env.
 
 Budgets are tiny (2 s episodes, 64-step rollouts, a few hundred env steps per run).
 """
@@ -12,10 +14,13 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
@@ -41,7 +46,13 @@ from agents.residual_ppo import (
     normalize,
     train,
 )
-from agents.runs import CheckpointLayoutError, find_checkpoint, load_agent, load_checkpoint
+from agents.runs import (
+    CheckpointLayoutError,
+    CheckpointReadError,
+    find_checkpoint,
+    load_agent,
+    load_checkpoint,
+)
 from cpg_env.baselines import ZeroResidual
 from cpg_env.env import CPGQuadEnv
 from cpg_env.env_config import CPGQuadConfig, RewardWeights
@@ -171,15 +182,24 @@ def test_a_checkpoint_with_another_saves_files_is_never_loaded_or_resumed_from(t
     ckpt = run / "checkpoints"
     # a save cannot tear a checkpoint folder any more, but a hand-copied file can mismatch one
     shutil.copyfile(ckpt / "step_000000064" / "model.zip", ckpt / "step_000000128" / "model.zip")
-    with pytest.raises(ValueError, match=r"step_000000128/model.zip holds a model of 64 steps, not 128"):
-        load_agent(run)  # evaluating it would pair the wrong statistics with the model
+    mismatch = r"step_000000128/model.zip holds a model of 64 steps, not 128"
+    with pytest.raises(CheckpointReadError, match=mismatch):
+        load_agent(ckpt / "step_000000128")  # evaluating it would pair the wrong statistics with the model
+    # the run folder falls back to the older checkpoint, and says why
+    assert load_agent(run).model.num_timesteps == 64
+    assert re.search(
+        r"loading step_000000064, the newest intact checkpoint; skipped step_000000128: unreadable \(.*"
+        + mismatch,
+        capsys.readouterr().err,
+    )
     (ckpt / "step_000000128" / "model.zip").unlink()  # and one file alone is no checkpoint
     with pytest.raises(FileNotFoundError, match=r"step_000000128 has no model.zip"):
         load_checkpoint(ckpt / "step_000000128")
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
     train(config, resume=run, command="pytest resume")
-    assert "from step_000000064, the newest intact checkpoint; skipped step_000000128: incomplete" in (
-        capsys.readouterr().out
+    assert (
+        "from step_000000064, the newest intact checkpoint; skipped step_000000128: incomplete (no model.zip)"
+        in capsys.readouterr().out
     )
 
 
@@ -189,9 +209,7 @@ def test_a_failed_resume_leaves_the_run_folder_as_it_was(trained_run, tmp_path):
         path.write_bytes(b"truncated")
     before = {name: (run / name).read_text() for name in ("config.yaml", "command.txt", "git_revision.txt")}
     config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": 192}})
-    with pytest.raises(
-        FileNotFoundError, match=r"no intact checkpoint to resume from .* step_000000128: unreadable"
-    ):
+    with pytest.raises(FileNotFoundError, match=r"no intact checkpoint in .* step_000000128: unreadable"):
         train(config, resume=run, command="pytest resume")
     assert {name: (run / name).read_text() for name in before} == before
 
@@ -244,6 +262,100 @@ def test_a_save_killed_midway_leaves_the_previous_checkpoint_and_the_next_run_cl
     assert "skipped" not in out  # the newest whole checkpoint is the newest one: nothing to skip
     assert not list(ckpt.glob(".*.tmp"))
     assert steps_of(run) == 192
+
+
+KILLED_SAVES = """
+import os, sys
+from pathlib import Path
+from agents.residual_ppo import make_vec_env
+from agents.runs import checkpoint_config, find_checkpoint, load_checkpoint, save_checkpoint
+
+run = Path(sys.argv[1])
+checkpoint = find_checkpoint(run)
+env_cfg = checkpoint_config(checkpoint).env
+model, vec_normalize = load_checkpoint(checkpoint, make_venv=lambda: make_vec_env(env_cfg, seed=None))
+
+
+def write_half_then_die(file, *args, **kwargs):
+    file.write(b"PK half a zip archive")
+    file.flush()
+    os._exit(9)
+
+
+model.save = write_half_then_die
+for steps in (192, 256, 320):  # three saves, each in a child process killed halfway through it
+    model.num_timesteps = steps
+    pid = os.fork()
+    if pid == 0:
+        save_checkpoint(model, vec_normalize, run / "checkpoints")
+    assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 9
+"""
+
+
+def test_a_save_removes_the_temporary_folders_that_earlier_killed_saves_left(trained_run, tmp_path):
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    ckpt = run / "checkpoints"
+    killed = subprocess.run([sys.executable, "-c", KILLED_SAVES, str(run)], cwd=REPO, capture_output=True)
+    assert killed.returncode == 0, killed.stderr.decode()
+    # each killed save removed the one before it: only the last one's folder is left, not three
+    (temp,) = ckpt.glob(".*.tmp")
+    assert (
+        temp.name.startswith(".step_000000320.")
+        and (temp / "model.zip").read_bytes() == b"PK half a zip archive"
+    )
+    for name in (".step_000000192.0badf00d.tmp", ".step_000000256.0badf00d.tmp"):
+        shutil.copytree(temp, ckpt / name)  # as a version that let them pile up left them
+    model = load_agent(run).model
+    vec_normalize = VecNormalize.load(
+        ckpt / "step_000000128" / "vecnormalize.pkl", make_vec_env(load_config(run / "config.yaml").env)
+    )
+    model.num_timesteps = 192
+    saved = runs.save_checkpoint(model, vec_normalize, ckpt)
+    vec_normalize.close()
+    assert sorted(p.name for p in ckpt.iterdir()) == ["step_000000064", "step_000000128", "step_000000192"]
+    assert saved == ckpt / "step_000000192" and steps_of(run) == 192
+
+
+def damage(folder: Path, name: str) -> Path:
+    """Truncate model.zip to half, or write garbage over vecnormalize.pkl's opening bytes; the file."""
+    path = folder / name
+    data = path.read_bytes()
+    path.write_bytes(
+        data[: len(data) // 2] if name == "model.zip" else data[:2] + b"\xde\xad\xbe\xef" * 16 + data[66:]
+    )
+    return path
+
+
+@pytest.mark.parametrize("name", ["model.zip", "vecnormalize.pkl"])
+def test_a_damaged_checkpoint_file_is_an_error_naming_it(trained_run, tmp_path, name):
+    checkpoint = Path(
+        shutil.copytree(trained_run / "checkpoints" / "step_000000128", tmp_path / "step_000000128")
+    )
+    damaged = damage(checkpoint, name)
+    with pytest.raises(CheckpointReadError, match=rf"cannot load {re.escape(str(damaged))}: \w+"):
+        load_agent(checkpoint)
+    with pytest.raises(CheckpointReadError, match=re.escape(str(damaged))):
+        load_checkpoint(checkpoint)
+
+
+@pytest.mark.parametrize("name", ["model.zip", "vecnormalize.pkl"])
+def test_a_run_whose_newest_checkpoint_is_damaged_loads_the_one_before_and_says_so(
+    trained_run, tmp_path, capsys, name
+):
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    damaged = damage(run / "checkpoints" / "step_000000128", name)
+    agent = load_agent(run)
+    assert agent.model.num_timesteps == 64 and agent.config == load_config(run / "config.yaml")
+    err = capsys.readouterr().err
+    assert (
+        f"[{run.name}] loading step_000000064, the newest intact checkpoint; skipped step_000000128: "
+        f"unreadable (cannot load {damaged}: "
+    ) in err
+    damage(run / "checkpoints" / "step_000000064", name)
+    with pytest.raises(
+        FileNotFoundError, match=r"no intact checkpoint in .*step_000000128: .*step_000000064: "
+    ):
+        load_agent(run)
 
 
 def test_a_run_folder_in_the_old_two_file_layout_is_a_clear_error(trained_run, tmp_path):
@@ -426,6 +538,166 @@ def test_a_second_ctrl_c_during_the_final_save_leaves_no_torn_checkpoint_and_say
     assert not list(ckpt.glob(".*.tmp")), "the abandoned save left its temporary folder"
     assert sorted(p.name for p in ckpt.iterdir()) == sorted({"step_000000064", last})
     assert find_checkpoint(run) == ckpt / last and steps_of(run) == int(last[5:])
+
+
+class _CtrlCAtWrite:
+    """A file that presses Ctrl-C (a real SIGINT to this process) at its ``nth`` write, which comes
+    from inside torch's zip writer, before handing the bytes on."""
+
+    def __init__(self, file, nth: int) -> None:
+        self.file, self.nth, self.writes = file, nth, 0
+
+    def write(self, data) -> int:
+        self.writes += 1
+        if self.writes == self.nth:
+            os.kill(os.getpid(), signal.SIGINT)
+        return self.file.write(data)
+
+    def flush(self) -> None:
+        self.file.flush()
+
+
+@pytest.mark.parametrize("nth_write", [2, 12])
+def test_a_ctrl_c_inside_torchs_zip_writer_abandons_the_save_with_keyboard_interrupt(
+    trained_run, tmp_path, monkeypatch, ctrl_c_raises, nth_write
+):
+    # Raised inside torch.save, the KeyboardInterrupt became "inline_container.cc ... unexpected pos"
+    run = Path(shutil.copytree(trained_run, tmp_path / trained_run.name))
+    ckpt = run / "checkpoints"
+    before = folder_hashes(ckpt / "step_000000128")
+    model = load_agent(run).model
+    vec_normalize = VecNormalize.load(
+        ckpt / "step_000000128" / "vecnormalize.pkl", make_vec_env(load_config(run / "config.yaml").env)
+    )
+    model.num_timesteps = 192
+    real_save = torch.save
+    monkeypatch.setattr(
+        torch, "save", lambda obj, f, *a, **kw: real_save(obj, _CtrlCAtWrite(f, nth_write), *a, **kw)
+    )
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            runs.save_checkpoint(model, vec_normalize, ckpt)
+    finally:
+        vec_normalize.close()
+    assert sorted(p.name for p in ckpt.iterdir()) == ["step_000000064", "step_000000128"]  # no temp either
+    assert folder_hashes(ckpt / "step_000000128") == before
+
+
+def _train_process(tmp_path: Path, args: list[str], log: Path) -> subprocess.Popen:
+    """``python -m agents.train`` (on the tiny config unless it resumes), stdout appended to
+    ``log``, with Ctrl-C as a terminal gives it: the default action, whatever this process
+    started with (a pytest run in the background ignores it)."""
+    if "--resume" not in args:
+        tiny = write_yaml(tmp_path / "tiny.yaml", {"defaults": TINY})
+        args = ["--config", str(tiny), "--run-root", str(tmp_path / "runs"), *args]
+    with open(log, "a") as out:
+        return subprocess.Popen(
+            [sys.executable, "-m", "agents.train", *args],
+            cwd=REPO,
+            stdout=out,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=os.environ | {"PYTHONUNBUFFERED": "1"},
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        )
+
+
+def _wait_for(ready: Callable[[], bool], proc: subprocess.Popen, timeout_s: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not ready():
+        if proc.poll() is not None:
+            pytest.fail(f"the training process ended early (rc {proc.returncode}): {proc.stderr.read()}")
+        if time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"the training process did not get there in {timeout_s} s")
+        time.sleep(0.005)
+
+
+@pytest.mark.parametrize("gap_s", [0.0, 0.01, 0.05, 0.1, 0.3])
+def test_a_second_ctrl_c_at_any_moment_exits_130_with_the_message_and_a_resumable_run(tmp_path, gap_s):
+    # gaps that land the second Ctrl-C together with the first, in the final save, after it, in the exit
+    log = tmp_path / "stdout.txt"
+    proc = _train_process(tmp_path, ["--total-timesteps", "100000", "--no-progress-bar"], log)
+    # training, with a first checkpoint to fall back on (saved as the second rollout starts)
+    _wait_for(lambda: any(tmp_path.glob("runs/*/checkpoints/step_*")), proc)
+    os.kill(proc.pid, signal.SIGINT)
+    time.sleep(gap_s)
+    os.kill(proc.pid, signal.SIGINT)  # (a process that already exited is a zombie until reaped: no error)
+    _, err = proc.communicate(timeout=120)
+    out = log.read_text()
+    assert proc.returncode == 130, f"rc {proc.returncode}\n{out}\n{err}"
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+    (run,) = (tmp_path / "runs").iterdir()
+    resume = re.escape(f". Resume with --resume {run}\n")
+    saved = re.findall(r"interrupted at \d+ steps; checkpoint (step_\d+) saved" + resume, out)
+    abandoned = re.findall(
+        r"interrupted again (?:during|before) the final save at \d+ steps; "
+        r"the last whole checkpoint is (step_\d+)" + resume,
+        out,
+    )
+    assert len(saved + abandoned) == 1, f"not one outcome, said once:\n{out}"
+    ckpt = run / "checkpoints"
+    named = ckpt / (saved + abandoned)[0]
+    assert all(runs.is_checkpoint(path) for path in ckpt.iterdir()), sorted(
+        ckpt.iterdir()
+    )  # no temp, none torn
+    assert find_checkpoint(run) == named
+    steps = int(named.name.removeprefix("step_"))
+    config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": steps + 64}})
+    train(config, resume=run, command="pytest resume")
+    assert steps_of(run) == steps + 64
+
+
+def _progress_steps(run: Path) -> list[int]:
+    """The timesteps of progress.csv's whole rows (a row being written has no end yet)."""
+    path = run / "progress.csv"
+    lines = path.read_text().splitlines(keepends=True)[1:] if path.exists() else []
+    return [int(line.split(",")[0]) for line in lines if line.endswith("\n")]
+
+
+def test_progress_csv_has_one_row_per_step_after_kills_and_resumes(tmp_path, capsys):
+    # 64-step rollouts, a checkpoint every 128 steps: a kill after a row of an odd multiple of 64
+    # loses that row's steps, which the resumed session logs again
+    log = tmp_path / "stdout.txt"
+    args = ["--total-timesteps", "100000", "--checkpoint-every-steps", "128", "--no-progress-bar"]
+    first = _train_process(tmp_path, args, log)
+    runs_dir = tmp_path / "runs"
+    _wait_for(lambda: runs_dir.exists() and any(192 in _progress_steps(r) for r in runs_dir.iterdir()), first)
+    first.send_signal(signal.SIGKILL)
+    first.wait(timeout=60)
+    (run,) = runs_dir.iterdir()
+    second = _train_process(tmp_path, ["--resume", str(run), "--no-progress-bar"], log)
+    _wait_for(lambda: 320 in _progress_steps(run), second)
+    second.send_signal(signal.SIGKILL)
+    second.wait(timeout=60)
+    assert f"{run.name}] progress.csv: dropped" in log.read_text()  # the second session found the first's row
+
+    newest = int(find_checkpoint(run).name.removeprefix("step_"))
+    config = with_overrides(load_config(run / "config.yaml"), {"train": {"total_timesteps": newest + 128}})
+    train(config, resume=run, command="pytest resume")
+    assert _progress_steps(run) == list(range(64, newest + 128 + 1, 64))
+    with open(run / "progress.csv", newline="") as file:
+        rows = list(csv.DictReader(file))
+    walls = [float(r["wall_time_s"]) for r in rows]
+    assert walls == sorted(walls)  # the wall clock continues from the kept rows
+
+
+def test_the_same_seed_trains_the_same_weights_with_either_vec_env(tmp_path):
+    # SB3's DummyVecEnv stores rewards as float32, its SubprocVecEnv kept the envs' float64: the
+    # return statistics, and the weights with them, differed
+    agents = {}
+    for vec_env in ("dummy", "subproc"):
+        config = tiny_config(tmp_path / vec_env, env={"n_envs": 2, "vec_env": vec_env}, ppo={"n_steps": 32})
+        agents[vec_env] = load_agent(train(config, command="pytest"))
+    dummy, subproc = agents["dummy"], agents["subproc"]
+    weights = dummy.model.policy.state_dict()
+    assert list(subproc.model.policy.state_dict()) == list(weights)
+    for name, tensor in subproc.model.policy.state_dict().items():
+        np.testing.assert_array_equal(tensor.numpy(), weights[name].numpy(), err_msg=name)
+    for stats in ("obs_rms", "ret_rms"):
+        for field in ("mean", "var", "count"):
+            expected = getattr(getattr(dummy.obs_normalizer, stats), field)
+            np.testing.assert_array_equal(getattr(getattr(subproc.obs_normalizer, stats), field), expected)
 
 
 # --- the zero residual at initialisation -------------------------------------------------------

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_training import tiny_config
 
-from agents.callbacks import EPISODE_SCALARS, PROGRESS_COLUMNS, REWARD_SCALARS
+from agents.callbacks import EPISODE_SCALARS, PROGRESS_COLUMNS, REWARD_SCALARS, truncate_progress
 from agents.episode_stats import ENTRAINED_KEY, FELL_KEY, REWARD_SUM_KEYS, EpisodeStats
 from agents.residual_ppo import train
 from cpg_env.baselines import ZeroResidual
@@ -135,3 +135,16 @@ def test_direct_mode_has_no_verdict():
             break
     env.close()
     assert math.isnan(info[ENTRAINED_KEY])
+
+
+def test_truncating_progress_csv_drops_rows_past_the_checkpoint_and_a_torn_last_row(logged_run, tmp_path):
+    path = tmp_path / "progress.csv"
+    shutil.copyfile(logged_run / "progress.csv", path)
+    lines = path.read_text().splitlines(keepends=True)
+    assert [line.split(",")[0] for line in lines[1:]] == ["64", "128", "192", "256"]
+    path.write_text("".join(lines) + "3")  # killed while writing the next row: "320,..." cut after "3"
+    assert truncate_progress(path, 128) == 3
+    assert path.read_text() == "".join(lines[:3])
+    assert truncate_progress(path, 128) == 0  # nothing more to drop: the file is left as it is
+    assert [int(r["timesteps"]) for r in read_rows(path)] == [64, 128]
+    assert not list(tmp_path.glob(".*.tmp"))
