@@ -32,11 +32,15 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 
+from cpg_env import registered_ids
+from cpg_env.checks import is_real_number
 from cpg_env.env_config import CPGQuadConfig
 from cpg_env.gaits import gait_names
 from cpg_env.mapping import load_mapping
+from cpg_env.yaml_loader import YAMLFileError, parse_yaml
 
 CONFIG_DIR = Path(str(files("agents") / "configs"))
 """The shipped training configs (``agents/configs/``, package data: a wheel installs them)."""
@@ -61,7 +65,8 @@ class EnvConfig(CPGQuadConfig):
     """Gait name from cpg_env/configs/gaits.yaml (a run's gait is a name, so that its config.yaml says
     which; the gait of every episode unless ``multi_gait`` is set)."""
     env_id: str = "CPGQuad-v0"
-    """Gymnasium id of the environment."""
+    """Gymnasium id of the environment: one registered for :class:`cpg_env.env.CPGQuadEnv`
+    (:func:`cpg_env.registered_ids`), since the settings above are that env's."""
     multi_gait: tuple[str, ...] = ()
     """If not empty, each episode's gait is drawn uniformly from these names at reset."""
     n_envs: int = 4
@@ -79,6 +84,8 @@ class EnvConfig(CPGQuadConfig):
     """Clip normalised observations to +-clip_obs."""
 
     def __post_init__(self) -> None:
+        own = [f for f in dataclasses.fields(self) if f.name == "gait" or f.name not in _ENV_SETTINGS]
+        _check_types(self, own, "env")  # the env's own settings are checked by CPGQuadConfig
         known = gait_names()
         for name in (self.gait, *self.multi_gait):
             if name not in known:
@@ -87,6 +94,11 @@ class EnvConfig(CPGQuadConfig):
             super().__post_init__()
         except ValueError as error:
             raise ConfigError(f"env: {error}") from error
+        valid_ids = registered_ids()
+        if self.env_id not in valid_ids:
+            raise ConfigError(
+                f"env.env_id {self.env_id!r} is not a registered CPGQuad id; valid ids are {list(valid_ids)}"
+            )
         _check("env.n_envs", self.n_envs >= 1, "must be >= 1", self.n_envs)
         _check("env.clip_obs", self.clip_obs > 0, "must be > 0", self.clip_obs)
 
@@ -141,6 +153,7 @@ class PPOConfig:
     """Torch device; small MLPs run fastest on the CPU."""
 
     def __post_init__(self) -> None:
+        _check_types(self, dataclasses.fields(self), "ppo")
         _check("ppo.learning_rate", self.learning_rate > 0, "must be > 0", self.learning_rate)
         _check("ppo.n_steps", self.n_steps >= 2, "must be >= 2", self.n_steps)
         _check("ppo.batch_size", self.batch_size >= 2, "must be >= 2", self.batch_size)
@@ -148,6 +161,10 @@ class PPOConfig:
         _check("ppo.gamma", 0 < self.gamma <= 1, "must be in (0, 1]", self.gamma)
         _check("ppo.gae_lambda", 0 <= self.gae_lambda <= 1, "must be in [0, 1]", self.gae_lambda)
         _check("ppo.clip_range", self.clip_range > 0, "must be > 0", self.clip_range)
+        _check("ppo.vf_coef", self.vf_coef >= 0, "must be >= 0", self.vf_coef)
+        _check("ppo.max_grad_norm", self.max_grad_norm > 0, "must be > 0", self.max_grad_norm)
+        if self.target_kl is not None:
+            _check("ppo.target_kl", self.target_kl > 0, "must be > 0 or null", self.target_kl)
         _check("ppo.net_arch", all(n >= 1 for n in self.net_arch), "sizes must be >= 1", self.net_arch)
 
 
@@ -177,7 +194,9 @@ class TrainConfig:
     """Torch CPU threads: 1 leaves the other cores to the environments."""
 
     def __post_init__(self) -> None:
+        _check_types(self, dataclasses.fields(self), "train")
         _check("train.total_timesteps", self.total_timesteps >= 1, "must be >= 1", self.total_timesteps)
+        _check("train.seed", 0 <= self.seed < 2**32, "must be in [0, 2**32) (numpy's seeds)", self.seed)
         _check(
             "train.checkpoint_every_steps",
             self.checkpoint_every_steps >= 1,
@@ -210,6 +229,13 @@ class Config:
     """The run."""
 
     def __post_init__(self) -> None:
+        last_seed = self.train.seed + self.env.n_envs - 1  # env i is seeded with seed + i
+        _check(
+            "train.seed",
+            last_seed < 2**32,
+            f"+ env.n_envs - 1 = {last_seed} must be < 2**32",
+            self.train.seed,
+        )
         rollout = self.ppo.n_steps * self.env.n_envs
         if self.ppo.batch_size > rollout:
             raise ConfigError(
@@ -239,24 +265,17 @@ class Config:
 # --- YAML -------------------------------------------------------------------------------------
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that also reads ``3e-4`` as a float (YAML 1.1 wants ``3.0e-4``)."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789")
-)
-
-
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """A YAML file's top-level mapping (an empty file is an empty mapping)."""
+    """A YAML file's top-level mapping (an empty file is an empty mapping), read by the project's
+    one loader (:mod:`cpg_env.yaml_loader`: ``3e-4`` and ``1.5e4`` are floats, a duplicate key is
+    an error)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"config file {path} not found")
     try:
-        data = yaml.load(path.read_text(), Loader=_Loader)  # a SafeLoader subclass: no arbitrary objects
-    except yaml.YAMLError as error:
-        raise ConfigError(f"config file {path} is not valid YAML: {error}") from error
+        data = parse_yaml(path.read_text(), path, "config file")
+    except YAMLFileError as error:
+        raise ConfigError(str(error)) from error
     if data is None:
         return {}
     if not isinstance(data, dict):
@@ -366,6 +385,18 @@ def _check(name: str, ok: bool, what: str, value: object) -> None:
         raise ConfigError(f"{name} {what}, got {value!r}")
 
 
+_ENV_SETTINGS = frozenset(f.name for f in dataclasses.fields(CPGQuadConfig))
+
+
+def _check_types(config: Any, fields: Sequence[dataclasses.Field], section: str) -> None:
+    """Each of ``fields`` of the frozen ``config`` checked against its type hint as a config file's
+    value is (:func:`_coerce`), so ``PPOConfig(n_steps="512")`` is refused as the YAML would be."""
+    hints = _hints(type(config))
+    for f in fields:
+        value = _coerce(getattr(config, f.name), hints[f.name], f"{section}.{f.name}")
+        object.__setattr__(config, f.name, value)  # an int given for a float becomes that float
+
+
 def _mapping(value: object, where: str) -> dict[str, Any]:
     if value is None:
         return {}
@@ -398,9 +429,7 @@ def _build(cls: type, data: Mapping[str, Any], where: str) -> Any:
     kwargs = {key: _coerce(value, hints[key], f"{where}.{key}") for key, value in data.items()}
     try:
         return cls(**kwargs)
-    except ConfigError:
-        raise
-    except (TypeError, ValueError) as error:  # the env's own dataclasses validate too
+    except (TypeError, ValueError) as error:  # the dataclasses' own checks, the env's too: say where
         raise ConfigError(f"{where}: {error}") from error
 
 
@@ -447,11 +476,11 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
             raise ConfigError(f"{where}: expected true or false, got {type(value).__name__} {value!r}")
         return value
     if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
             raise ConfigError(f"{where}: expected an integer, got {type(value).__name__} {value!r}")
-        return value
+        return int(value)
     if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if not is_real_number(value):
             raise ConfigError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
         if not math.isfinite(value):
             raise ConfigError(f"{where}: expected a finite number, got {value!r}")

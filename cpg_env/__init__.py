@@ -16,12 +16,27 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 from gymnasium.envs.registration import register, registry
 
 ENV_ID = "CPGQuad-v0"
+ENTRY_POINT = "cpg_env.env:CPGQuadEnv"
 
 if ENV_ID not in registry:
     # 1000 steps of 20 ms: the env's own default time_limit_s (20 s), so that both truncate at the
     # same step. For other episode lengths, pass max_episode_steps too, or use cpg_env.make(),
     # which matches it to time_limit_s / control_dt.
-    register(id=ENV_ID, entry_point="cpg_env.env:CPGQuadEnv", max_episode_steps=1000)
+    register(id=ENV_ID, entry_point=ENTRY_POINT, max_episode_steps=1000)
+
+
+def registered_ids() -> tuple[str, ...]:
+    """The Gymnasium ids that make a :class:`cpg_env.env.CPGQuadEnv`: ``CPGQuad-v0``, any id a
+    user registered with the same entry point, and each as ``cpg_env:<id>`` (which gym.make
+    also takes)."""
+    from cpg_env.env import CPGQuadEnv
+
+    ids = [
+        env_id
+        for env_id, spec in registry.items()
+        if spec.entry_point == ENTRY_POINT or spec.entry_point is CPGQuadEnv
+    ]
+    return (*ids, *(f"cpg_env:{env_id}" for env_id in ids))
 
 
 def make(env_id: str = ENV_ID, **kwargs):

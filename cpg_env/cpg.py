@@ -41,6 +41,7 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 
+from cpg_env.checks import is_real_number, real_array, real_number
 from cpg_env.gaits import Gait, GaitSpec, resolve_gait
 
 N_NEURONS = 14
@@ -73,15 +74,55 @@ METHODS: tuple[str, ...] = ("exact", "rk45", "radau")
 START_NAMES: tuple[str, ...] = ("cold", "settled")
 
 
-def check_positive_finite(name: str, value: float) -> float:
-    """``value`` as a float, or a ValueError naming ``name`` unless it is positive and finite."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
+MAX_FREQUENCY_HZ = 10.0
+"""The highest stride frequency the CPG (and so the env) takes. The env advances the CPG at its
+2 ms physics step, so far above this its oscillator is under-sampled (at 1e21-1e40 Hz it stuck at
+its rest point, at 1e50 Hz it gave NaN observations, and ``simulate`` at 1e300 Hz returned NaN);
+the hips' servos cannot follow a tenth of it anyway."""
+MAX_G_PER_S = 1e6
+"""The highest convergence rate g (1/s) the CPG takes. At 1e6 a transient is gone in microseconds,
+thousands of times within the env's 2 ms physics step, so a larger g changes nothing a step can
+see; past about 1e41 the exact solver's matrix exponential overflowed and gave NaN."""
+MAX_STEP_CYCLES = 1e6
+"""The most oscillator cycles one step (``dt``, or an ``advance``) may span. The exact solver's
+rounding error grows with the angle a step turns through: 3e-10 at a million cycles, 2e-6 at
+1e10, and at 1e20 cycles the state came out at the rest point."""
+
+
+def check_positive_finite(name: str, value: object) -> float:
+    """``value`` as a float, or a ValueError naming ``name`` unless it is a positive, finite real
+    number (not a bool or a string: :func:`cpg_env.checks.real_number`)."""
+    number = real_number(name, value, "a positive finite number")
+    if not (math.isfinite(number) and number > 0.0):
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return value
+    return number
+
+
+def check_frequency(value: object, name: str = "frequency_hz") -> float:
+    """A stride frequency in (0, MAX_FREQUENCY_HZ] Hz, or a ValueError naming the bad value."""
+    try:
+        frequency = check_positive_finite(name, value)
+    except ValueError as error:
+        raise ValueError(f"{error}; valid frequencies are (0, {MAX_FREQUENCY_HZ:g}] Hz") from None
+    if frequency > MAX_FREQUENCY_HZ:
+        raise ValueError(f"{name} must be at most {MAX_FREQUENCY_HZ:g} Hz, got {value!r}")
+    return frequency
+
+
+def check_g(value: object) -> float:
+    """A convergence rate g in (0, MAX_G_PER_S] 1/s, or a ValueError naming the bad value."""
+    g = check_positive_finite("g", value)
+    if g > MAX_G_PER_S:
+        raise ValueError(f"g must be at most {MAX_G_PER_S:g} 1/s, got {value!r}")
+    return g
+
+
+def _check_step_cycles(name: str, seconds: float, frequency_hz: float) -> None:
+    if seconds * frequency_hz > MAX_STEP_CYCLES:
+        raise ValueError(
+            f"{name}={seconds!r} s spans {seconds * frequency_hz:.3g} cycles at {frequency_hz:g} Hz; a "
+            f"step may span at most MAX_STEP_CYCLES = {MAX_STEP_CYCLES:g} (rounding loses the phase past it)"
+        )
 
 
 @dataclass(frozen=True)
@@ -91,22 +132,23 @@ class CPGParams:
     chain_lags: tuple[float, float, float]
     """theta12, theta23, theta34 in cycles, each in [0, 1)."""
     frequency_hz: float = 1.0
+    """In (0, MAX_FREQUENCY_HZ]."""
     g: float = 5.0
-    """Rate at which the oscillator approaches its limit cycle (1/s)."""
+    """Rate at which the oscillator approaches its limit cycle (1/s), at most MAX_G_PER_S."""
     r0: float = 1.0
     """Radius of the limit cycle: every leg output's steady amplitude."""
     zero_lag: ZeroLagMode = "exact"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "frequency_hz", check_positive_finite("frequency_hz", self.frequency_hz))
-        object.__setattr__(self, "g", check_positive_finite("g", self.g))
+        object.__setattr__(self, "frequency_hz", check_frequency(self.frequency_hz))
+        object.__setattr__(self, "g", check_g(self.g))
         object.__setattr__(self, "r0", check_positive_finite("r0", self.r0))
         if self.zero_lag not in ZERO_LAG_MODES:
             raise ValueError(f"zero_lag must be one of {ZERO_LAG_MODES}, got {self.zero_lag!r}")
-        lags = tuple(float(lag) for lag in self.chain_lags)
-        if len(lags) != 3 or not all(math.isfinite(lag) and 0.0 <= lag < 1.0 for lag in lags):
+        lags = tuple(self.chain_lags) if isinstance(self.chain_lags, tuple | list | np.ndarray) else ()
+        if len(lags) != 3 or not all(is_real_number(lag) and 0.0 <= lag < 1.0 for lag in lags):
             raise ValueError(f"chain_lags must be three lags in [0, 1) cycles, got {self.chain_lags!r}")
-        object.__setattr__(self, "chain_lags", lags)
+        object.__setattr__(self, "chain_lags", tuple(float(lag) for lag in lags))
 
     @classmethod
     def for_gait(cls, gait: GaitSpec | Gait, **kwargs: float | str) -> CPGParams:
@@ -270,11 +312,14 @@ def start_state(params: CPGParams, start: Start, phase_rad: float = SINE_ALIGNED
         if start == "cold":
             return cold_state(params)
         if start == "settled":
-            return settled_state(params, phase_rad)
+            phase = real_number("phase_rad", phase_rad, "a finite angle in rad")
+            if not math.isfinite(phase):
+                raise ValueError(f"phase_rad must be a finite angle in rad, got {phase_rad!r}")
+            return settled_state(params, phase)
         raise ValueError(
             f"start must be one of {START_NAMES} or an array of {N_NEURONS} values, got {start!r}"
         )
-    y = np.array(start, dtype=float)
+    y = real_array("an explicit start", start)
     if y.shape != (N_NEURONS,) or not np.all(np.isfinite(y)):
         raise ValueError(
             f"an explicit start must be {N_NEURONS} finite values (y0..y13), got shape {y.shape}: {start!r}"
@@ -309,6 +354,10 @@ def simulate(
     params = CPGParams.for_gait(gait, frequency_hz=frequency_hz, g=g, r0=r0, zero_lag=zero_lag)
     duration = check_positive_finite("duration", duration)
     dt = check_positive_finite("dt", dt)
+    _check_step_cycles("dt", dt, params.frequency_hz)
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    rtol, atol = _tolerances(rtol, atol)
     y0 = start_state(params, start)
     n_full = math.floor(duration / dt + 1e-9)
     t = dt * np.arange(n_full + 1)
@@ -325,7 +374,12 @@ def simulate(
         if not solution.success:
             raise RuntimeError(f"{method} failed: {solution.message}")
         return t, solution.y.T
-    raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    raise AssertionError(method)  # checked above
+
+
+def _tolerances(rtol: object, atol: object) -> tuple[float, float]:
+    """The adaptive solvers' tolerances, checked: a NaN one made scipy's RK45 step forever."""
+    return check_positive_finite("rtol", rtol), check_positive_finite("atol", atol)
 
 
 def _simulate_exact(
@@ -389,7 +443,7 @@ class CPG:
         self.gait = resolve_gait(gait)
         self.params = CPGParams(self.gait.chain_lags, frequency_hz, g, r0, zero_lag)
         self.method = method
-        self.rtol, self.atol = rtol, atol
+        self.rtol, self.atol = _tolerances(rtol, atol)
         self.reset()
 
     def reset(self, start: Start = "settled", *, phase_rad: float = SINE_ALIGNED_PHASE_RAD) -> np.ndarray:
@@ -465,13 +519,16 @@ class CPG:
         self.t = float(t_eval[-1])
         return states
 
-    @staticmethod
-    def _check_step(duration: float, n_substeps: int) -> float:
-        if not (isinstance(duration, float | int) and duration > 0.0 and math.isfinite(duration)):
+    def _check_step(self, duration: float, n_substeps: int) -> float:
+        if not (is_real_number(duration) and duration > 0.0 and math.isfinite(duration)):
             raise ValueError(f"duration must be a positive finite number of seconds, got {duration!r}")
-        if not (isinstance(n_substeps, int | np.integer) and n_substeps >= 1):
+        if not (
+            isinstance(n_substeps, int | np.integer) and not isinstance(n_substeps, bool) and n_substeps >= 1
+        ):
             raise ValueError(f"n_substeps must be a positive integer, got {n_substeps!r}")
-        return float(duration) / int(n_substeps)
+        dt = float(duration) / int(n_substeps)
+        _check_step_cycles("duration / n_substeps", dt, self.params.frequency_hz)
+        return dt
 
     @staticmethod
     def legs(states: np.ndarray) -> np.ndarray:
@@ -499,9 +556,9 @@ class CPG:
         steady state, :func:`settled_state`) and the deviation from it; the settled part moves to
         the shifted phase and the deviation is kept, so every leg keeps its lag behind LF.
         """
-        delta = float(delta_rad)
+        delta = real_number("delta_rad", delta_rad, "a finite angle in rad")
         if not math.isfinite(delta):
-            raise ValueError(f"delta_rad must be finite, got {delta_rad!r}")
+            raise ValueError(f"delta_rad must be a finite angle in rad, got {delta_rad!r}")
         if self.method != "exact":
             raise ValueError("shift_phase needs method='exact' (the RK45 path keeps no split state)")
         phase = self.oscillator_phase
@@ -531,10 +588,17 @@ def measure_lags(
     Fits y_i = c_i + A_i cos(2 pi f t + psi_i) by least squares, which is exact for sinusoids
     on any window; pass a settled stretch. ``frequency_hz`` defaults to LF's zero crossings.
     """
-    t = np.asarray(t, dtype=float)
-    legs = np.asarray(legs, dtype=float)
+    t, legs = real_array("t", t), real_array("legs", legs)
+    if t.ndim != 1 or t.shape[0] < 3:
+        raise ValueError(
+            f"t must be one row of at least 3 sample times (the fit has 3 unknowns), got shape {t.shape}"
+        )
     if legs.ndim != 2 or legs.shape[0] != t.shape[0]:
         raise ValueError(f"legs must be (N, n_legs) with N = len(t) = {t.shape[0]}, got {legs.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(legs))):
+        raise ValueError("t and legs must be finite (a NaN or inf sample would make every lag NaN)")
+    if not np.all(np.diff(t) > 0.0):
+        raise ValueError("t must be strictly increasing (backwards time would flip the sign of every lag)")
     f = (
         estimate_frequency_hz(t, legs[:, 0])
         if frequency_hz is None

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from cpg_env.checks import real_array, real_number
 from cpg_env.env_config import (
     DEFAULT_CONTROL_DT_S,
     MAX_FREQUENCY_HZ,
@@ -88,6 +89,12 @@ class ScheduleEntry:
 
 def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry, ...]:
     """Validate ``[{"time_s": 5, "gait": "trot", "frequency_hz": 1.5}, ...]`` (times increasing)."""
+    # a dict or a string would otherwise be iterated as its keys or its characters
+    if isinstance(schedule, str | bytes | Mapping) or not isinstance(schedule, Sequence):
+        raise ValueError(
+            "schedule must be a list of mappings such as [{'time_s': 5, 'gait': 'pace'}], got "
+            f"{type(schedule).__name__} {schedule!r}"
+        )
     entries, last = [], -math.inf
     valid = ("time_s", "gait", "frequency_hz")
     for item in schedule:
@@ -98,7 +105,7 @@ def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry
         unknown = sorted(set(item) - set(valid))
         if unknown:
             raise ValueError(f"schedule entry {item!r}: unknown keys {unknown}; valid keys are {list(valid)}")
-        time_s = float(item["time_s"])
+        time_s = real_number(f"schedule entry {item!r}: time_s", item["time_s"], "a number of seconds")
         if not (math.isfinite(time_s) and time_s > last and time_s >= 0.0):
             raise ValueError(
                 f"schedule times must be finite, >= 0 and increasing, got {time_s!r} after {last!r}"
@@ -135,7 +142,8 @@ class CPGQuadEnv(gym.Env):
 
     ``action_mode="direct"``: ``Box(-1, 1, (4,), float32)``, the four hip targets as a fraction of
     their range (a * pi/2), for PPO from scratch; no generator is run.
-    Out-of-range actions are clipped; NaN or infinite actions raise ``ValueError``.
+    Out-of-range actions are clipped; NaN or infinite actions raise ``ValueError``, and so do
+    complex, boolean and non-numeric ones (naming the dtype).
 
     ## Observation Space
     ``Box(-inf, inf, (54,), float32)`` in residual mode, ``(36,)`` in direct mode (rows 0-31, then
@@ -191,7 +199,7 @@ class CPGQuadEnv(gym.Env):
     ``info["termination_reason"]`` names which: ``"upright"``, ``"body_height"``,
     ``"body_contact"`` or ``"non_finite"``. Truncated after ``time_limit_s`` simulated seconds.
     After a ``"non_finite"`` end the physics is back at the standing pose, so ``step`` refuses to
-    go on until ``reset``.
+    go on until ``reset``, as it does before the first ``reset`` and after one that raised.
 
     ## Arguments
     ``CPGQuadEnv(config=None, *, render_mode=None, width=480, height=360, camera_name=None,
@@ -360,8 +368,9 @@ class CPGQuadEnv(gym.Env):
         self._obs_gait: Gait | None = None
         """The gait whose encoding obs[38:46] holds (it is only rewritten when the gait changes)."""
         self._warning_counts = self.data.warning.number  # a view into data
-        self._diverged = False
-        """Set by a non-finite termination, cleared by reset: stepping on from there is refused."""
+        self._step_refusal: str | None = "step() before reset(): call reset() first, which starts the episode"
+        """Why ``step`` is refused until ``reset`` (None: it is not): set here, since there is no
+        episode yet, and by a non-finite termination, after which the physics is at the stand pose."""
         self._action_shape = self.action_space.shape
 
     # --- episode --------------------------------------------------------------------------
@@ -369,7 +378,8 @@ class CPGQuadEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Stand the robot, settle the generator on this episode's gait, return (obs, info)."""
         super().reset(seed=seed)
-        self._diverged = False
+        # until this reset is through: one that raises leaves no episode to step on
+        self._step_refusal = "the last reset() raised an error; call reset() again before stepping"
         if options is not None and not isinstance(options, Mapping):
             raise ValueError(
                 f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}; "
@@ -411,11 +421,13 @@ class CPGQuadEnv(gym.Env):
             if self._footfall is not None:
                 self._footfall.reset(gait.phases, phase, contacts, gait_min_duty(gait.name))
         self._get_obs(contacts, height, heading, phase)
+        self._step_refusal = None
         return self._obs.copy(), self._info()
 
     def _reset_rhythm(self, gait: Gait, gait_name: str | None, options: Mapping[str, Any]) -> None:
         """Settle the generator on the episode's gait, frequency and mapping, and its schedule."""
-        self._schedule = parse_schedule(options.get("schedule") or ())
+        schedule = options.get("schedule")
+        self._schedule = () if schedule is None else parse_schedule(schedule)
         self._next_switch = 0
         # The mapping stays fixed through an episode, so one that switches gait gets the shared
         # set, tuned to serve every gait; a per-gait set is only good for its own gait.
@@ -443,12 +455,8 @@ class CPGQuadEnv(gym.Env):
 
     def step(self, action):
         """Hold the residual for one control step while the generator drives every substep."""
-        if self._diverged:
-            # the physics was put back to the standing pose: a step from there is no episode's
-            raise RuntimeError(
-                "the episode ended on a non-finite physics state (termination_reason 'non_finite'); "
-                "call reset() before stepping again"
-            )
+        if self._step_refusal is not None:  # no episode yet, or one that ended on a non-finite state
+            raise RuntimeError(self._step_refusal)
         action = self._check_action(action)
         if self._schedule:
             self._apply_schedule()
@@ -466,7 +474,11 @@ class CPGQuadEnv(gym.Env):
             info = self._info(x_after, y_after) | {"termination_reason": "non_finite"}
             info |= dict.fromkeys(REWARD_NAMES, 0.0)
             robot.reset_to_stand()
-            self._diverged = True
+            # the physics was put back to the standing pose: a step from there is no episode's
+            self._step_refusal = (
+                "the episode ended on a non-finite physics state (termination_reason 'non_finite'); "
+                "call reset() before stepping again"
+            )
             self._warnings_at_reset = self._divergence_warnings()
             return self._obs.copy(), 0.0, True, False, info
 
@@ -520,8 +532,18 @@ class CPGQuadEnv(gym.Env):
 
     def _check_action(self, action) -> np.ndarray:
         # (an ndarray of float64 is what asarray would return as it is; skip its argument parsing)
-        fast = type(action) is np.ndarray and action.dtype is _FLOAT64
-        a = action if fast else np.asarray(action, np.float64)
+        if type(action) is np.ndarray and action.dtype is _FLOAT64:
+            a = action
+        else:
+            try:
+                a = action if type(action) is np.ndarray else np.asarray(action)
+            except ValueError as error:  # a ragged nesting
+                raise self._not_real_numbers(action, str(error)) from None
+            # a dtype kind is cheap to check; asarray to float64 would drop a complex action's
+            # imaginary part, read True as 1 and give a bare "could not convert" for strings
+            if a.dtype.kind not in "fiu":
+                raise self._not_real_numbers(action, f"dtype {a.dtype}")
+            a = np.asarray(a, np.float64)
         if a.shape != self._action_shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
         # On Python floats, for a handful of numbers, this is cheaper than numpy's reductions.
@@ -534,6 +556,12 @@ class CPGQuadEnv(gym.Env):
             # physics that follows (see robot._Substeps.run)
             return a.clip(-1.0, 1.0)
         return a.copy()  # a fresh array: it is kept as the previous action
+
+    def _not_real_numbers(self, action: object, what: str) -> ValueError:
+        return ValueError(
+            f"action must be real numbers (a float or int array of shape {self.action_space.shape}), "
+            f"got {what}: {action!r}"
+        )
 
     def _residual_mapping(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Offsets and scales with the residual applied (a zero action leaves them untouched)."""
@@ -728,7 +756,7 @@ class CPGQuadEnv(gym.Env):
     def set_state(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Set the physics' qpos and qvel and recompute what follows from them (``mj_forward``), as
         Gymnasium's MuJoCo envs do; the generator and the episode clock are left alone."""
-        qpos, qvel = np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)
+        qpos, qvel = real_array("qpos", qpos), real_array("qvel", qvel)
         if qpos.shape != (self.model.nq,) or qvel.shape != (self.model.nv,):
             raise ValueError(
                 f"set_state needs qpos of shape ({self.model.nq},) and qvel of shape ({self.model.nv},), "

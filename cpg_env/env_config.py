@@ -9,25 +9,40 @@ physics timestep).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
-from cpg_env.cpg import ZERO_LAG_MODES, ZeroLagMode, check_positive_finite
+import numpy as np
+
+from cpg_env.checks import is_real_number, real_number
+from cpg_env.cpg import (
+    MAX_FREQUENCY_HZ,
+    ZERO_LAG_MODES,
+    ZeroLagMode,
+    check_frequency,
+    check_g,
+    check_positive_finite,
+)
 from cpg_env.gaits import GaitSpec, resolve_gait
 from cpg_env.generators import CPG_STARTS, GENERATORS
 from cpg_env.mapping import HipMapping
-from cpg_env.robot import DEFAULT_XML
+from cpg_env.robot import DEFAULT_XML, HIP_RANGE_RAD, SPINE_RANGE_RAD
 
 ACTION_MODES: tuple[str, ...] = ("residual", "direct")
 DEFAULT_CONTROL_DT_S = 0.02
 DEFAULT_TIME_LIMIT_S = 20.0
 DEFAULT_MAX_EPISODE_STEPS = 1000
 """``CPGQuad-v0``'s registered ``max_episode_steps``: DEFAULT_TIME_LIMIT_S of DEFAULT_CONTROL_DT_S steps."""
-MAX_FREQUENCY_HZ = 10.0
-"""The highest stride frequency the env takes. The CPG is advanced at the 2 ms physics step, so
-far above this its oscillator is under-sampled (at 1e21-1e40 Hz it stuck at its rest point, at
-1e50 Hz it gave NaN observations); the hips' servos cannot follow a tenth of it anyway."""
+R0_RANGE: tuple[float, float] = (1e-3, 1e3)
+"""The amplitudes r0 the env takes. The observation holds the leg outputs divided by r0 (float32),
+and the cold start's fixed kick y0 = 0.1 over a tiny r0 overflowed it (inf at r0 = 1e-300); hip
+targets are scale * r0, and past 1e10 MuJoCo zeroes a servo's target instead of clipping it (at
+r0 = 1e300). The range is 1000 times either side of the default, where the tuned scales sit."""
+MAX_OFFSET_RAD = HIP_RANGE_RAD[1]
+"""The largest ``max_offset_rad``: half the hip range. A larger shift at a residual action of +-1
+moves a hip's swing centre past its servo's reach, so the hip stays pinned at the limit."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +71,7 @@ class RewardWeights:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
+            if not (is_real_number(value) and math.isfinite(value)):
                 raise ValueError(f"RewardWeights.{f.name} must be a finite number, got {value!r}")
         if self.tracking_sigma_m_s <= 0:
             raise ValueError(f"RewardWeights.tracking_sigma_m_s must be > 0, got {self.tracking_sigma_m_s!r}")
@@ -75,16 +90,13 @@ class HealthLimits:
         # a nan limit would compare False every step and silently disable the fall check
         for f in fields(self):
             value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
+            if not (is_real_number(value) and math.isfinite(value)):
                 raise ValueError(f"HealthLimits.{f.name} must be a finite number, got {value!r}")
-
-
-def check_frequency(value: object) -> float:
-    """A stride frequency in (0, MAX_FREQUENCY_HZ] Hz, or a ValueError naming the bad value."""
-    frequency = check_positive_finite("frequency_hz", value)
-    if frequency > MAX_FREQUENCY_HZ:
-        raise ValueError(f"frequency_hz must be at most {MAX_FREQUENCY_HZ:g} Hz, got {value!r}")
-    return frequency
+        # the up axis's z lies in [-1, 1]: above 1 every step is a fall (-1 never is: the check is off)
+        if not -1.0 <= self.min_upright <= 1.0:
+            raise ValueError(
+                f"HealthLimits.min_upright must lie in [-1, 1] (the z of the torso's up axis), got {self.min_upright!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -102,9 +114,9 @@ class CPGQuadConfig:
     """Stride frequency in (0, MAX_FREQUENCY_HZ] Hz; None: the gait's tuned frequency in
     cpg_env/configs/mapping.yaml, else 1.0."""
     g: float = 5.0
-    """The seed's g: how fast the oscillator's amplitude converges to r0."""
+    """The seed's g: how fast the oscillator's amplitude converges to r0, in (0, MAX_G_PER_S] 1/s."""
     r0: float = 1.0
-    """The seed's r0: the oscillator's amplitude (neuron outputs are scaled by it)."""
+    """The seed's r0: the oscillator's amplitude (neuron outputs are scaled by it), in R0_RANGE."""
     zero_lag: ZeroLagMode = "exact"
     """A zero-lag chain: ``exact`` (no lag) or ``seed`` (the seed's formula, a small lag)."""
     mapping: HipMapping | None = None
@@ -115,61 +127,105 @@ class CPGQuadConfig:
     """``settled``: the CPG starts on its limit cycle; ``cold``: the seed's start (y0 = 0.1), which grows at rate g."""
     switch_ramp_cycles: float = 0.0
     """0: a schedule's gait switch changes the chain lags at once, as in the seed; > 0: they move
-    there linearly over that many cycles (CPG only)."""
+    there linearly over that many cycles (CPG only). Any finite length is taken: a ramp longer than
+    the rest of the episode ends it with the lags part-way, as a slow morph would."""
     action_mode: Literal["residual", "direct"] = "residual"
     """``residual``: 8 offset/scale residuals on the CPG; ``direct``: 4 hip targets (from scratch)."""
     max_offset_rad: float = 0.15
-    """Hip offset shift at a residual action of +-1."""
+    """Hip offset shift at a residual action of +-1, in [0, MAX_OFFSET_RAD] (pi/2, half the hip range)."""
     max_scale_frac: float = 0.25
-    """Relative hip amplitude change at a residual action of +-1."""
+    """Relative hip amplitude change at a residual action of +-1, in [0, 1): at an action of -1 a
+    leg's scale is (1 - max_scale_frac) times its own, which must stay > 0 (as a scale trim's)."""
     control_dt: float = DEFAULT_CONTROL_DT_S
     """Seconds per agent step (a whole number of physics steps)."""
     reward_weights: RewardWeights = field(default_factory=RewardWeights)
     """Weights of the reward terms."""
     target_speed: float | None = None
-    """Forward speed to track in m/s; None rewards speed itself."""
+    """Forward speed to track in m/s (any finite one: a negative target tracks walking backwards, one
+    beyond the robot's reach gives a tracking term near 0); None rewards speed itself."""
     terminate_when_unhealthy: bool = True
-    """End the episode when the robot falls."""
+    """End the episode when the robot falls (True or False)."""
     health_limits: HealthLimits = field(default_factory=HealthLimits)
     """When the robot counts as fallen."""
     reset_noise_scale: float = 0.01
-    """Uniform noise on the joint angles and velocities at reset."""
+    """Uniform noise on the joint angles and velocities at reset; any finite scale >= 0, as in
+    Gymnasium's MuJoCo envs (one far beyond the joints' ranges diverges the physics, which ends
+    the episode at once with ``termination_reason`` ``"non_finite"``)."""
     spine_target_rad: float = 0.0
-    """Spine servo target."""
+    """Spine servo target, within the spine's range SPINE_RANGE_RAD (cpg_env/robot.py)."""
     time_limit_s: float = DEFAULT_TIME_LIMIT_S
     """Simulated seconds per episode before the env truncates it."""
-    xml_file: str = DEFAULT_XML
+    xml_file: str | os.PathLike = DEFAULT_XML
     """The MJCF: a path, or a file name in cpg_env/assets/."""
 
     def __post_init__(self) -> None:
         resolve_gait(self.gait)  # an unknown name or a bad table is an error now, not at reset
         if self.frequency_hz is not None:
             self._set("frequency_hz", check_frequency(self.frequency_hz))
-        self._set("g", check_positive_finite("g", self.g))
+        self._set("g", check_g(self.g))
         self._set("r0", check_positive_finite("r0", self.r0))
+        if not R0_RANGE[0] <= self.r0 <= R0_RANGE[1]:
+            raise ValueError(
+                f"r0 must lie in [{R0_RANGE[0]:g}, {R0_RANGE[1]:g}] (R0_RANGE: the observation divides the "
+                f"leg outputs by r0, and hip targets are scale * r0), got {self.r0!r}"
+            )
         check_choice("zero_lag", self.zero_lag, ZERO_LAG_MODES)
         self._set("mapping", _dataclass_arg("mapping", self.mapping, HipMapping, none_ok=True))
         check_choice("generator", self.generator, GENERATORS)
         check_choice("cpg_start", self.cpg_start, CPG_STARTS)
         self._set("switch_ramp_cycles", non_negative("switch_ramp_cycles", self.switch_ramp_cycles))
         check_choice("action_mode", self.action_mode, ACTION_MODES)
-        self._set("max_offset_rad", non_negative("max_offset_rad", self.max_offset_rad))
-        self._set("max_scale_frac", non_negative("max_scale_frac", self.max_scale_frac))
+        self._set(
+            "max_offset_rad",
+            in_range(
+                "max_offset_rad",
+                self.max_offset_rad,
+                0.0,
+                MAX_OFFSET_RAD,
+                "a finite angle in rad",
+                " rad (half the hip range HIP_RANGE_RAD: a larger shift pins the hip at its limit)",
+            ),
+        )
+        max_scale_frac = finite("max_scale_frac", self.max_scale_frac, "a finite number in [0, 1)")
+        if not 0.0 <= max_scale_frac < 1.0:
+            raise ValueError(
+                f"max_scale_frac must lie in [0, 1), got {self.max_scale_frac!r}: at an action of -1 a "
+                "leg's scale is (1 - max_scale_frac) times its own, which would reach 0 or flip sign"
+            )
+        self._set("max_scale_frac", max_scale_frac)
         self._set("control_dt", check_positive_finite("control_dt", self.control_dt))
         self._set("reward_weights", _dataclass_arg("reward_weights", self.reward_weights, RewardWeights))
         if self.target_speed is not None:
-            if not math.isfinite(float(self.target_speed)):
-                raise ValueError(
-                    f"target_speed must be a finite speed in m/s or None, got {self.target_speed!r}"
-                )
-            self._set("target_speed", float(self.target_speed))
+            self._set(
+                "target_speed", finite("target_speed", self.target_speed, "a finite speed in m/s or None")
+            )
+        if not isinstance(self.terminate_when_unhealthy, bool | np.bool_):
+            raise ValueError(
+                f"terminate_when_unhealthy must be True or False, got {self.terminate_when_unhealthy!r}"
+            )
         self._set("terminate_when_unhealthy", bool(self.terminate_when_unhealthy))
         self._set("health_limits", _dataclass_arg("health_limits", self.health_limits, HealthLimits))
         self._set("reset_noise_scale", non_negative("reset_noise_scale", self.reset_noise_scale))
-        if not math.isfinite(float(self.spine_target_rad)):
-            raise ValueError(f"spine_target_rad must be a finite angle in rad, got {self.spine_target_rad!r}")
-        self._set("spine_target_rad", float(self.spine_target_rad))
+        self._set(
+            "spine_target_rad",
+            in_range(
+                "spine_target_rad",
+                self.spine_target_rad,
+                *SPINE_RANGE_RAD,
+                "a finite angle in rad",
+                " rad (the spine servo's range SPINE_RANGE_RAD, to which it would be clipped)",
+            ),
+        )
         self._set("time_limit_s", check_positive_finite("time_limit_s", self.time_limit_s))
+        if self.control_dt > self.time_limit_s:
+            raise ValueError(
+                f"control_dt={self.control_dt!r} s is longer than time_limit_s={self.time_limit_s!r} s: "
+                "an episode must hold at least one control step"
+            )
+        if not isinstance(self.xml_file, str | os.PathLike):
+            raise ValueError(
+                f"xml_file must be a path or a file name in cpg_env/assets/, got {self.xml_file!r}"
+            )
         if self.reward_weights.gait != 0.0 and self.action_mode == "direct":
             raise ValueError(
                 f"reward_weights.gait={self.reward_weights.gait!r} needs the CPG's cycle, which "
@@ -203,12 +259,30 @@ def check_choice(name: str, value: object, valid: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {valid}, got {value!r}")
 
 
-def non_negative(name: str, value: float) -> float:
+def non_negative(name: str, value: object) -> float:
     """``value`` as a finite float >= 0, or a ValueError naming it."""
-    value = float(value)
-    if not (math.isfinite(value) and value >= 0.0):
+    number = real_number(name, value, "a finite number >= 0")
+    if not (math.isfinite(number) and number >= 0.0):
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return value
+    return number
+
+
+def finite(name: str, value: object, what: str = "a finite number") -> float:
+    """``value`` as a finite float, or a ValueError ``{name} must be {what}``."""
+    number = real_number(name, value, what)
+    if not math.isfinite(number):
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return number
+
+
+def in_range(
+    name: str, value: object, low: float, high: float, what: str = "a finite number", why: str = ""
+) -> float:
+    """``value`` as a float in [low, high], or a ValueError naming it, the range and ``why``."""
+    number = finite(name, value, what)
+    if not low <= number <= high:
+        raise ValueError(f"{name} must lie in [{low:.6g}, {high:.6g}]{why}, got {value!r}")
+    return number
 
 
 def _dataclass_arg(name: str, value: object, cls: type, none_ok: bool = False):
@@ -229,10 +303,14 @@ def _dataclass_arg(name: str, value: object, cls: type, none_ok: bool = False):
 __all__ = [
     "ACTION_MODES",
     "MAX_FREQUENCY_HZ",
+    "MAX_OFFSET_RAD",
+    "R0_RANGE",
     "CPGQuadConfig",
     "HealthLimits",
     "RewardWeights",
     "check_choice",
     "check_frequency",
+    "finite",
+    "in_range",
     "non_negative",
 ]

@@ -10,7 +10,7 @@ the serial run's whatever the backend and the worker count::
     with make_executor(ray="auto") as executor:             # an existing Ray cluster
         rows = executor.map(sweep_episode, tasks)
 
-``make_executor(workers, ray)`` picks the backend: ``ray`` None and ``workers <= 1`` runs in this
+``make_executor(workers, ray)`` picks the backend: ``ray`` None and ``workers`` 1 runs in this
 process, ``workers > 1`` in a process pool (spawn: a forked MuJoCo/OpenGL process inherits state
 it cannot use), and ``ray`` an address (``"auto"``, ``"host:6379"``, ``"ray://host:10001"``) or
 ``"local"`` (a fresh cluster on this machine, ``workers`` CPUs if > 1) on Ray, where a task whose
@@ -31,6 +31,8 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any, TypeVar
+
+import numpy as np
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -110,9 +112,7 @@ class PoolExecutor(Executor):
     """
 
     def __init__(self, workers: int) -> None:
-        if workers < 1:
-            raise ValueError(f"workers must be >= 1, got {workers!r}")
-        self.workers = int(workers)
+        self.workers = check_count("workers", workers, 1)
         self._pool: ProcessPoolExecutor | None = None
 
     def imap(self, fn: Callable[[T], R], tasks: Iterable[T]) -> Iterator[R]:
@@ -167,10 +167,9 @@ class RayExecutor(Executor):
         runtime_env: dict[str, Any] | None = None,
     ) -> None:
         ray = import_ray()
-        if max_retries < 0:
-            raise ValueError(f"max_retries must be >= 0, got {max_retries!r}")
+        self.max_retries = check_count("max_retries", max_retries, 0)
+        workers = check_count("workers", workers, 1)
         self.address = address or RAY_LOCAL
-        self.max_retries = int(max_retries)
         self._owns_connection = False
         if not ray.is_initialized():
             kwargs: dict[str, Any] = {"runtime_env": runtime_env} if runtime_env else {}
@@ -208,11 +207,27 @@ class RayExecutor(Executor):
         return f"RayExecutor(address={self.address!r}, workers={self.workers})"
 
 
+def check_count(name: str, value: object, lowest: int) -> int:
+    """``value`` as an int >= ``lowest``, or a ValueError naming it (a bool, a float or a string
+    such as ``"2"`` is not a count)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise ValueError(f"{name} must be an integer >= {lowest}, got {type(value).__name__} {value!r}")
+    if value < lowest:
+        raise ValueError(f"{name} must be an integer >= {lowest}, got {value!r}")
+    return int(value)
+
+
 def make_executor(
     workers: int = 1, ray: str | None = None, *, max_retries: int = DEFAULT_MAX_RETRIES
 ) -> Executor:
-    """Serial (``workers <= 1``), a spawn process pool (``workers > 1``), or Ray (``ray`` an
+    """Serial (``workers`` 1), a spawn process pool (``workers > 1``), or Ray (``ray`` an
     address, or ``"local"`` for a fresh cluster of ``workers`` CPUs)."""
+    workers = check_count("workers", workers, 1)
+    max_retries = check_count("max_retries", max_retries, 0)
+    if ray is not None and not isinstance(ray, str):
+        raise ValueError(
+            f"ray must be None, {RAY_LOCAL!r}, 'auto' or a cluster address such as 'host:6379', got {ray!r}"
+        )
     if ray is not None:
         return RayExecutor(ray, workers, max_retries)
     return PoolExecutor(workers) if workers > 1 else SerialExecutor()

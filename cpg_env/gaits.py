@@ -14,7 +14,9 @@ from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
-import yaml
+
+from cpg_env.checks import is_real_number
+from cpg_env.yaml_loader import parse_yaml
 
 LEGS: tuple[str, ...] = ("LF", "LH", "RH", "RF")
 """Leg order everywhere in CPGQuad: the order in which the CPG's chains visit the legs."""
@@ -57,17 +59,26 @@ def _load_tables(path: Path) -> dict[str, Gait]:
             f"gait table {path} not found; CPGQuad reads its gaits from cpg_env/configs/gaits.yaml, "
             "package data of the cpgquad distribution (reinstall it: `pip install .`)"
         )
-    raw = _raw_tables(path)
-    return {name: phase_table(entry["phases"], name=name) for name, entry in raw["gaits"].items()}
+    tables = {}
+    for name, entry in _raw_tables(path)["gaits"].items():
+        if not (isinstance(entry, Mapping) and "phases" in entry):
+            raise ValueError(f"gait table {path}: gaits.{name} must be a mapping with phases, got {entry!r}")
+        try:
+            tables[name] = phase_table(entry["phases"], name=name)
+        except ValueError as error:
+            raise ValueError(f"gait table {path}: gaits.{name}: {error}") from None
+    return tables
 
 
 @functools.cache
 def _raw_tables(path: Path) -> dict:
     # shared by every caller: only read, never changed
-    try:
-        return yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ValueError(f"gait table {path} is not valid YAML: {error}") from error
+    raw = parse_yaml(path.read_text(), path, "gait table")
+    if not (isinstance(raw, Mapping) and isinstance(raw.get("gaits"), Mapping)):
+        raise ValueError(
+            f"gait table {path} must hold a mapping gaits: of gait names to entries, got {raw!r}"
+        )
+    return raw
 
 
 def gait_names() -> tuple[str, ...]:
@@ -79,6 +90,8 @@ def check_gaits(gaits: Sequence[str]) -> tuple[str, ...]:
     """Gait names (one name or several), validated against ``cpg_env/configs/gaits.yaml``."""
     if isinstance(gaits, str):
         gaits = [gaits]
+    if not isinstance(gaits, Sequence):
+        raise ValueError(f"gaits must be a gait name or a list of them, got {gaits!r}")
     names = tuple(gaits)
     if not names:
         raise ValueError("need at least one gait")
@@ -117,10 +130,12 @@ def phase_table(phases: Mapping[str, float], name: str = "custom") -> Gait:
     values = []
     for leg in LEGS:
         value = phases[leg]
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f"phase of {leg} must be a number of cycles, got {value!r}") from None
+        # not float(value): True would read as phase 1 = 0 and "0.5" as a number
+        if not is_real_number(value):
+            raise ValueError(
+                f"phase of {leg} must be a number of cycles, got {type(value).__name__} {value!r}"
+            )
+        value = float(value)
         if not math.isfinite(value):
             raise ValueError(f"phase of {leg} must be finite, got {value!r}")
         values.append(value % 1.0)
@@ -136,6 +151,11 @@ def resolve_gait(gait: GaitSpec | Gait) -> Gait:
         if gait not in tables:
             raise ValueError(f"unknown gait {gait!r}; valid gaits are {sorted(tables)}")
         return tables[gait]
+    if not isinstance(gait, Mapping):
+        raise ValueError(
+            f"a gait must be a name (one of {sorted(_load_tables(GAITS_FILE))}) or a mapping of "
+            f"{list(LEGS)} to phases, got {gait!r}"
+        )
     return phase_table(gait)
 
 

@@ -34,9 +34,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from cpg_env.gaits import CONFIG_DIR, LEGS, Gait, phase_table
+from cpg_env.checks import is_real_number, real_number
+from cpg_env.cpg import check_frequency
+from cpg_env.gaits import CONFIG_DIR, LEGS, Gait, gait_names, phase_table
+from cpg_env.robot import HIP_RANGE_RAD
+from cpg_env.yaml_loader import parse_yaml
 
 MAPPING_FILE = CONFIG_DIR / "mapping.yaml"
 """The tuned sets shipped as package data (``cpg_env/configs/mapping.yaml``); the loaders take any path."""
@@ -46,10 +49,24 @@ DEFAULT_FREQUENCY_HZ = 1.0
 """The stride frequency of a set that names none."""
 FRONT = np.array([leg.endswith("F") for leg in LEGS])
 """Mask of the front legs in LEGS order (LF and RF)."""
+FILE_KEYS: tuple[str, ...] = (SHARED_KEY, "gaits")
+"""The top-level keys of a mapping.yaml: the shared set and the per-gait ones."""
 ENTRY_KEYS: tuple[str, ...] = ("front", "hind", "left_right", "diagonal", "frequency_hz", "figures")
 """The keys a mapping.yaml entry may have."""
+PAIR_KEYS: dict[str, tuple[str, ...]] = {
+    "front": ("offset_rad", "scale_rad"),
+    "hind": ("offset_rad", "scale_rad", "delay_cycles"),
+}
+"""The keys of an entry's ``front`` and ``hind`` sets (offset_rad and scale_rad required)."""
 TRIM_KEYS: tuple[str, ...] = ("offset_rad", "scale_frac")
 """The keys of an entry's ``left_right`` and ``diagonal`` trims."""
+MAX_SCALE_RAD = HIP_RANGE_RAD[1]
+"""The largest front or hind scale: half the hip range. A hip swings scale * r0 either side of
+its offset, so at r0 = 1 a larger swing is clipped at both ends of the range wherever it sits."""
+MAX_TRIM_OFFSET_RAD = HIP_RANGE_RAD[1]
+"""The largest offset trim (either sign): half the hip range. A trim moves one side's hips up by it
+and the other's down, so past half the range it puts both sides' swing centres (from a 0 offset)
+beyond their servo's reach, and every hip stays pinned at a limit."""
 LEFT = np.array([leg.startswith("L") for leg in LEGS])
 """Mask of the left legs in LEGS order (LF and LH)."""
 DIAGONAL = np.array([leg in ("LF", "RH") for leg in LEGS])
@@ -61,6 +78,19 @@ TRIMS: tuple[str, ...] = (
     "diagonal_scale_frac",
 )
 """The HipMapping fields that set a leg apart from its front/hind partner (all 0: the seed's map)."""
+
+_REACH = "the hip range HIP_RANGE_RAD: the swing's centre must be within the servo's reach"
+_SWING = "0 stands; a swing wider than half the hip range is clipped at both ends"
+_TRIM = "half the hip range HIP_RANGE_RAD: a larger trim pins every hip at a limit"
+_FIELD_RANGES: tuple[tuple[str, float, float, str], ...] = (
+    ("front_offset_rad", *HIP_RANGE_RAD, _REACH),
+    ("hind_offset_rad", *HIP_RANGE_RAD, _REACH),
+    ("front_scale_rad", 0.0, MAX_SCALE_RAD, _SWING),
+    ("hind_scale_rad", 0.0, MAX_SCALE_RAD, _SWING),
+    ("left_right_offset_rad", -MAX_TRIM_OFFSET_RAD, MAX_TRIM_OFFSET_RAD, _TRIM),
+    ("diagonal_offset_rad", -MAX_TRIM_OFFSET_RAD, MAX_TRIM_OFFSET_RAD, _TRIM),
+)
+"""The angle fields' ranges, with why (:data:`MAX_SCALE_RAD`, :data:`MAX_TRIM_OFFSET_RAD`)."""
 
 
 def _signs(mask: np.ndarray) -> np.ndarray:
@@ -89,8 +119,16 @@ class HipMapping:
 
     def __post_init__(self) -> None:
         for name, value in asdict(self).items():
-            if not (isinstance(value, int | float) and math.isfinite(value)):
+            if not (is_real_number(value) and math.isfinite(value)):
                 raise ValueError(f"HipMapping.{name} must be a finite number, got {value!r}")
+            if type(value) is not float:  # an int or a numpy number: a plain float, as YAML writes it
+                object.__setattr__(self, name, float(value))
+        for name, lowest, highest, why in _FIELD_RANGES:
+            if not lowest <= getattr(self, name) <= highest:
+                raise ValueError(
+                    f"HipMapping.{name} must lie in [{lowest:.4f}, {highest:.4f}] rad ({why}), "
+                    f"got {getattr(self, name)!r}"
+                )
         if not -0.5 < self.hind_delay_cycles < 0.5:
             raise ValueError(
                 f"HipMapping.hind_delay_cycles must lie in (-0.5, 0.5) cycle, got {self.hind_delay_cycles!r}"
@@ -127,10 +165,12 @@ class HipMapping:
         """The mapping whose :meth:`offsets` and :meth:`scales` are these, keyed by leg code
         (every scale > 0): the inverse of the trims' basis."""
         for name, given in (("offsets_rad", offsets_rad), ("scales_rad", scales_rad)):
+            if not isinstance(given, Mapping):
+                raise ValueError(f"{name} must be a mapping of {list(LEGS)} to angles, got {given!r}")
             if sorted(given) != sorted(LEGS):
                 raise ValueError(f"{name} must name each of {list(LEGS)} once, got {sorted(given)}")
-        o = {leg: float(v) for leg, v in offsets_rad.items()}
-        s = {leg: float(v) for leg, v in scales_rad.items()}
+        o = {leg: real_number(f"offsets_rad[{leg!r}]", v) for leg, v in offsets_rad.items()}
+        s = {leg: real_number(f"scales_rad[{leg!r}]", v) for leg, v in scales_rad.items()}
         if not all(v > 0 for v in s.values()):
             raise ValueError(f"every scale must be > 0 (a trim cannot flip one), got {s}")
         # offsets: LF = f + a + d, RF = f - a - d, LH = h + a - d, RH = h - a + d
@@ -168,24 +208,29 @@ class HipMapping:
         """From a ``{front: {offset_rad, scale_rad}, hind: {offset_rad, scale_rad,
         delay_cycles}, left_right: {offset_rad, scale_frac}, diagonal: {offset_rad, scale_frac}}``
         entry of mapping.yaml (a missing ``delay_cycles`` or trim is 0)."""
+        if not isinstance(entry, Mapping):
+            raise ValueError(
+                f"a mapping entry must be a mapping with front and hind, each with offset_rad and "
+                f"scale_rad, got {entry!r}"
+            )
         # a misspelt key would otherwise leave its value at the default without a word
-        unknown = sorted(set(entry) - set(ENTRY_KEYS)) if isinstance(entry, Mapping) else []
+        unknown = sorted(set(entry) - set(ENTRY_KEYS), key=str)
         if unknown:
             raise ValueError(f"mapping entry has unknown keys {unknown}; valid keys are {list(ENTRY_KEYS)}")
-        try:
-            return cls(
-                front_offset_rad=float(entry["front"]["offset_rad"]),
-                front_scale_rad=float(entry["front"]["scale_rad"]),
-                hind_offset_rad=float(entry["hind"]["offset_rad"]),
-                hind_scale_rad=float(entry["hind"]["scale_rad"]),
-                hind_delay_cycles=float(entry["hind"].get("delay_cycles", 0.0)),
-                **_trims_from_config(entry, "left_right"),
-                **_trims_from_config(entry, "diagonal"),
-            )
-        except (KeyError, TypeError, AttributeError) as error:
-            raise ValueError(
-                f"mapping entry {entry!r} needs front and hind, each with offset_rad and scale_rad"
-            ) from error
+        front = _numbers_from_config(entry, "front", PAIR_KEYS["front"], required=True)
+        hind = _numbers_from_config(entry, "hind", PAIR_KEYS["hind"], required=True)
+        return cls(
+            front_offset_rad=front["offset_rad"],
+            front_scale_rad=front["scale_rad"],
+            hind_offset_rad=hind["offset_rad"],
+            hind_scale_rad=hind["scale_rad"],
+            hind_delay_cycles=hind.get("delay_cycles", 0.0),
+            **{
+                f"{key}_{k}": v
+                for key in ("left_right", "diagonal")
+                for k, v in _trims_from_config(entry, key).items()
+            },
+        )
 
     def to_config(self) -> dict:
         """The inverse of :meth:`from_config` (each trim only when it is not 0, so a front/hind set
@@ -206,16 +251,31 @@ class HipMapping:
 
 
 def _trims_from_config(entry: Mapping, key: str) -> dict[str, float]:
-    """An entry's ``left_right`` or ``diagonal`` trims as HipMapping fields (absent: none)."""
-    trims = entry.get(key) or {}
-    if not isinstance(trims, Mapping):
-        raise ValueError(f"mapping entry's {key} must be a mapping of {list(TRIM_KEYS)}, got {trims!r}")
-    unknown = sorted(set(trims) - set(TRIM_KEYS))
+    """An entry's ``left_right`` or ``diagonal`` trims, keyed as in TRIM_KEYS (absent: none)."""
+    return _numbers_from_config(entry, key, TRIM_KEYS, required=False)
+
+
+def _numbers_from_config(
+    entry: Mapping, key: str, valid: tuple[str, ...], required: bool
+) -> dict[str, float]:
+    """``entry[key]``, a mapping of some of ``valid`` to numbers (``required``: it must be there,
+    with ``valid``'s first two, offset_rad and scale_rad), checked with errors naming ``key.name``."""
+    section = entry.get(key)
+    if section is None:
+        if required:
+            raise ValueError(
+                f"mapping entry needs {key}: {{offset_rad, scale_rad}}, got {'an empty ' + key if key in entry else 'none'}"
+            )
+        return {}
+    if not isinstance(section, Mapping):
+        raise ValueError(f"mapping entry's {key} must be a mapping of {list(valid)}, got {section!r}")
+    unknown = sorted(set(section) - set(valid), key=str)
     if unknown:
-        raise ValueError(
-            f"mapping entry's {key} has unknown keys {unknown}; valid keys are {list(TRIM_KEYS)}"
-        )
-    return {f"{key}_{k}": float(v) for k, v in trims.items()}
+        raise ValueError(f"mapping entry's {key} has unknown keys {unknown}; valid keys are {list(valid)}")
+    missing = [k for k in valid[:2] if k not in section] if required else []
+    if missing:
+        raise ValueError(f"mapping entry's {key} needs {missing} (it has {sorted(section, key=str)})")
+    return {k: real_number(f"mapping entry's {key}.{k}", v, "a number") for k, v in section.items()}
 
 
 @dataclass(frozen=True)
@@ -224,6 +284,11 @@ class TunedGait:
 
     mapping: HipMapping
     frequency_hz: float | None = None
+    """In (0, MAX_FREQUENCY_HZ] Hz, or None (an entry written by hand without one)."""
+
+    def __post_init__(self) -> None:
+        if self.frequency_hz is not None:
+            object.__setattr__(self, "frequency_hz", check_frequency(self.frequency_hz))
 
     @property
     def frequency_hz_or_default(self) -> float:
@@ -252,14 +317,13 @@ def load_mapping_table(path: str | Path = MAPPING_FILE) -> TunedMappings:
     """
     path = Path(path)
     try:
-        return _parsed(path.read_text(), str(path))
+        text = path.read_text()
     except FileNotFoundError:
         raise FileNotFoundError(
             f"mapping file {path} not found (the shipped one is cpg_env/configs/mapping.yaml, "
             "package data of the cpgquad distribution)"
         ) from None
-    except yaml.YAMLError as error:
-        raise ValueError(f"mapping file {path} is not valid YAML: {error}") from error
+    return _parsed(text, str(path))
 
 
 def load_mapping(gait_name: str | None = None, path: str | Path = MAPPING_FILE) -> TunedGait:
@@ -267,13 +331,38 @@ def load_mapping(gait_name: str | None = None, path: str | Path = MAPPING_FILE) 
     return load_mapping_table(path).for_gait(gait_name)
 
 
-def _tuned(entry: Mapping) -> TunedGait:
-    return TunedGait(HipMapping.from_config(entry), entry.get("frequency_hz"))
+def _tuned(entry: Mapping, where: str) -> TunedGait:
+    """One entry of the file at ``where`` (``"<file>: gaits.trot"``), with errors that say so."""
+    try:
+        tuned = HipMapping.from_config(entry)
+        return TunedGait(tuned, entry.get("frequency_hz"))
+    except ValueError as error:
+        raise ValueError(f"mapping file {where}: {error}") from None
 
 
 @functools.lru_cache(maxsize=8)
 def _parsed(text: str, path: str) -> TunedMappings:
     # shared by every caller: frozen sets, only read
-    raw = yaml.safe_load(text)
-    per_gait = {name: _tuned(entry) for name, entry in (raw.get("gaits") or {}).items()}
-    return TunedMappings(_tuned(raw["shared"]), per_gait, Path(path))
+    raw = parse_yaml(text, path, "mapping file")
+    layout = f"it needs {SHARED_KEY}: (the set every gait without its own uses) and optionally gaits:"
+    if not isinstance(raw, Mapping):
+        raise ValueError(f"mapping file {path} must be a mapping, got {raw!r}; {layout}")
+    unknown = sorted(set(raw) - set(FILE_KEYS), key=str)
+    if unknown:
+        raise ValueError(
+            f"mapping file {path} has unknown top-level keys {unknown}; valid keys are {list(FILE_KEYS)}"
+        )
+    if raw.get(SHARED_KEY) is None:
+        raise ValueError(f"mapping file {path} has no {SHARED_KEY} set; {layout}")
+    gaits = raw.get("gaits") or {}
+    if not isinstance(gaits, Mapping):
+        raise ValueError(f"mapping file {path}: gaits must be a mapping of gait names to sets, got {gaits!r}")
+    valid = gait_names()
+    for name in gaits:
+        if name not in valid:
+            # an entry no gait looks up would be loaded and never used
+            raise ValueError(
+                f"mapping file {path}: gaits.{name}: unknown gait {name!r}; valid gaits are {list(valid)}"
+            )
+    per_gait = {name: _tuned(entry, f"{path}: gaits.{name}") for name, entry in gaits.items()}
+    return TunedMappings(_tuned(raw[SHARED_KEY], f"{path}: {SHARED_KEY}"), per_gait, Path(path))

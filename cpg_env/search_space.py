@@ -15,6 +15,8 @@ from typing import Annotated
 import numpy as np
 import tyro
 
+from cpg_env.checks import is_real_number
+from cpg_env.cpg import MAX_FREQUENCY_HZ, check_frequency
 from cpg_env.mapping import TRIMS, HipMapping
 from cpg_env.robot import HIP_RANGE_RAD
 
@@ -34,10 +36,10 @@ DECIMALS = 4
 
 
 def _interval(name: str, bounds: Sequence[float], lowest: float, highest: float) -> tuple[float, float]:
-    try:
-        low, high = (float(b) for b in bounds)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} bounds must be two numbers (low, high), got {bounds!r}") from None
+    pair = tuple(bounds) if isinstance(bounds, Sequence) and not isinstance(bounds, str) else ()
+    if len(pair) != 2 or not all(map(is_real_number, pair)):
+        raise ValueError(f"{name} bounds must be two numbers (low, high), got {bounds!r}")
+    low, high = (float(b) for b in pair)
     if not (math.isfinite(low) and math.isfinite(high) and low < high):
         raise ValueError(f"{name} bounds must be finite with low < high, got {bounds!r}")
     if low < lowest or high > highest:
@@ -98,27 +100,30 @@ class SearchSpace:
         object.__setattr__(
             self, "scale_trim_frac", _interval("scale_trim_frac", self.scale_trim_frac, -0.99, 0.99)
         )
-        object.__setattr__(self, "frequency_hz", _interval("frequency_hz", self.frequency_hz, 1e-3, 20.0))
-        try:
-            held = tuple(float(v) for v in self.fixed_per_leg)
-        except (TypeError, ValueError):
-            held = ()
+        # (the env takes no frequency above MAX_FREQUENCY_HZ: a search past it would fail midway)
+        object.__setattr__(
+            self, "frequency_hz", _interval("frequency_hz", self.frequency_hz, 1e-3, MAX_FREQUENCY_HZ)
+        )
+        given = self.fixed_per_leg
+        held = (
+            tuple(map(float, given))
+            if isinstance(given, Sequence) and all(map(is_real_number, given))
+            else ()
+        )
         if len(held) != len(PER_LEG_PARAMS) or not all(map(math.isfinite, held)):
             raise ValueError(
                 f"fixed_per_leg must be three finite numbers {PER_LEG_PARAMS}, got {self.fixed_per_leg!r}"
             )
         HipMapping(**dict(zip(PER_LEG_PARAMS, held, strict=True)))  # a scale trim outside (-1, 1) raises
         object.__setattr__(self, "fixed_per_leg", held)
-        trim = float(self.fixed_left_right_rad)
-        if not (math.isfinite(trim) and hip_low <= trim <= hip_high):
+        trim = self.fixed_left_right_rad
+        if not (is_real_number(trim) and math.isfinite(trim) and hip_low <= trim <= hip_high):
             raise ValueError(
                 f"fixed_left_right_rad must be a finite number within {HIP_RANGE_RAD}, got {self.fixed_left_right_rad!r}"
             )
-        f = float(self.fixed_frequency_hz)
-        if not (math.isfinite(f) and f > 0):
-            raise ValueError(
-                f"fixed_frequency_hz must be a finite number > 0, got {self.fixed_frequency_hz!r}"
-            )
+        object.__setattr__(
+            self, "fixed_frequency_hz", check_frequency(self.fixed_frequency_hz, "fixed_frequency_hz")
+        )
 
     @property
     def names(self) -> tuple[str, ...]:

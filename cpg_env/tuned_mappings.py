@@ -12,10 +12,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-from cpg_env.gaits import gait_names
+from cpg_env.gaits import check_gaits, gait_names
 from cpg_env.mapping import SHARED_KEY, HipMapping
 from cpg_env.objective import OBJECTIVE_KIND
 from cpg_env.tuning import TunedSet, TuningResult
+from cpg_env.yaml_loader import read_yaml_file
 
 YAML_HEADER = """\
 # CPG output -> hip angle mapping: hip_i = offset_i + scale_i * y_i (the seed's "scaling/H,
@@ -76,7 +77,7 @@ def write_mapping_yaml(
     to a best-of, chosen on the search seeds only, never on the validation seeds.
     """
     path = Path(path)
-    existing = yaml.safe_load(path.read_text()) if path.is_file() else None
+    existing = read_yaml_file(path, "mapping file") if path.is_file() else None
     existing = existing or {}
     old_gaits = dict(existing.get("gaits") or {})
 
@@ -89,7 +90,9 @@ def write_mapping_yaml(
         else existing.get(SHARED_KEY, HipMapping().to_config())
     )
     gaits = old_gaits | {g: chosen(old_gaits.get(g), e) for g, e in gait_entries.items()}
-    order = [g for g in gait_names() if g in gaits] + sorted(set(gaits) - set(gait_names()))
+    if gaits:
+        check_gaits(list(gaits))  # the loader refuses an entry no gait would use: never write one
+    order = [g for g in gait_names() if g in gaits]
     document = {SHARED_KEY: shared, "gaits": {g: gaits[g] for g in order}}
     path.parent.mkdir(parents=True, exist_ok=True)
     body = yaml.safe_dump(_plain(document), sort_keys=False, default_flow_style=None, width=110)

@@ -248,6 +248,12 @@ def test_unknown_gait_lists_the_valid_names():
         ({"LF": 0.0, "LH": float("nan"), "RH": 0.0, "RF": 0.5}, r"phase of LH must be finite, got nan"),
         ({"LF": 0, "LH": 0.5, "RH": 0, "RF": 0.5, "XX": 1}, r"unknown keys \['XX'\]"),
         ({"LF": 0, "LH": "half", "RH": 0, "RF": 0.5}, r"phase of LH must be a number.*'half'"),
+        ({"LF": 0, "LH": True, "RH": 0, "RF": 0.5}, r"phase of LH must be a number of cycles, got bool True"),
+        (
+            {"LF": 0, "LH": "0.5", "RH": 0, "RF": 0.5},
+            r"phase of LH must be a number of cycles, got str '0.5'",
+        ),
+        ([0.0, 0.5, 0.0, 0.5], r"a gait must be a name \(one of \[.*'trot'.*\]\) or a mapping of \['LF'"),
     ],
 )
 def test_bad_phase_table_is_rejected_naming_the_value(table, match):
@@ -268,6 +274,16 @@ def test_bad_phase_table_is_rejected_naming_the_value(table, match):
         ({"start": np.zeros(13)}, r"14 finite values.*shape \(13,\)"),
         ({"method": "euler"}, r"method must be one of \('exact', 'rk45', 'radau'\), got 'euler'"),
         ({"zero_lag": "approx"}, r"zero_lag must be one of \('exact', 'seed'\), got 'approx'"),
+        ({"frequency_hz": 1e300}, r"frequency_hz must be at most 10 Hz, got 1e\+300"),
+        ({"g": 1e50}, r"g must be at most 1e\+06 1/s, got 1e\+50"),
+        ({"duration": 1e20, "dt": 1e19}, r"dt=1e\+19 s spans 1e\+19 cycles at 1 Hz; a step may span at most"),
+        ({"frequency_hz": True}, r"frequency_hz must be a positive finite number, got bool True"),
+        ({"g": "5"}, r"g must be a positive finite number, got str '5'"),
+        ({"duration": True}, r"duration must be a positive finite number, got bool True"),
+        ({"start": ["a"] * 14}, r"an explicit start must be an array of real numbers, got dtype <U1"),
+        ({"start": [True] * 14}, r"an explicit start must be an array of real numbers, got dtype bool"),
+        ({"method": "rk45", "rtol": math.nan}, r"rtol must be a positive finite number, got nan"),
+        ({"method": "radau", "atol": "1e-9"}, r"atol must be a positive finite number, got str '1e-9'"),
     ],
 )
 def test_bad_parameters_are_rejected_naming_the_value(kwargs, match):
@@ -291,6 +307,54 @@ def test_stepper_rejects_bad_steps_and_parameters():
         net.set_params(omega=3.0)
     with pytest.raises(ValueError, match="frequency_hz must be a positive finite number, got -2"):
         net.set_params(frequency_hz=-2)
+    with pytest.raises(ValueError, match=r"frequency_hz must be at most 10 Hz, got 1e\+300"):
+        net.set_params(frequency_hz=1e300)
+    with pytest.raises(ValueError, match="duration must be a positive finite number of seconds, got True"):
+        net.advance(True, 10)
+    with pytest.raises(ValueError, match="n_substeps must be a positive integer, got True"):
+        net.advance(0.02, True)
+    with pytest.raises(ValueError, match=r"delta_rad must be a finite angle in rad, got str '0\.5'"):
+        net.shift_phase("0.5")
+    with pytest.raises(ValueError, match=r"phase_rad must be a finite angle in rad, got nan"):
+        net.reset(phase_rad=math.nan)
+    with pytest.raises(ValueError, match=r"rtol must be a positive finite number, got nan"):
+        cpg.CPG("trot", method="rk45", rtol=math.nan)
+    with pytest.raises(ValueError, match=r"duration / n_substeps=5e\+19 s spans 5e\+19 cycles"):
+        net.advance(1e20, 2)
+    with pytest.raises(
+        ValueError, match=r"chain_lags must be three lags in \[0, 1\) cycles, got \(True, 0\.0, 0\.0\)"
+    ):
+        cpg.CPGParams((True, 0.0, 0.0))
+
+
+def test_the_highest_frequency_rate_and_step_stay_finite_and_on_the_limit_cycle():
+    _, y = cpg.simulate("trot", 1.0, 0.001, frequency_hz=cpg.MAX_FREQUENCY_HZ, g=cpg.MAX_G_PER_S)
+    assert np.all(np.isfinite(y))
+    net = cpg.CPG("trot")
+    legs = net.advance(cpg.MAX_STEP_CYCLES, 1)  # a million cycles at 1 Hz, in one step
+    np.testing.assert_allclose(np.hypot(*net.state[:2]), 1.0, rtol=1e-8)
+    assert np.all(np.abs(legs) <= 1.0 + 1e-8)
+
+
+@pytest.mark.parametrize(
+    ("t", "legs", "frequency_hz", "match"),
+    [
+        (np.linspace(0, 1, 100), np.full((100, 4), np.nan), 1.0, r"t and legs must be finite"),
+        (np.linspace(1, 0, 100), np.zeros((100, 4)), 1.0, r"t must be strictly increasing"),
+        (np.linspace(0, 1, 100), "abc", 1.0, r"legs must be an array of real numbers, got dtype <U3"),
+        (np.linspace(0, 1, 2), np.zeros((2, 4)), 1.0, r"t must be one row of at least 3 sample times"),
+        (np.linspace(0, 1, 100), np.zeros(100), 1.0, r"legs must be \(N, n_legs\)"),
+        (
+            np.linspace(0, 1, 100),
+            np.zeros((100, 4)),
+            "1",
+            r"frequency_hz must be a positive finite number, got str '1'",
+        ),
+    ],
+)
+def test_measure_lags_refuses_samples_it_cannot_fit(t, legs, frequency_hz, match):
+    with pytest.raises(ValueError, match=match):
+        cpg.measure_lags(t, legs, frequency_hz)
 
 
 def test_legs_are_in_chain_order():

@@ -530,6 +530,99 @@ def test_malformed_yaml_names_the_file(tmp_path):
         read_yaml(bad)
 
 
+def test_step_before_reset_says_call_reset_first():
+    with pytest.raises(RuntimeError, match=r"step\(\) before reset\(\): call reset\(\) first"):
+        CPGQuadEnv().step(np.zeros(8))
+
+
+def test_a_failed_reset_leaves_step_refused_until_a_good_one():
+    env = CPGQuadEnv()
+    with pytest.raises(ValueError, match="schedule must be a list"):
+        env.reset(seed=0, options={"schedule": "trot"})
+    with pytest.raises(RuntimeError, match=r"the last reset\(\) raised an error; call reset\(\) again"):
+        env.step(np.zeros(8))
+    env.reset(seed=0)
+    env.step(np.zeros(8))
+
+
+@pytest.mark.parametrize(
+    ("action", "message"),
+    [
+        (
+            np.zeros(8) + 0.5j,
+            r"action must be real numbers \(a float or int array of shape \(8,\)\), got dtype complex128",
+        ),
+        ("abc", r"action must be real numbers .*got dtype <U3: 'abc'"),
+        (["0.1"] * 8, r"action must be real numbers .*got dtype <U3"),
+        (np.ones(8, bool), r"action must be real numbers .*got dtype bool"),
+        ([None] * 8, r"action must be real numbers .*got dtype object"),
+        ([0.0, [1.0]] + [0.0] * 6, r"action must be real numbers .*inhomogeneous"),
+    ],
+)
+def test_a_complex_boolean_or_non_numeric_action_is_refused_naming_the_dtype(action, message):
+    env = CPGQuadEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step(action)
+
+
+def test_float32_int_and_list_actions_act_as_their_float64_values():
+    reference, _, _ = rollout(CPGQuadEnv(), np.full((5, 8), 0.5), 5)
+    for actions in (np.full((5, 8), 0.5, np.float32), [[0.5] * 8] * 5):
+        observations, _, _ = rollout(CPGQuadEnv(), actions, 5)
+        np.testing.assert_array_equal(observations, reference)
+    ones, _, _ = rollout(CPGQuadEnv(), np.ones((5, 8), int), 5)
+    np.testing.assert_array_equal(ones, rollout(CPGQuadEnv(), np.ones((5, 8)), 5)[0])
+
+
+@pytest.mark.parametrize(
+    ("schedule", "message"),
+    [
+        ({"time_s": 1.0, "gait": "pace"}, r"schedule must be a list of mappings .*got dict \{'time_s': 1\.0"),
+        ("pace", r"schedule must be a list of mappings .*got str 'pace'"),
+        (5, r"schedule must be a list of mappings .*got int 5"),
+        ([{"time_s": "abc", "gait": "pace"}], r"time_s must be a number of seconds, got str 'abc'"),
+        ([{"time_s": True, "gait": "pace"}], r"time_s must be a number of seconds, got bool True"),
+        (
+            [{"time_s": 1.0, "gait": {"LF": 0, "LH": True, "RH": 0, "RF": 0.5}}],
+            r"phase of LH must be a number of cycles, got bool True",
+        ),
+    ],
+)
+def test_a_schedule_that_is_not_a_list_of_switches_is_refused_naming_it(schedule, message):
+    with pytest.raises(ValueError, match=message):
+        CPGQuadEnv().reset(seed=0, options={"schedule": schedule})
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"frequency_hz": "2"}, r"frequency_hz must be a positive finite number, got str '2'"),
+        ({"frequency_hz": True}, r"frequency_hz must be a positive finite number, got bool True"),
+        ({"gait": 3}, r"a gait must be a name \(one of \[.*'trot'.*\]\) or a mapping .*got 3"),
+    ],
+)
+def test_hostile_reset_options_are_refused_naming_them(options, message):
+    with pytest.raises(ValueError, match=message):
+        CPGQuadEnv().reset(seed=0, options=options)
+
+
+def test_set_state_refuses_complex_or_non_numeric_states():
+    env = CPGQuadEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"qpos must be an array of real numbers, got dtype complex128"):
+        env.set_state(env.init_qpos + 0j, env.init_qvel)
+    with pytest.raises(ValueError, match=r"qvel must be an array of real numbers, got dtype <U1"):
+        env.set_state(env.init_qpos, ["0"] * env.model.nv)
+
+
+def test_target_speed_given_as_a_word_is_refused_naming_it():
+    with pytest.raises(
+        ValueError, match=r"target_speed must be a finite speed in m/s or None, got str 'fast'"
+    ):
+        gym.make("CPGQuad-v0", target_speed="fast")
+
+
 # --- acceptance on the real physics ----------------------------------------------------------
 
 

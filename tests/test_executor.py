@@ -101,3 +101,27 @@ def test_transitions_on_a_pool_give_the_serial_rows():
         rows, first = transitions_over_seeds([CPGBaseline()], plan, [0, 1], executor=pool)
     np.testing.assert_equal(rows, serial_rows)
     assert first.episodes.keys() == serial_first.episodes.keys()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"workers": "2"}, r"workers must be an integer >= 1, got str '2'"),
+        ({"workers": 2.0}, r"workers must be an integer >= 1, got float 2\.0"),
+        ({"workers": True}, r"workers must be an integer >= 1, got bool True"),
+        ({"workers": 0}, r"workers must be an integer >= 1, got 0"),
+        ({"max_retries": -1}, r"max_retries must be an integer >= 0, got -1"),
+        (
+            {"ray": 6379},
+            r"ray must be None, 'local', 'auto' or a cluster address such as 'host:6379', got 6379",
+        ),
+    ],
+)
+def test_make_executor_refuses_a_bad_count_or_address_naming_it(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        make_executor(**kwargs)
+
+
+def test_a_numpy_worker_count_is_a_count():
+    with make_executor(np.int64(2)) as pool:
+        assert isinstance(pool, PoolExecutor) and pool.workers == 2

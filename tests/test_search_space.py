@@ -22,6 +22,20 @@ from cpg_env.search_space import SearchSpace
         ({"fixed_left_right_rad": math.inf}, "inf"),
         ({"diagonal_rad": (0.1, -0.1)}, "diagonal_rad"),
         ({"scale_trim_frac": (-1.0, 0.5)}, "scale_trim_frac"),
+        (
+            {"frequency_hz": (1.0, 20.0)},
+            r"frequency_hz bounds \(1\.0, 20\.0\) must lie within \[0\.001, 10\.0\]",
+        ),
+        ({"fixed_frequency_hz": 12.0}, r"fixed_frequency_hz must be at most 10 Hz, got 12\.0"),
+        (
+            {"offset_rad": (True, 0.5)},
+            r"offset_rad bounds must be two numbers \(low, high\), got \(True, 0\.5\)",
+        ),
+        ({"fixed_per_leg": (True, 0.0, 0.0)}, r"fixed_per_leg must be three finite numbers"),
+        (
+            {"fixed_left_right_rad": "0.1"},
+            r"fixed_left_right_rad must be a finite number within .*got '0\.1'",
+        ),
     ],
 )
 def test_bad_bounds_raise_naming_the_value(kwargs, named):

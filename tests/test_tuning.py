@@ -295,6 +295,13 @@ def test_yaml_writer_round_trips_through_load_mapping_and_merges(tmp_path):
     assert not list(tmp_path.glob(".*partial"))
 
 
+def test_the_yaml_writer_refuses_an_entry_for_an_unknown_gait_and_writes_nothing(tmp_path):
+    path = tmp_path / "mapping.yaml"
+    with pytest.raises(ValueError, match=r"unknown gait 'trott'; valid gaits are \[.*'trot'"):
+        write_mapping_yaml(path, {"trott": HipMapping().to_config()}, HipMapping().to_config())
+    assert not path.exists()
+
+
 def test_load_mapping_sees_a_rewritten_file(tmp_path):
     # the env reads mapping.yaml at every reset through a cache; a tuner's rewrite must show
     path = tmp_path / "mapping.yaml"

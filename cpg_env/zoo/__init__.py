@@ -28,9 +28,9 @@ INSTALL_HINT = "pip install 'cpgquad[zoo]'"
 
 def load_hyperparams() -> dict[str, Any]:
     """The hyperparameters file as rl_zoo3 reads it: ``{"CPGQuad-v0": {...}}``, a fresh copy each call."""
-    import yaml
+    from cpg_env.yaml_loader import read_yaml_file
 
-    return yaml.safe_load(HYPERPARAMS_FILE.read_text())
+    return read_yaml_file(HYPERPARAMS_FILE, "zoo hyperparameters file")
 
 
 def __getattr__(name: str) -> Any:
