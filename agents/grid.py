@@ -31,12 +31,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from agents.config import Config, ConfigError, resolve_config, with_overrides
 from agents.runs import COMMAND_FILE, PROGRESS_FILE, newest_checkpoint, step_checkpoints
 from cpg_env.executor import import_ray
 from cpg_env.reporting import MISSING, Column, column, formatted, from_row, markdown_table
+from cpg_env.yaml_loader import YAMLFileError, parse_yaml
 
 
 @dataclass(frozen=True)
@@ -90,14 +89,11 @@ def _split_values(text: str) -> list[str]:
 
 
 def _yaml_value(text: str) -> Any:
-    value = yaml.safe_load(text)
-    # YAML 1.1 reads 1e-4 as a string (no dot): take it as the float it means
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            return value
-    return value
+    """One ``--set`` value read as the project's YAML reads it (1e-4 is a float, as in YAML 1.2)."""
+    try:
+        return parse_yaml(text, repr(text), what="--set value")
+    except YAMLFileError as error:
+        raise ConfigError(str(error)) from error
 
 
 def grid_trials(

@@ -27,7 +27,7 @@ make_golden = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(make_golden)
 CASES, record = make_golden.CASES, make_golden.record
 GOLDEN, RECORDED_ON = make_golden.load_golden()
-SAME_MACHINE = RECORDED_ON == make_golden.machine_fingerprint()
+SAME_MACHINE = make_golden.machine_fingerprint() == RECORDED_ON
 """Whether this machine and its libraries are the recording's: then the bits must be equal."""
 DIRECT_RHYTHM_ROWS = np.arange(32, 46)
 """Rows the recording's direct-mode observations had and today's do not (see below)."""

@@ -109,3 +109,17 @@ def test_a_trial_that_trained_no_step_is_never_called_done(tmp_path):
     assert trial_status(row | {"timesteps": 64}, None) == "done"
     row |= {"status": trial_status(row, None), "error": ""}
     assert "| not trained | 0 |" in grid_markdown([row])
+
+
+def test_set_values_are_read_as_the_project_yaml_reads_them():
+    from agents.grid import parse_sets
+
+    sets = parse_sets(["ppo.learning_rate=1e-4,3e-4", "ppo.net_arch=[64,64],[128,128]", "env.gait=trot"])
+    assert sets == {
+        "ppo.learning_rate": [1e-4, 3e-4],
+        "ppo.net_arch": [[64, 64], [128, 128]],
+        "env.gait": ["trot"],
+    }
+    assert isinstance(parse_sets(["ppo.learning_rate=1.5e4"])["ppo.learning_rate"][0], float)
+    with pytest.raises(ValueError, match=r"--set value '\[1,' is not valid YAML"):
+        parse_sets(["ppo.net_arch=[1,"])

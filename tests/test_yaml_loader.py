@@ -84,8 +84,7 @@ def test_a_duplicate_gait_in_a_gait_table_names_it_and_the_file(tmp_path):
 
 
 def test_no_package_module_reads_yaml_but_through_the_loader():
-    # agents/grid.py parses command-line values, not files (and is not this loader's to change yet)
-    allowed = {"cpg_env/yaml_loader.py", "agents/grid.py"}
+    allowed = {"cpg_env/yaml_loader.py"}
     offenders = []
     for package in ("cpg_env", "agents", "scripts"):
         for path in sorted((REPO / package).rglob("*.py")):
