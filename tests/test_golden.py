@@ -66,7 +66,9 @@ def recorded(gait: str, action_mode: str, actions: str, field: str) -> np.ndarra
     return golden
 
 
-def problems(rollout: dict[str, np.ndarray], case: tuple[str, str, str], golden=recorded, exact=False) -> list[str]:
+def problems(
+    rollout: dict[str, np.ndarray], case: tuple[str, str, str], golden=recorded, exact=False
+) -> list[str]:
     """Every field of ``rollout`` that does not match the recording of ``case``."""
     found = (mismatch(field, value, golden(*case, field), exact) for field, value in rollout.items())
     return [p for p in found if p is not None]
@@ -77,7 +79,11 @@ def problems(rollout: dict[str, np.ndarray], case: tuple[str, str, str], golden=
 def test_rollout_matches_the_golden_one(gait, action_mode, actions):
     case = (gait, action_mode, actions)
     found = problems(record(*case), case, exact=SAME_MACHINE)
-    where = "bit for bit (this is the recording machine)" if SAME_MACHINE else f"to {RTOL:g} of each field's scale"
+    where = (
+        "bit for bit (this is the recording machine)"
+        if SAME_MACHINE
+        else f"to {RTOL:g} of each field's scale"
+    )
     assert not found, f"{gait} {action_mode} {actions} moved, checked {where}: {found}"
 
 
@@ -95,6 +101,7 @@ def test_the_tolerance_passes_reordering_and_catches_a_real_change(action_mode, 
     # ... one that moved by 1e-6 relative does not, in every float64 field ...
     failed = {p.split(":")[0] for p in problems(rollout, case, golden=_scaled(1.0 + 1e-6))}
     assert {"reward", "qpos", "qvel"} <= failed
+
     # ... and neither does the physics with one constant moved by 1e-6: the torso 1e-6 heavier
     def heavier_torso(model):
         model.body_mass[1] *= 1.0 + 1e-6

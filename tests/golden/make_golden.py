@@ -51,7 +51,11 @@ def _cpu() -> dict[str, str]:
         key, _, value = line.partition(":")
         fields[key.strip()] = value.strip()
     flags = " ".join(sorted(fields.get("flags", fields.get("Features", "")).split()))
-    cpu = {key: fields[key] for key in ("vendor_id", "model name", "cpu family", "model", "stepping") if key in fields}
+    cpu = {
+        key: fields[key]
+        for key in ("vendor_id", "model name", "cpu family", "model", "stepping")
+        if key in fields
+    }
     cpu["flags_sha256"] = hashlib.sha256(flags.encode()).hexdigest()[:16]
     return cpu
 
