@@ -3,7 +3,7 @@
 # and check, from a working directory outside the source tree too, that what a user of the wheel
 # needs works: gym.make("CPGQuad-v0") with the shipped gait tables and mappings, a whole episode,
 # and a shipped policy (load_pretrained("trot")), all imported from that environment's site-packages;
-# then the commands a wheel user has instead of scripts/: a video (python -m cpg_env.video), a tiny
+# then the commands a wheel user has instead of scripts/: a video (python -m cpg_env.viz.video), a tiny
 # training run with TensorBoard logs (python -m agents.train) and the console scripts cpgquad-video
 # and cpgquad-train (their exit codes).
 #
@@ -96,7 +96,7 @@ else:
     parser = configparser.ConfigParser()
     parser.read_string(zipfile.ZipFile(wheel).read(entry_points[0]).decode())
     scripts = dict(parser["console_scripts"]) if parser.has_section("console_scripts") else {}
-    for script, target in (("cpgquad-train", "agents.train:main"), ("cpgquad-video", "cpg_env.video:main")):
+    for script, target in (("cpgquad-train", "agents.train:main"), ("cpgquad-video", "cpg_env.viz.video:main")):
         if scripts.get(script) != target:
             problems.append(f"{entry_points[0]}: console script {script} is {scripts.get(script)!r}, not {target!r}")
 tops = {name.split("/")[0] for name in names}
@@ -139,8 +139,8 @@ def check(ok: bool, message: str) -> None:
 import agents  # noqa: E402
 import cpg_env  # noqa: E402
 from agents.config import DEFAULT_CONFIG, resolve_config  # noqa: E402
-from cpg_env.gaits import GAITS_FILE  # noqa: E402
-from cpg_env.mapping import MAPPING_FILE  # noqa: E402
+from cpg_env.core.gaits import GAITS_FILE  # noqa: E402
+from cpg_env.core.mapping import MAPPING_FILE  # noqa: E402
 
 for what, file in (("cpg_env", cpg_env.__file__), ("agents", agents.__file__), ("the gait table", GAITS_FILE),
                    ("the mapping file", MAPPING_FILE), ("the training config", DEFAULT_CONFIG)):
@@ -189,12 +189,12 @@ echo "wheel check: the library works from the clean venv ($((SECONDS - START)) s
 # 5. The commands that stand in for scripts/ (not in the wheel), run from outside the tree: a short
 # CPG video with its footfall diagram, and a tiny training run (1 s episodes, 64-step rollouts, 256
 # env steps) whose TensorBoard events and progress.csv must hold the reward terms and the gait verdict.
-(cd "$WORK/elsewhere" && "$VPY" -I -m cpg_env.video --gaits trot --episode-s 1 --width 96 --height 72 \
+(cd "$WORK/elsewhere" && "$VPY" -I -m cpg_env.viz.video --gaits trot --episode-s 1 --width 96 --height 72 \
     --out "$WORK/elsewhere/videos") >"$WORK/video.log" 2>&1 ||
-    { cat "$WORK/video.log" >&2; fail "python -m cpg_env.video failed (log above)"; }
+    { cat "$WORK/video.log" >&2; fail "python -m cpg_env.viz.video failed (log above)"; }
 [[ -s "$WORK/elsewhere/videos/video_trot.mp4" ]] ||
-    { cat "$WORK/video.log" >&2; fail "python -m cpg_env.video wrote no (or an empty) videos/video_trot.mp4"; }
-echo "wheel check: python -m cpg_env.video: video_trot.mp4, $(wc -c <"$WORK/elsewhere/videos/video_trot.mp4") bytes ($((SECONDS - START)) s)"
+    { cat "$WORK/video.log" >&2; fail "python -m cpg_env.viz.video wrote no (or an empty) videos/video_trot.mp4"; }
+echo "wheel check: python -m cpg_env.viz.video: video_trot.mp4, $(wc -c <"$WORK/elsewhere/videos/video_trot.mp4") bytes ($((SECONDS - START)) s)"
 
 cat >"$WORK/tiny.yaml" <<'EOF'
 defaults:

@@ -22,7 +22,7 @@ from tqdm.auto import tqdm
 
 from agents.episode_stats import ENTRAINED_KEY, FELL_KEY
 from agents.runs import PROGRESS_FILE, save_checkpoint, sigint_deferred
-from cpg_env.env import REWARD_NAMES
+from cpg_env.core.env import REWARD_NAMES
 
 REWARD_SCALARS: dict[str, str] = {
     name.replace("reward_", "reward/", 1): f"episode_{name}" for name in REWARD_NAMES

@@ -36,11 +36,11 @@ import numpy as np
 import yaml
 
 from cpg_env import registered_ids
-from cpg_env.checks import is_real_number
-from cpg_env.env_config import CPGQuadConfig
-from cpg_env.gaits import gait_names
-from cpg_env.mapping import load_mapping
-from cpg_env.yaml_loader import YAMLFileError, parse_yaml
+from cpg_env.core.checks import is_real_number
+from cpg_env.core.env_config import CPGQuadConfig
+from cpg_env.core.gaits import gait_names
+from cpg_env.core.mapping import load_mapping
+from cpg_env.core.yaml_loader import YAMLFileError, parse_yaml
 
 CONFIG_DIR = Path(str(files("agents") / "configs"))
 """The shipped training configs (``agents/configs/``, package data: a wheel installs them)."""
@@ -58,14 +58,14 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class EnvConfig(CPGQuadConfig):
-    """The environment: the env's own settings (:class:`cpg_env.env_config.CPGQuadConfig`, every
+    """The environment: the env's own settings (:class:`cpg_env.core.env_config.CPGQuadConfig`, every
     field and default inherited from there) plus the vectorisation around it."""
 
     gait: str = "trot"
     """Gait name from cpg_env/configs/gaits.yaml (a run's gait is a name, so that its config.yaml says
     which; the gait of every episode unless ``multi_gait`` is set)."""
     env_id: str = "CPGQuad-v0"
-    """Gymnasium id of the environment: one registered for :class:`cpg_env.env.CPGQuadEnv`
+    """Gymnasium id of the environment: one registered for :class:`cpg_env.core.env.CPGQuadEnv`
     (:func:`cpg_env.registered_ids`), since the settings above are that env's."""
     multi_gait: tuple[str, ...] = ()
     """If not empty, each episode's gait is drawn uniformly from these names at reset."""
@@ -269,7 +269,7 @@ class Config:
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
     """A YAML file's top-level mapping (an empty file is an empty mapping), read by the project's
-    one loader (:mod:`cpg_env.yaml_loader`: ``3e-4`` and ``1.5e4`` are floats, a duplicate key is
+    one loader (:mod:`cpg_env.core.yaml_loader`: ``3e-4`` and ``1.5e4`` are floats, a duplicate key is
     an error)."""
     path = Path(path)
     if not path.is_file():

@@ -4,15 +4,15 @@
 ``ep_info_buffer``) and, on an episode's last step, puts into ``info``:
 
 * ``episode_reward_<term>``: the episode's sum of ``info["reward_<term>"]`` for every term in
-  :data:`cpg_env.env.REWARD_NAMES` (the terms add up to the episode's return);
+  :data:`cpg_env.core.env.REWARD_NAMES` (the terms add up to the episode's return);
 * ``episode_fell``: 1.0 if the env terminated the episode (a fall, or non-finite physics), else 0.0;
 * ``episode_entrained``: 1.0 if the feet were entrained on the episode's starting gait table by
-  the project's footfall metric, as :func:`cpg_env.evaluation.score_episode` decides it (contacts
+  the project's footfall metric, as :func:`cpg_env.lab.evaluation.score_episode` decides it (contacts
   debounced by ``DEFAULT_CONTACT_DEBOUNCE_S``, the first ``default_warmup_s(time limit)`` left
   out), else 0.0; nan in direct mode, which runs no CPG to be entrained on.
 
 The env itself is left as it is: the wrapper only reads ``info``. The verdict costs one
-:func:`cpg_env.metrics.footfall_fidelity` call (vectorised numpy) per finished episode, and the
+:func:`cpg_env.lab.metrics.footfall_fidelity` call (vectorised numpy) per finished episode, and the
 buffering a few list appends per step.
 """
 
@@ -25,14 +25,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from cpg_env.env import REWARD_NAMES
-from cpg_env.metrics import (
+from cpg_env.core.env import REWARD_NAMES
+from cpg_env.lab.metrics import (
     DEFAULT_CONTACT_DEBOUNCE_S,
     debounce_contacts,
     debounce_samples,
     footfall_fidelity,
 )
-from cpg_env.rollout import default_warmup_s
+from cpg_env.lab.rollout import default_warmup_s
 
 REWARD_SUM_KEYS: tuple[str, ...] = tuple(f"episode_{name}" for name in REWARD_NAMES)
 """``info`` keys of the episode's per-term reward sums (``episode_reward_forward``, ...)."""

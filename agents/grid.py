@@ -33,9 +33,9 @@ from typing import Any
 
 from agents.config import Config, ConfigError, resolve_config, with_overrides
 from agents.runs import COMMAND_FILE, PROGRESS_FILE, newest_checkpoint, step_checkpoints
-from cpg_env.executor import import_ray
-from cpg_env.reporting import MISSING, Column, column, formatted, from_row, markdown_table
-from cpg_env.yaml_loader import YAMLFileError, parse_yaml
+from cpg_env.batch.executor import import_ray
+from cpg_env.batch.tables import MISSING, Column, column, formatted, from_row, markdown_table
+from cpg_env.core.yaml_loader import YAMLFileError, parse_yaml
 
 
 @dataclass(frozen=True)

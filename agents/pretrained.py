@@ -38,8 +38,8 @@ from agents.runs import (
     load_agent,
     missing_files,
 )
-from cpg_env.gaits import gait_names
-from cpg_env.rollout import NamedAgent
+from cpg_env.core.gaits import gait_names
+from cpg_env.lab.rollout import NamedAgent
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 """Where the shipped policies live (a folder per gait)."""

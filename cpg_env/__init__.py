@@ -16,7 +16,9 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 from gymnasium.envs.registration import register, registry
 
 ENV_ID = "CPGQuad-v0"
-ENTRY_POINT = "cpg_env.env:CPGQuadEnv"
+ENTRY_POINT = "cpg_env.core.env:CPGQuadEnv"
+LEGACY_ENTRY_POINTS = ("cpg_env.env:CPGQuadEnv",)
+"""Where the env was registered before the package's layout changed (specs saved then hold it)."""
 
 if ENV_ID not in registry:
     # 1000 steps of 20 ms: the env's own default time_limit_s (20 s), so that both truncate at the
@@ -26,15 +28,15 @@ if ENV_ID not in registry:
 
 
 def registered_ids() -> tuple[str, ...]:
-    """The Gymnasium ids that make a :class:`cpg_env.env.CPGQuadEnv`: ``CPGQuad-v0``, any id a
+    """The Gymnasium ids that make a :class:`cpg_env.core.env.CPGQuadEnv`: ``CPGQuad-v0``, any id a
     user registered with the same entry point, and each as ``cpg_env:<id>`` (which gym.make
     also takes)."""
-    from cpg_env.env import CPGQuadEnv
+    from cpg_env.core.env import CPGQuadEnv
 
     ids = [
         env_id
         for env_id, spec in registry.items()
-        if spec.entry_point == ENTRY_POINT or spec.entry_point is CPGQuadEnv
+        if spec.entry_point in (ENTRY_POINT, *LEGACY_ENTRY_POINTS) or spec.entry_point is CPGQuadEnv
     ]
     return (*ids, *(f"cpg_env:{env_id}" for env_id in ids))
 
@@ -45,9 +47,9 @@ def make(env_id: str = ENV_ID, **kwargs):
     env agree."""
     import gymnasium as gym
 
-    from cpg_env.env import frame_skip_control_dt
-    from cpg_env.env_config import CPGQuadConfig
-    from cpg_env.robot import load_model
+    from cpg_env.core.env import frame_skip_control_dt
+    from cpg_env.core.env_config import CPGQuadConfig
+    from cpg_env.core.robot import load_model
 
     if "max_episode_steps" not in kwargs:
         settings = {k: v for k, v in kwargs.items() if k in CPGQuadConfig.__dataclass_fields__}

@@ -20,11 +20,11 @@ if __package__ in (None, ""):
 
 from tqdm import tqdm
 
+from agents.analysis.residual_analysis import analyse_residual, analysis_figure, analysis_markdown
 from agents.config import ConfigError
-from agents.residual_analysis import analyse_residual, analysis_figure, analysis_markdown
 from agents.runs import load_agent
-from cpg_env.plots import save_figure
-from cpg_env.reporting import write_csv
+from cpg_env.batch.tables import write_csv
+from cpg_env.viz.plots import save_figure
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from cpg_env import cpg
-from cpg_env.gaits import gait_names
+from cpg_env.core import cpg
+from cpg_env.core.gaits import gait_names
 
 
 def run_stepper(

@@ -23,7 +23,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from cpg_env.env import CPGQuadEnv
+from cpg_env.core.env import CPGQuadEnv
 
 
 def replayed_targets(env: CPGQuadEnv, n_steps: int) -> np.ndarray:

@@ -27,9 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.baselines import CPGBaseline, SineBaseline
-from cpg_env.benchmark import BenchmarkEpisode, benchmark_episode
-from cpg_env.executor import (
+from agents.analysis.baselines import CPGBaseline, SineBaseline
+from cpg_env.batch.executor import (
     Executor,
     PoolExecutor,
     RayExecutor,
@@ -37,12 +36,13 @@ from cpg_env.executor import (
     SerialExecutor,
     import_ray,
 )
-from cpg_env.mapping import HipMapping
-from cpg_env.objective import Objective
-from cpg_env.rollout import default_warmup_s
-from cpg_env.search_space import SearchSpace
-from cpg_env.sweeps import DEFAULT_VALUES, sweep_episode
-from cpg_env.transitions import TransitionPlan, _seed_transitions
+from cpg_env.core.mapping import HipMapping
+from cpg_env.lab.benchmark import BenchmarkEpisode, benchmark_episode
+from cpg_env.lab.rollout import default_warmup_s
+from cpg_env.lab.sweeps import DEFAULT_VALUES, sweep_episode
+from cpg_env.lab.transitions import TransitionPlan, _seed_transitions
+from cpg_env.tuning.objective import Objective
+from cpg_env.tuning.search_space import SearchSpace
 
 
 def noop(task: int) -> int:

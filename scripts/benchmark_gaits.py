@@ -29,27 +29,27 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from agents.baselines import CPGBaseline, SineBaseline
-from cpg_env.benchmark import (
+from agents.analysis.baselines import CPGBaseline, SineBaseline
+from cpg_env.batch.executor import add_executor_arguments, executor_from_args
+from cpg_env.batch.tables import markdown_table, write_csv
+from cpg_env.core.gaits import gait_names
+from cpg_env.lab.benchmark import (
     BENCHMARK_COLUMNS,
     BenchmarkResult,
     acceptance_markdown,
     gait_acceptance,
     run_benchmark,
 )
-from cpg_env.executor import add_executor_arguments, executor_from_args
-from cpg_env.gaits import gait_names
-from cpg_env.metrics import DEFAULT_CONTACT_DEBOUNCE_S
-from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
-from cpg_env.reporting import markdown_table, write_csv
-from cpg_env.rollout import Agent, NamedAgent, default_warmup_s
-from cpg_env.transitions import (
+from cpg_env.lab.metrics import DEFAULT_CONTACT_DEBOUNCE_S
+from cpg_env.lab.rollout import Agent, NamedAgent, default_warmup_s
+from cpg_env.lab.transitions import (
     TransitionPlan,
     transitions_over_seeds,
     transitions_summary,
     transitions_summary_markdown,
 )
-from cpg_env.video import record_video
+from cpg_env.viz.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+from cpg_env.viz.video import record_video
 
 QUICK_SEEDS, QUICK_EPISODE_S, QUICK_FIRST_SEED = 2, 8.0, 0
 FULL_SEEDS, FULL_EPISODE_S, FULL_FIRST_SEED = 5, 20.0, 2000
@@ -189,7 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     recorder = None
     if args.rerun is not None:
-        from cpg_env.rerun_log import RerunRecorder
+        from cpg_env.viz.rerun_log import RerunRecorder
 
         recorder = RerunRecorder(args.rerun)
 

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from cpg_env.robot import LEG_LENGTH_M, LEGS, GhostDog, ghostdog_hip_targets, load_model
+from cpg_env.core.robot import LEG_LENGTH_M, LEGS, GhostDog, ghostdog_hip_targets, load_model
 
 CONTROL_TIMESTEP_S = 0.02
 

@@ -19,11 +19,11 @@ if __package__ in (None, ""):
 
 from tqdm import tqdm
 
+from agents.analysis.multi_gait import multi_gait_markdown, multi_gait_rows, multi_gait_summary
 from agents.config import ConfigError
-from agents.multi_gait import multi_gait_markdown, multi_gait_rows, multi_gait_summary
 from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR
 from agents.runs import load_agent
-from cpg_env.reporting import write_csv
+from cpg_env.batch.tables import write_csv
 
 
 def main(argv: Sequence[str] | None = None) -> int:

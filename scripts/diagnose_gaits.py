@@ -3,7 +3,7 @@
     python scripts/diagnose_gaits.py                       # the shipped mappings
     python scripts/diagnose_gaits.py --mapping-yaml old.yaml --gaits trot bound
 
-Prints a markdown table (and writes it as CSV with --out) of cpg_env.diagnostics' figures, one
+Prints a markdown table (and writes it as CSV with --out) of cpg_env.lab.diagnostics' figures, one
 row per gait, with the gait's tuned mapping and frequency from the mapping file.
 """
 
@@ -13,10 +13,10 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from cpg_env.diagnostics import diagnosis_row, gait_body, stance
-from cpg_env.gaits import gait_names
-from cpg_env.mapping import MAPPING_FILE, load_mapping
-from cpg_env.reporting import Column, from_row, markdown_table, write_csv
+from cpg_env.batch.tables import Column, from_row, markdown_table, write_csv
+from cpg_env.core.gaits import gait_names
+from cpg_env.core.mapping import MAPPING_FILE, load_mapping
+from cpg_env.lab.diagnostics import diagnosis_row, gait_body, stance
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,5 +1,5 @@
 """Measure why the gallops cover no ground: how far the torso turns as the footfalls split apart,
-and what the left/right steering trim does to it (cpg_env.turning).
+and what the left/right steering trim does to it (cpg_env.lab.turning).
 
     python scripts/diagnose_turning.py                     # ~1 min on 2 cores with --workers 2
     python scripts/diagnose_turning.py --splits 0 0.05 0.1 --trims -0.1 0 0.1 --seeds 2000
@@ -15,10 +15,10 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from cpg_env.executor import add_executor_arguments, executor_from_args
-from cpg_env.mapping import MAPPING_FILE, load_mapping
-from cpg_env.reporting import Column, count, markdown_table, mean_std, per_leg, write_csv
-from cpg_env.turning import SPLIT_ORDERS, split_tasks, trim_tasks, turn_episode
+from cpg_env.batch.executor import add_executor_arguments, executor_from_args
+from cpg_env.batch.tables import Column, count, markdown_table, mean_std, per_leg, write_csv
+from cpg_env.core.mapping import MAPPING_FILE, load_mapping
+from cpg_env.lab.turning import SPLIT_ORDERS, split_tasks, trim_tasks, turn_episode
 
 COLUMNS = (
     Column("x-speed (m/s)", mean_std("mean_speed_m_s", 3)),

@@ -1,5 +1,5 @@
 """Measure why the diagonal walk stays slow: run its table with the lateral walk's set (0.43 m/s
-on its own table) and the hind delay swept, and see where the hind feet land (cpg_env.turning).
+on its own table) and the hind delay swept, and see where the hind feet land (cpg_env.lab.turning).
 
     python scripts/diagnose_walks.py --workers 2              # ~5 s
     python scripts/diagnose_walks.py --set-from trot --delays -0.2 0 0.2 --seeds 2000 2001
@@ -15,11 +15,11 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from cpg_env.executor import add_executor_arguments, executor_from_args
-from cpg_env.gaits import check_gaits
-from cpg_env.mapping import MAPPING_FILE, load_mapping
-from cpg_env.reporting import Column, count, markdown_table, mean_std, per_leg, write_csv
-from cpg_env.turning import delay_tasks, turn_episode
+from cpg_env.batch.executor import add_executor_arguments, executor_from_args
+from cpg_env.batch.tables import Column, count, markdown_table, mean_std, per_leg, write_csv
+from cpg_env.core.gaits import check_gaits
+from cpg_env.core.mapping import MAPPING_FILE, load_mapping
+from cpg_env.lab.turning import delay_tasks, turn_episode
 
 COLUMNS = (
     Column("x-speed (m/s)", mean_std("mean_speed_m_s", 3)),

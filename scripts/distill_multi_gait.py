@@ -23,7 +23,7 @@ from agents.config import DEFAULT_CONFIG, ConfigError, resolve_config
 from agents.distill import DistillSettings, distill
 from agents.pretrained import MULTI_GAIT, PRETRAINED_DIR, list_pretrained
 from agents.runs import load_agent
-from cpg_env.gaits import gait_names
+from cpg_env.core.gaits import gait_names
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -30,13 +30,13 @@ if __package__ in (None, ""):
 
 from tqdm import tqdm
 
-from agents.checkpoint_curve import DEFAULT_CHECKPOINT_SEEDS, checkpoint_curves
-from agents.comparison import DEFAULT_SEEDS, RESIDUAL, compare
+from agents.analysis.checkpoint_curve import DEFAULT_CHECKPOINT_SEEDS, checkpoint_curves
+from agents.analysis.comparison import DEFAULT_SEEDS, RESIDUAL, compare
+from agents.analysis.report import comparison_markdown, write_outputs
 from agents.config import ConfigError
 from agents.pretrained import PRETRAINED_DIR, install_pretrained
-from agents.report import comparison_markdown, write_outputs
 from agents.runs import step_checkpoints
-from cpg_env.gaits import gait_names
+from cpg_env.core.gaits import gait_names
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -109,7 +109,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         n_checkpoints = sum(len(step_checkpoints(run)) for run in runs) if args.checkpoint_curve else 0
         recorder = None
         if args.rerun is not None:
-            from cpg_env.rerun_log import RerunRecorder
+            from cpg_env.viz.rerun_log import RerunRecorder
 
             recorder = RerunRecorder(args.rerun)
         try:

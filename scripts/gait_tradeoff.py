@@ -23,11 +23,11 @@ if __package__ in (None, ""):
 
 from tqdm import tqdm
 
+from agents.analysis.gait_tradeoff import tradeoff_figure, tradeoff_markdown, tradeoff_rows, tradeoff_summary
 from agents.config import ConfigError
-from agents.gait_tradeoff import tradeoff_figure, tradeoff_markdown, tradeoff_rows, tradeoff_summary
 from agents.runs import load_agent
-from cpg_env.plots import save_figure
-from cpg_env.reporting import write_csv
+from cpg_env.batch.tables import write_csv
+from cpg_env.viz.plots import save_figure
 
 
 def main(argv: Sequence[str] | None = None) -> int:

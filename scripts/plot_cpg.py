@@ -19,8 +19,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from cpg_env import cpg
-from cpg_env.gaits import LEGS, gait_names, phase_vector
+from cpg_env.core import cpg
+from cpg_env.core.gaits import LEGS, gait_names, phase_vector
 
 
 def plot_oscillator(out: Path, g_values: tuple[float, float], r0: float, duration_s: float) -> Path:

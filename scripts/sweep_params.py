@@ -19,10 +19,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from cpg_env.executor import Executor, add_executor_arguments, executor_from_args
-from cpg_env.gaits import gait_names
-from cpg_env.plots import save_figure
-from cpg_env.sweeps import (
+from cpg_env.batch.executor import Executor, add_executor_arguments, executor_from_args
+from cpg_env.core.gaits import gait_names
+from cpg_env.lab.sweeps import (
     DEFAULT_VALUES,
     PARAM_NOTES,
     SWEEP_PARAMS,
@@ -32,6 +31,7 @@ from cpg_env.sweeps import (
     sweep_markdown,
     write_sweep_csv,
 )
+from cpg_env.viz.plots import save_figure
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

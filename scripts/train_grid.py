@@ -35,8 +35,8 @@ from agents.grid import (
     parse_sets,
     run_grid,
 )
-from cpg_env.executor import RayNotInstalledError
-from cpg_env.gaits import gait_names
+from cpg_env.batch.executor import RayNotInstalledError
+from cpg_env.core.gaits import gait_names
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

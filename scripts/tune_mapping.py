@@ -5,9 +5,9 @@ per gait and/or shared, for the most speed among the candidates that stay entrai
     python scripts/tune_mapping.py --gaits trot bound --budget 60 --episode-s 5    # a quick look
     python scripts/tune_mapping.py --gaits trot --ray auto       # score candidates on a running Ray cluster
 
-The flags are generated (with tyro) from :class:`cpg_env.tuning.TuningConfig` and
-:class:`cpg_env.search_space.SearchSpace`, whose field docstrings are the help: ``--help`` lists
-them. Each set is searched on seeds 0..--seeds-1 with --episode-s episodes (see cpg_env.objective for the
+The flags are generated (with tyro) from :class:`cpg_env.tuning.tuner.TuningConfig` and
+:class:`cpg_env.tuning.search_space.SearchSpace`, whose field docstrings are the help: ``--help`` lists
+them. Each set is searched on seeds 0..--seeds-1 with --episode-s episodes (see cpg_env.tuning.objective for the
 objective: entrainment is a constraint), then validated on --validation-seeds fresh seeds (1000,
 1001, ...) of 20 s. Writes
 ``summary.csv``, ``summary.md``, ``convergence.csv`` and ``command.txt`` into --out; with --write,
@@ -25,10 +25,10 @@ from pathlib import Path
 
 import tyro
 
-from cpg_env.executor import RayNotInstalledError
-from cpg_env.gaits import gait_names
-from cpg_env.tuning import TuningConfig, run_tuning
-from cpg_env.tuning_report import write_outputs
+from cpg_env.batch.executor import RayNotInstalledError
+from cpg_env.core.gaits import gait_names
+from cpg_env.tuning.report import write_outputs
+from cpg_env.tuning.tuner import TuningConfig, run_tuning
 
 
 @dataclass(frozen=True)

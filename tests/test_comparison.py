@@ -14,16 +14,15 @@ import numpy as np
 import pytest
 from stable_baselines3 import PPO
 
-from agents.baselines import CPGBaseline
-from agents.callbacks import PROGRESS_COLUMNS
-from agents.checkpoint_curve import (
+from agents.analysis.baselines import CPGBaseline
+from agents.analysis.checkpoint_curve import (
     CheckpointCurves,
     CurvePoint,
     checkpoint_curve,
     checkpoint_curves,
     steps_to_reach_deterministic,
 )
-from agents.comparison import (
+from agents.analysis.comparison import (
     CPG,
     DIRECT,
     RESIDUAL,
@@ -32,19 +31,20 @@ from agents.comparison import (
     percent_change,
     residual_sizes,
 )
+from agents.analysis.curves import learning_curves, steps_to_reach
+from agents.analysis.report import comparison_markdown, deterministic_steps_line, residual_size_table
+from agents.callbacks import PROGRESS_COLUMNS
 from agents.config import DEFAULT_CONFIG, load_config, resolve_config
-from agents.curves import learning_curves, steps_to_reach
 from agents.pretrained import (
     PretrainedNotFoundError,
     install_pretrained,
     list_pretrained,
     load_pretrained,
 )
-from agents.report import comparison_markdown, deterministic_steps_line, residual_size_table
 from agents.residual_ppo import ResidualPolicyAgent, train
 from agents.runs import load_agent, load_vec_normalize
-from cpg_env.evaluation import evaluate
-from cpg_env.rollout import AGENT_FIXED_KEYS, NamedAgent
+from cpg_env.lab.evaluation import evaluate
+from cpg_env.lab.rollout import AGENT_FIXED_KEYS, NamedAgent
 
 CONFIG = DEFAULT_CONFIG
 TOTAL_STEPS = 256
@@ -391,7 +391,7 @@ def test_evaluate_script_checkpoint_curve(tmp_path, residual_run, direct_run, lo
 
 
 def test_evaluate_script_logs_each_agents_first_episode_to_rerun(tmp_path, residual_run, load_script):
-    from cpg_env.rerun_log import read_rrd
+    from cpg_env.viz.rerun_log import read_rrd
 
     module = load_script("evaluate")
     rrd = tmp_path / "eval.rrd"

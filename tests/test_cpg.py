@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env import cpg
-from cpg_env.gaits import LEGS, gait_names, phase_vector, resolve_gait
+from cpg_env.core import cpg
+from cpg_env.core.gaits import LEGS, gait_names, phase_vector, resolve_gait
 
 ALL_GAITS = gait_names()
 

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env.diagnostics import _air_runs, _lag_s, diagnosis_row, gait_body, stance
-from cpg_env.mapping import HipMapping
-from cpg_env.robot import KNEE_STIFFNESS_NM_PER_RAD
+from cpg_env.core.mapping import HipMapping
+from cpg_env.core.robot import KNEE_STIFFNESS_NM_PER_RAD
+from cpg_env.lab.diagnostics import _air_runs, _lag_s, diagnosis_row, gait_body, stance
 
 
 def test_servo_lag_of_a_delayed_sine_is_its_delay():

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 import cpg_env
-import cpg_env.env as env_module
-from cpg_env.env import CPGQuadEnv, HealthLimits
-from cpg_env.gaits import phase_vector, resolve_gait
-from cpg_env.generators import CPGGenerator, SineGenerator
-from cpg_env.mapping import HipMapping
-from cpg_env.metrics import LEGS
+import cpg_env.core.env as env_module
+from cpg_env.core.env import CPGQuadEnv, HealthLimits
+from cpg_env.core.gaits import phase_vector, resolve_gait
+from cpg_env.core.generators import CPGGenerator, SineGenerator
+from cpg_env.core.mapping import HipMapping
+from cpg_env.lab.metrics import LEGS
 
 
 def rollout(env, actions=None, n_steps=100, seed=0, options=None):
@@ -520,7 +520,7 @@ def test_hostile_inputs_get_errors_that_name_the_value():
 
 def test_malformed_yaml_names_the_file(tmp_path):
     from agents.config import ConfigError, read_yaml
-    from cpg_env.mapping import load_mapping
+    from cpg_env.core.mapping import load_mapping
 
     bad = tmp_path / "broken.yaml"
     bad.write_text("shared: [front_offset_rad: 0.1\n")

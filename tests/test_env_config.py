@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import cpg_env  # noqa: F401  (registers CPGQuad-v0)
-from cpg_env.env_config import MAX_OFFSET_RAD, CPGQuadConfig, HealthLimits, RewardWeights
-from cpg_env.robot import HIP_RANGE_RAD
+from cpg_env.core.env_config import MAX_OFFSET_RAD, CPGQuadConfig, HealthLimits, RewardWeights
+from cpg_env.core.robot import HIP_RANGE_RAD
 
 
 @pytest.mark.parametrize("value", [1, 2, 3, 1.0, -0.1, math.inf])

@@ -8,22 +8,22 @@ import math
 import numpy as np
 import pytest
 
-from agents.baselines import CPGBaseline, SineBaseline
-from cpg_env.benchmark import run_benchmark
-from cpg_env.env import parse_schedule
-from cpg_env.evaluation import evaluate
-from cpg_env.mapping import HipMapping
-from cpg_env.metrics import LEGS, FootfallFidelity, debounce_contacts
-from cpg_env.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
-from cpg_env.rollout import NamedAgent, make_env, merged_env_kwargs, rollout
-from cpg_env.transitions import (
+from agents.analysis.baselines import CPGBaseline, SineBaseline
+from cpg_env.core.env import parse_schedule
+from cpg_env.core.mapping import HipMapping
+from cpg_env.lab.benchmark import run_benchmark
+from cpg_env.lab.evaluation import evaluate
+from cpg_env.lab.metrics import LEGS, FootfallFidelity, debounce_contacts
+from cpg_env.lab.rollout import NamedAgent, make_env, merged_env_kwargs, rollout
+from cpg_env.lab.transitions import (
     TransitionPlan,
     transition_comparison,
     transitions_markdown,
     transitions_summary,
     transitions_summary_markdown,
 )
-from cpg_env.video import record_video
+from cpg_env.viz.plots import cost_of_transport_bars, gait_diagram, save_figure, speed_bars, transition_figure
+from cpg_env.viz.video import record_video
 
 METRIC_KEYS = (
     "duration_s", "fell", "distance_m", "mean_speed_m_s", "cost_of_transport", "energy_j",

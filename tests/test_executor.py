@@ -7,10 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from agents.baselines import CPGBaseline, SineBaseline
-from cpg_env.benchmark import run_benchmark
-from cpg_env.env import parse_schedule
-from cpg_env.executor import (
+from agents.analysis.baselines import CPGBaseline, SineBaseline
+from cpg_env.batch.executor import (
     RAY_INSTALL_HINT,
     PoolExecutor,
     RayNotInstalledError,
@@ -20,7 +18,9 @@ from cpg_env.executor import (
     make_executor,
     payload_bytes,
 )
-from cpg_env.transitions import TransitionPlan, transitions_over_seeds
+from cpg_env.core.env import parse_schedule
+from cpg_env.lab.benchmark import run_benchmark
+from cpg_env.lab.transitions import TransitionPlan, transitions_over_seeds
 
 
 def square(x: int) -> int:

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env.metrics import (
+from cpg_env.lab.metrics import (
     LEGS,
     EpisodeTrace,
     FootfallFidelity,

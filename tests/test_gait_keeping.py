@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env.env import REWARD_NAMES, CPGQuadEnv, HealthLimits, RewardWeights
-from cpg_env.gait_keeping import MISSING_AFTER_CYCLES, FootfallScore, footfall_score_trace
-from cpg_env.gaits import phase_vector
+from cpg_env.core.env import REWARD_NAMES, CPGQuadEnv, HealthLimits, RewardWeights
+from cpg_env.core.gait_keeping import MISSING_AFTER_CYCLES, FootfallScore, footfall_score_trace
+from cpg_env.core.gaits import phase_vector
 
 DT, DEBOUNCE, FREQ = 0.02, 0.06, 1.25  # 40 samples a cycle
 TROT = phase_vector("trot")

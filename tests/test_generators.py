@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env.cpg import CPG, SINE_ALIGNED_PHASE_RAD, settled_state
-from cpg_env.env import CPGQuadEnv
-from cpg_env.gaits import resolve_gait
-from cpg_env.generators import PHASE_RESET_GAIN, CPGGenerator, make_generator
+from cpg_env.core.cpg import CPG, SINE_ALIGNED_PHASE_RAD, settled_state
+from cpg_env.core.env import CPGQuadEnv
+from cpg_env.core.gaits import resolve_gait
+from cpg_env.core.generators import PHASE_RESET_GAIN, CPGGenerator, make_generator
 
 CONTROL_DT_S, SUBSTEPS = 0.02, 10
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpg_env.gaits import gait_names
+from cpg_env.core.gaits import gait_names
 
 _spec = importlib.util.spec_from_file_location(
     "make_golden", Path(__file__).parent / "golden" / "make_golden.py"

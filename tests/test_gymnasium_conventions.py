@@ -16,8 +16,8 @@ import pytest
 from gymnasium.envs.registration import EnvSpec
 
 import cpg_env
-from cpg_env.env import CPGQuadEnv
-from cpg_env.robot import ASSETS_DIR, DEFAULT_XML
+from cpg_env.core.env import CPGQuadEnv
+from cpg_env.core.robot import ASSETS_DIR, DEFAULT_XML
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -160,7 +160,7 @@ def test_a_render_forked_after_a_gl_context_warns_before_it_can_hang():
     done = run_python(
         """
         import multiprocessing, warnings
-        from cpg_env.env import CPGQuadEnv
+        from cpg_env.core.env import CPGQuadEnv
 
         CPGQuadEnv(render_mode="rgb_array", width=32, height=24).render()  # a GL context here
 
@@ -206,7 +206,7 @@ def test_frames_larger_than_the_mjcf_buffer_render_and_too_large_ones_say_so():
 def test_a_missing_gl_context_is_named_as_such_at_the_first_frame():
     done = run_python(  # GLFW with no display: no GL context can be made
         """
-        from cpg_env.env import CPGQuadEnv
+        from cpg_env.core.env import CPGQuadEnv
 
         env = CPGQuadEnv(render_mode="rgb_array", width=32, height=24)  # made: GL waits for a frame
         try:

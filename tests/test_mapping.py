@@ -4,9 +4,9 @@ naming the file, the key and the valid values."""
 import numpy as np
 import pytest
 
-from cpg_env.gaits import LEGS
-from cpg_env.mapping import MAPPING_FILE, HipMapping, load_mapping_table
-from cpg_env.robot import HIP_RANGE_RAD
+from cpg_env.core.gaits import LEGS
+from cpg_env.core.mapping import MAPPING_FILE, HipMapping, load_mapping_table
+from cpg_env.core.robot import HIP_RANGE_RAD
 
 ENTRY = "{front: {offset_rad: 0.1, scale_rad: 0.5}, hind: {offset_rad: -0.2, scale_rad: 0.8}}"
 

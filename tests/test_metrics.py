@@ -1,4 +1,4 @@
-"""Tests for cpg_env.metrics on synthetic contact sequences whose answers are known exactly."""
+"""Tests for cpg_env.lab.metrics on synthetic contact sequences whose answers are known exactly."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from cpg_env.metrics import (
+from cpg_env.lab.metrics import (
     LEGS,
     EpisodeTrace,
     FootfallFidelity,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cpg_env.optimisers import cma_es, differential_evolution, explore_then_refine
+from cpg_env.tuning.optimisers import cma_es, differential_evolution, explore_then_refine
 
 
 def peak(x: np.ndarray) -> np.ndarray:

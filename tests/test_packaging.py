@@ -44,8 +44,8 @@ def data_files(folder: Path) -> set[Path]:
 
 
 def test_the_default_gait_table_and_mapping_are_package_data_found_through_importlib_resources():
-    from cpg_env.gaits import GAITS_FILE, gait_names
-    from cpg_env.mapping import MAPPING_FILE, load_mapping
+    from cpg_env.core.gaits import GAITS_FILE, gait_names
+    from cpg_env.core.mapping import MAPPING_FILE, load_mapping
 
     configs = Path(str(files("cpg_env") / "configs"))
     read = (GAITS_FILE, MAPPING_FILE)
@@ -69,7 +69,7 @@ def test_the_console_scripts_are_the_modules_mains():
     import importlib
 
     scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
-    assert scripts == {"cpgquad-train": "agents.train:main", "cpgquad-video": "cpg_env.video:main"}
+    assert scripts == {"cpgquad-train": "agents.train:main", "cpgquad-video": "cpg_env.viz.video:main"}
     for target in scripts.values():
         module, name = target.split(":")
         assert callable(getattr(importlib.import_module(module), name))
@@ -77,8 +77,8 @@ def test_the_console_scripts_are_the_modules_mains():
 
 def test_package_data_patterns_cover_every_file_the_packages_read():
     from agents.pretrained import PRETRAINED_DIR, list_pretrained
-    from cpg_env.gaits import CONFIG_DIR
-    from cpg_env.robot import ASSETS_DIR, DEFAULT_XML
+    from cpg_env.core.gaits import CONFIG_DIR
+    from cpg_env.core.robot import ASSETS_DIR, DEFAULT_XML
 
     assert (ASSETS_DIR / DEFAULT_XML).is_file() and list_pretrained()
     for package, folders in (("cpg_env", (ASSETS_DIR, CONFIG_DIR)), ("agents", (PRETRAINED_DIR,))):
@@ -110,8 +110,8 @@ def test_no_package_module_reads_the_top_level_configs_folder():
 
 
 def test_a_missing_gait_table_or_mapping_file_is_named(tmp_path):
-    from cpg_env.gaits import _load_tables
-    from cpg_env.mapping import load_mapping
+    from cpg_env.core.gaits import _load_tables
+    from cpg_env.core.mapping import load_mapping
 
     with pytest.raises(
         FileNotFoundError, match=r"gait table .*no_gaits\.yaml not found.*cpg_env/configs/gaits\.yaml"

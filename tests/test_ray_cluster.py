@@ -39,8 +39,8 @@ from agents.grid import (  # noqa: E402
     trial_run_dir,
 )
 from agents.runs import COMMAND_FILE, step_checkpoints  # noqa: E402
-from cpg_env.executor import INLINE_FN_BYTES, RayExecutor, _pickled_size  # noqa: E402
-from cpg_env.sweeps import sweep, sweep_episode  # noqa: E402
+from cpg_env.batch.executor import INLINE_FN_BYTES, RayExecutor, _pickled_size  # noqa: E402
+from cpg_env.lab.sweeps import sweep, sweep_episode  # noqa: E402
 
 # The cluster's workers cannot import this file: ship its functions by value.
 cloudpickle.register_pickle_by_value(sys.modules[__name__])

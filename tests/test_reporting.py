@@ -8,9 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env.benchmark import BENCHMARK_COLUMNS
-from cpg_env.metrics import LEGS
-from cpg_env.reporting import (
+from cpg_env.batch.tables import (
     MISSING,
     Column,
     cell,
@@ -26,7 +24,9 @@ from cpg_env.reporting import (
     values,
     write_csv,
 )
-from cpg_env.transitions import transitions_markdown, transitions_summary_markdown
+from cpg_env.lab.benchmark import BENCHMARK_COLUMNS
+from cpg_env.lab.metrics import LEGS
+from cpg_env.lab.transitions import transitions_markdown, transitions_summary_markdown
 
 ROWS = [
     {"gait": "trot", "agent": "cpg", "speed": 0.1, "fell": True},

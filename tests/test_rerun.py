@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.baselines import CPGBaseline, SineBaseline
-from cpg_env.rerun_log import RerunRecorder, read_rrd
-from cpg_env.rollout import make_env, rollout
+from agents.analysis.baselines import CPGBaseline, SineBaseline
+from cpg_env.lab.rollout import make_env, rollout
+from cpg_env.viz.rerun_log import RerunRecorder, read_rrd
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""cpg_env.wrappers.RerunLogger: each episode of a user's own loop is in the .rrd, read back."""
+"""cpg_env.viz.wrappers.RerunLogger: each episode of a user's own loop is in the .rrd, read back."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import cpg_env  # noqa: F401  (registers CPGQuad-v0)
-from cpg_env.rerun_log import action_names, read_rrd
-from cpg_env.wrappers import RerunLogger
+from cpg_env.viz.rerun_log import action_names, read_rrd
+from cpg_env.viz.wrappers import RerunLogger
 
 
 def random_actions(env: gym.Env, n: int, seed: int = 0) -> np.ndarray:

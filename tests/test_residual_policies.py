@@ -9,9 +9,17 @@ import numpy as np
 import pytest
 from test_training import damage
 
+from agents.analysis.gait_tradeoff import tradeoff_markdown, tradeoff_summary
+from agents.analysis.multi_gait import PER_GAIT, multi_gait_markdown, multi_gait_summary
+from agents.analysis.residual_analysis import (
+    ConstantAction,
+    PhaseSchedule,
+    action_spread,
+    observed_phase,
+    phase_bin,
+    phase_binned,
+)
 from agents.config import DEFAULT_CONFIG, resolve_config, with_overrides
-from agents.gait_tradeoff import tradeoff_markdown, tradeoff_summary
-from agents.multi_gait import PER_GAIT, multi_gait_markdown, multi_gait_summary
 from agents.pretrained import (
     MULTI_GAIT,
     PRETRAINED_DIR,
@@ -20,14 +28,6 @@ from agents.pretrained import (
     list_pretrained,
     load_pretrained,
     pretrained_agents,
-)
-from agents.residual_analysis import (
-    ConstantAction,
-    PhaseSchedule,
-    action_spread,
-    observed_phase,
-    phase_bin,
-    phase_binned,
 )
 from agents.residual_ppo import GaitSampler, ResidualPolicyAgent, train
 from agents.runs import CheckpointReadError, find_checkpoint, load_agent, load_vec_normalize

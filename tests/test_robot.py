@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from cpg_env.robot import (
+from cpg_env.core.robot import (
     ASSETS_DIR,
     DEFAULT_XML,
     FRONT_LEGS,

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env.mapping import HipMapping
-from cpg_env.search_space import SearchSpace
+from cpg_env.core.mapping import HipMapping
+from cpg_env.tuning.search_space import SearchSpace
 
 
 @pytest.mark.parametrize(

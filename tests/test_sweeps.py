@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from cpg_env.env import CPGQuadEnv
-from cpg_env.mapping import MAPPING_FILE, HipMapping
-from cpg_env.sweeps import (
+from cpg_env.core.env import CPGQuadEnv
+from cpg_env.core.mapping import MAPPING_FILE, HipMapping
+from cpg_env.lab.sweeps import (
     CSV_COLUMNS,
     check_sweep,
     summarize_sweep,

@@ -53,12 +53,12 @@ from agents.runs import (
     load_agent,
     load_checkpoint,
 )
-from cpg_env.baselines import ZeroResidual
-from cpg_env.env import CPGQuadEnv
-from cpg_env.env_config import CPGQuadConfig, RewardWeights
-from cpg_env.gaits import gait_names
-from cpg_env.mapping import load_mapping
-from cpg_env.rollout import rollout
+from cpg_env.core.env import CPGQuadEnv
+from cpg_env.core.env_config import CPGQuadConfig, RewardWeights
+from cpg_env.core.gaits import gait_names
+from cpg_env.core.mapping import load_mapping
+from cpg_env.lab.baselines import ZeroResidual
+from cpg_env.lab.rollout import rollout
 
 REPO = Path(__file__).resolve().parent.parent
 SHIPPED_CONFIG = DEFAULT_CONFIG

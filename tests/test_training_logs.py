@@ -14,10 +14,10 @@ from test_training import tiny_config
 from agents.callbacks import EPISODE_SCALARS, PROGRESS_COLUMNS, REWARD_SCALARS, truncate_progress
 from agents.episode_stats import ENTRAINED_KEY, FELL_KEY, REWARD_SUM_KEYS, EpisodeStats
 from agents.residual_ppo import train
-from cpg_env.baselines import ZeroResidual
-from cpg_env.env import CPGQuadEnv
-from cpg_env.evaluation import score_episode
-from cpg_env.rollout import default_warmup_s, make_env, rollout
+from cpg_env.core.env import CPGQuadEnv
+from cpg_env.lab.baselines import ZeroResidual
+from cpg_env.lab.evaluation import score_episode
+from cpg_env.lab.rollout import default_warmup_s, make_env, rollout
 
 # 1 s episodes (50 steps) over 4 rollouts of 64 steps: several finished episodes per log
 LOGS = {"env": {"time_limit_s": 1.0}, "train": {"total_timesteps": 256, "tensorboard": True}}

@@ -9,16 +9,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pytest
 
-from cpg_env.baselines import ZeroResidual
-from cpg_env.benchmark import gait_kept
-from cpg_env.evaluation import evaluate
-from cpg_env.gaits import gait_min_duty
-from cpg_env.mapping import DEFAULT_FREQUENCY_HZ, MAPPING_FILE, HipMapping, TunedGait, load_mapping
-from cpg_env.metrics import LEGS, FootfallFidelity
-from cpg_env.objective import INFEASIBLE_SCORE, EpisodeScore, Objective, footfall_violation
-from cpg_env.search_space import SearchSpace
-from cpg_env.tuned_mappings import entry_for, write_mapping_yaml
-from cpg_env.tuning import TuningConfig, Validation, tune, validate
+from cpg_env.core.gaits import gait_min_duty
+from cpg_env.core.mapping import DEFAULT_FREQUENCY_HZ, MAPPING_FILE, HipMapping, TunedGait, load_mapping
+from cpg_env.lab.baselines import ZeroResidual
+from cpg_env.lab.benchmark import gait_kept
+from cpg_env.lab.evaluation import evaluate
+from cpg_env.lab.metrics import LEGS, FootfallFidelity
+from cpg_env.tuning.objective import INFEASIBLE_SCORE, EpisodeScore, Objective, footfall_violation
+from cpg_env.tuning.search_space import SearchSpace
+from cpg_env.tuning.tuned_mappings import entry_for, write_mapping_yaml
+from cpg_env.tuning.tuner import TuningConfig, Validation, tune, validate
 
 STANDING_STILL = HipMapping(
     front_offset_rad=0.0, front_scale_rad=0.0, hind_offset_rad=0.0, hind_scale_rad=0.0
@@ -320,7 +320,7 @@ def test_a_set_without_a_frequency_runs_at_the_default_one():
 
 
 def test_the_repo_mapping_file_loads_for_every_gait():
-    from cpg_env.gaits import gait_names
+    from cpg_env.core.gaits import gait_names
 
     for gait in gait_names():
         tuned = load_mapping(gait, MAPPING_FILE)

@@ -2,9 +2,9 @@
 
 import pytest
 
-from cpg_env.gaits import phase_vector
-from cpg_env.mapping import HipMapping, TunedGait
-from cpg_env.turning import delay_tasks, split_bound, split_tasks, trim_tasks, turn_episode
+from cpg_env.core.gaits import phase_vector
+from cpg_env.core.mapping import HipMapping, TunedGait
+from cpg_env.lab.turning import delay_tasks, split_bound, split_tasks, trim_tasks, turn_episode
 
 # the bound's set shipped when this was measured (pinned, so a re-tune does not move the test)
 BOUND_SET = TunedGait(HipMapping(0.0588, 0.8392, -0.5325, 0.4309, -0.3803), 2.8323)

@@ -6,10 +6,10 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from agents.baselines import CPGBaseline
-from cpg_env.footfall_panel import STANCE_RGB, FootfallPanel
-from cpg_env.rollout import make_env, rollout
-from cpg_env.video import record_video
+from agents.analysis.baselines import CPGBaseline
+from cpg_env.lab.rollout import make_env, rollout
+from cpg_env.viz.footfall_panel import STANCE_RGB, FootfallPanel
+from cpg_env.viz.video import record_video
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_the_panel_paints_stance_left_of_the_cursor():
 
 
 def test_python_m_cpg_env_video_writes_one_clip_per_gait(tmp_path, capsys):
-    from cpg_env.video import main
+    from cpg_env.viz.video import main
 
     argv = ["--gaits", "trot", "pace", "--episode-s", "0.5", "--width", "96", "--height", "72"]
     assert main([*argv, "--seed", "3", "--out", str(tmp_path / "with")]) == 0
@@ -78,7 +78,7 @@ def test_python_m_cpg_env_video_writes_one_clip_per_gait(tmp_path, capsys):
 
 
 def test_python_m_agents_video_films_a_shipped_policy(tmp_path):
-    from agents.video import main
+    from agents.analysis.video import main
 
     argv = ["--episode-s", "0.5", "--width", "64", "--height", "48", "--out", str(tmp_path)]
     assert main(["--pretrained", "trot", *argv]) == 0

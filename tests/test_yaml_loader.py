@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 
 from agents.config import ConfigError, read_yaml, resolve_config
-from cpg_env.gaits import _load_tables
-from cpg_env.mapping import load_mapping_table
-from cpg_env.yaml_loader import YAMLFileError, parse_yaml, read_yaml_file
+from cpg_env.core.gaits import _load_tables
+from cpg_env.core.mapping import load_mapping_table
+from cpg_env.core.yaml_loader import YAMLFileError, parse_yaml, read_yaml_file
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -84,7 +84,7 @@ def test_a_duplicate_gait_in_a_gait_table_names_it_and_the_file(tmp_path):
 
 
 def test_no_package_module_reads_yaml_but_through_the_loader():
-    allowed = {"cpg_env/yaml_loader.py"}
+    allowed = {"cpg_env/core/yaml_loader.py"}
     offenders = []
     for package in ("cpg_env", "agents", "scripts"):
         for path in sorted((REPO / package).rglob("*.py")):
@@ -99,4 +99,6 @@ def test_no_package_module_reads_yaml_but_through_the_loader():
                     and name not in allowed
                 ):
                     offenders.append(f"{name}:{node.lineno}")
-    assert not offenders, f"{offenders} read YAML without cpg_env.yaml_loader (duplicate keys would pass)"
+    assert not offenders, (
+        f"{offenders} read YAML without cpg_env.core.yaml_loader (duplicate keys would pass)"
+    )

@@ -11,7 +11,7 @@
 # about 2.2 min per 300k run.
 
 defaults:
-  env:                            # the env's own defaults (cpg_env/env_config.py) unless set here
+  env:                            # the env's own defaults (cpg_env/core/env_config.py) unless set here
     reward_weights:
       gait: 0.5                   # the gait-keeping term; 0.5 from the measured trade-off (README)
   ppo:

@@ -6,13 +6,13 @@
 # the right ones': the trim that stops a gait whose left and right feet land apart from turning.
 # left_right.scale_frac multiplies the left hips' scales by (1 + it) and the right ones' by (1 - it);
 # diagonal.offset_rad and diagonal.scale_frac do the same for LF and RH against LH and RF. With them
-# every leg has its own offset and scale (cpg_env.mapping.HipMapping).
+# every leg has its own offset and scale (cpg_env.core.mapping.HipMapping).
 #
 # `shared` is the one set used for every gait without its own entry (and for gait schedules);
 # `gaits` holds per-gait sets with their tuned frequency_hz. Written by scripts/tune_mapping.py:
 # each entry's `figures` are the open-loop gait's validation on seeds the search never saw
 # (speed = distance / time survived, mean ± std over seeds; entrained_seeds = seeds on which every
-# leg lands once per CPG cycle, phase-locked, at the table's lag (cpg_env.metrics.footfall_fidelity),
+# leg lands once per CPG cycle, phase-locked, at the table's lag (cpg_env.lab.metrics.footfall_fidelity),
 # without a fall and, in the walks, with every duty >= 0.5; per-leg lists are LF LH RH RF means over
 # seeds; accepted = >= 4 of 5 seeds entrained; fast_seeds = seeds at >= 0.3 m/s for the whole episode;
 # heading_change_turns = how far each seed's torso turned, in turns, + to the left).

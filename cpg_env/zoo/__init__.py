@@ -28,7 +28,7 @@ INSTALL_HINT = "pip install 'cpgquad[zoo]'"
 
 def load_hyperparams() -> dict[str, Any]:
     """The hyperparameters file as rl_zoo3 reads it: ``{"CPGQuad-v0": {...}}``, a fresh copy each call."""
-    from cpg_env.yaml_loader import read_yaml_file
+    from cpg_env.core.yaml_loader import read_yaml_file
 
     return read_yaml_file(HYPERPARAMS_FILE, "zoo hyperparameters file")
 

@@ -30,8 +30,8 @@ import scipy
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from cpg_env.env import CPGQuadEnv
-from cpg_env.gaits import gait_names
+from cpg_env.core.env import CPGQuadEnv
+from cpg_env.core.gaits import gait_names
 
 GOLDEN_FILE = Path(__file__).resolve().parent / "rollouts.npz"
 FINGERPRINT_KEY = "__fingerprint__"

@@ -1,6 +1,0 @@
-"""The open-loop baselines, for ``agents`` users: they live in :mod:`cpg_env.baselines`, below the
-agents, so that the env package's tuner and sweeps run the same agent without importing ``agents``."""
-
-from cpg_env.baselines import RESIDUAL_ACTION_DIM, CPGBaseline, SineBaseline, ZeroResidual
-
-__all__ = ["RESIDUAL_ACTION_DIM", "CPGBaseline", "SineBaseline", "ZeroResidual"]

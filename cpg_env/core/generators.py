@@ -1,0 +1,324 @@
+"""Rhythm generators that drive the hips: the seed's CPG and the procedural sine baseline.
+
+Both produce the same thing, each leg's unscaled output y_i (amplitude r0) at every physics
+substep of a control step, so the env composes either one with the same hip mapping. Started
+settled, the CPG's LF output is r0 sin(2 pi f t), exactly the sine generator's, so in steady
+state the two give the same hip targets and any difference comes from start-up and switches.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from cpg_env.core.cpg import CPG, SINE_ALIGNED_PHASE_RAD, ZeroLagMode
+from cpg_env.core.gaits import Gait, GaitSpec, resolve_gait
+
+GENERATORS: tuple[str, ...] = ("cpg", "sine", "cpg_reset")
+
+
+class RhythmGenerator(Protocol):
+    """What the env needs from a rhythm generator."""
+
+    gait: Gait
+    frequency_hz: float
+    r0: float
+    takes_feedback: bool
+    """Whether :meth:`sense` does anything (the env skips the call on its hot path otherwise)."""
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Start a new episode at t = 0 with this gait and frequency."""
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """Leg outputs (n_substeps, 4), LF LH RH RF, at the end of each substep."""
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """Change gait and/or frequency mid-episode."""
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """The feet's contacts (LF, LH, RH, RF) after each control step; open-loop generators
+        ignore them."""
+
+    @property
+    def oscillator_phase(self) -> float:
+        """The LF rhythm's phase, radians, in the CPG's convention (angle of (y0, y1))."""
+
+    @property
+    def neurons(self) -> np.ndarray:
+        """The generator's internal state, for logging."""
+
+    @property
+    def leg_outputs(self) -> np.ndarray:
+        """The four leg outputs now (LF, LH, RH, RF)."""
+
+
+CPG_STARTS: tuple[str, ...] = ("settled", "cold")
+"""How :class:`CPGGenerator` starts each episode (see :func:`cpg_env.core.cpg.start_state`)."""
+
+
+@dataclass(frozen=True)
+class _RampGait(Gait):
+    """A gait part-way along a lag ramp: its chain lags are given, not derived from the phases.
+
+    Rebuilding them from the phases with the wrap rule could turn a lag just above 0 into one just
+    below 1 cycle by rounding, and a chain's time constant tan(phi / 4) / omega diverges there.
+    """
+
+    lags: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def chain_lags(self) -> tuple[float, float, float]:
+        """The ramp's lags as they are."""
+        return self.lags
+
+
+@dataclass
+class _LagRamp:
+    """Chain lags moving linearly from ``start`` to ``target``'s over ``duration_s``.
+
+    Linear within [0, 1) cycle, never across the wrap: a lag going from 0.9 to 0.1 sweeps down
+    through 0.5 rather than through the singular full-cycle lag.
+    """
+
+    start: tuple[float, float, float]
+    target: Gait
+    duration_s: float
+    elapsed_s: float = 0.0
+
+    def advance(self, duration_s: float) -> Gait:
+        """The gait to run the next ``duration_s`` with: the lags at the end of that interval."""
+        self.elapsed_s += duration_s
+        s = min(self.elapsed_s / self.duration_s, 1.0)
+        if s >= 1.0:
+            return self.target
+        lags = tuple((1.0 - s) * a + s * b for a, b in zip(self.start, self.target.chain_lags, strict=True))
+        lh = lags[0]
+        rh = (lh + lags[1]) % 1.0
+        rf = (rh + lags[2]) % 1.0
+        return _RampGait(self.target.name, (0.0, lh, rh, rf), lags)  # type: ignore[arg-type]
+
+    @property
+    def done(self) -> bool:
+        """Whether the lags have reached the target's."""
+        return self.elapsed_s >= self.duration_s
+
+
+class CPGGenerator:
+    """The seed's CPG network (:class:`cpg_env.core.cpg.CPG`), started settled (default) or cold.
+
+    ``start="cold"`` is the seed's start (y0 = 0.1, every other neuron 0): the legs grow to full
+    amplitude at the oscillator's rate g, which is the only way g shows in an open-loop episode.
+
+    ``switch_ramp_cycles`` > 0 moves the chain lags to a new gait's linearly over that many cycles
+    (updated once per control step) instead of at once. The seed's network switches at once and
+    its chains then overshoot while they settle; a ramp keeps them near their limit cycle. It is
+    not in the seed, so the default is 0.
+    """
+
+    name = "cpg"
+    takes_feedback = False
+
+    def __init__(
+        self,
+        gait: GaitSpec | Gait,
+        frequency_hz: float,
+        g: float,
+        r0: float,
+        zero_lag: ZeroLagMode = "exact",
+        start: str = "settled",
+        switch_ramp_cycles: float = 0.0,
+    ) -> None:
+        if start not in CPG_STARTS:
+            raise ValueError(f"cpg start must be one of {CPG_STARTS}, got {start!r}")
+        ramp = float(switch_ramp_cycles)
+        if not (math.isfinite(ramp) and ramp >= 0.0):
+            raise ValueError(f"switch_ramp_cycles must be a finite number >= 0, got {switch_ramp_cycles!r}")
+        self.start = start
+        self.switch_ramp_cycles = ramp
+        self._ramp: _LagRamp | None = None
+        self.network = CPG(gait, frequency_hz=frequency_hz, g=g, r0=r0, zero_lag=zero_lag)
+
+    gait = property(lambda self: self.network.gait)
+    frequency_hz = property(lambda self: self.network.params.frequency_hz)
+    r0 = property(lambda self: self.network.params.r0)
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Settle every neuron on the new gait's limit cycle, LF = r0 sin(2 pi f t) (or start cold)."""
+        self._ramp = None
+        self.network.set_gait(gait)
+        self.network.set_params(frequency_hz=frequency_hz)
+        self.network.reset(self.start, phase_rad=SINE_ALIGNED_PHASE_RAD)
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """Leg outputs at each substep (the CPG's exact discretisation)."""
+        if self._ramp is not None:
+            self.network.set_gait(self._ramp.advance(duration_s))
+            if self._ramp.done:
+                self._ramp = None
+        return self.network.advance(duration_s, n_substeps)
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """New lags or frequency; the neurons carry on and move there on their own dynamics
+        (through a lag ramp, with ``switch_ramp_cycles`` > 0)."""
+        if frequency_hz is not None:
+            self.network.set_params(frequency_hz=frequency_hz)
+        if gait is None:
+            return
+        target = resolve_gait(gait)
+        if self.switch_ramp_cycles > 0.0:
+            # from where the lags are now, which is part-way along a ramp if one is running
+            start = self.network.gait.chain_lags
+            self._ramp = _LagRamp(start, target, self.switch_ramp_cycles / self.frequency_hz)
+        else:
+            self.network.set_gait(target)
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Open loop: the seed's network takes no sensory input."""
+
+    @property
+    def oscillator_phase(self) -> float:
+        """Angle of (y0, y1)."""
+        return self.network.oscillator_phase
+
+    @property
+    def neurons(self) -> np.ndarray:
+        """y0..y13."""
+        return self.network.state
+
+    @property
+    def leg_outputs(self) -> np.ndarray:
+        """y0, y5, y9, y13."""
+        return self.network.leg_outputs
+
+
+class SineGenerator:
+    """The procedural gait: y_i = r0 sin(psi(t) - 2 pi phase_i), psi' = 2 pi f.
+
+    The clock psi accumulates, so a frequency change is continuous; a gait change jumps to the
+    new table at once, as a sine table does.
+    """
+
+    name = "sine"
+    takes_feedback = False
+
+    def __init__(self, gait: GaitSpec | Gait, frequency_hz: float, r0: float) -> None:
+        self.gait = resolve_gait(gait)
+        self.frequency_hz = frequency_hz
+        self.r0 = r0
+        self._psi = 0.0
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Restart the clock at psi = 0."""
+        self.gait = resolve_gait(gait)
+        self.frequency_hz = frequency_hz
+        self._psi = 0.0
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """Leg outputs at each substep, straight from the formula."""
+        step = 2.0 * math.pi * self.frequency_hz * duration_s / n_substeps
+        psi = self._psi + step * np.arange(1, n_substeps + 1)
+        self._psi = float(psi[-1]) % (2.0 * math.pi)
+        lags = 2.0 * math.pi * np.asarray(self.gait.phases)
+        return self.r0 * np.sin(psi[:, None] - lags[None, :])
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """New table or frequency, from the next substep on."""
+        if gait is not None:
+            self.gait = resolve_gait(gait)
+        if frequency_hz is not None:
+            self.frequency_hz = frequency_hz
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Open loop: a sine table takes no sensory input."""
+
+    @property
+    def oscillator_phase(self) -> float:
+        """psi - pi/2 wrapped to (-pi, pi], the angle the settled CPG's (y0, y1) would have."""
+        return math.remainder(self._psi + SINE_ALIGNED_PHASE_RAD, 2.0 * math.pi)
+
+    @property
+    def leg_outputs(self) -> np.ndarray:
+        """The four leg outputs now."""
+        lags = 2.0 * math.pi * np.asarray(self.gait.phases)
+        return self.r0 * np.sin(self._psi - lags)
+
+    @property
+    def neurons(self) -> np.ndarray:
+        """The four leg outputs (a sine table has no other state)."""
+        return self.leg_outputs
+
+
+PHASE_RESET_GAIN = 0.5
+"""How far each LF touchdown pulls the CPG's phase to its reset phase (1 would jump all the way)."""
+PHASE_RESET_REFRACTORY_CYCLES = 0.5
+"""A touchdown this soon after the last one is a bounce, not a footfall: it resets nothing."""
+
+
+class PhaseResetCPGGenerator(CPGGenerator):
+    """The seed's CPG with sensory feedback: phase resetting at LF touchdown (opt-in).
+
+    When the LF foot lands, the whole network is moved along its limit cycle
+    (:meth:`cpg_env.core.cpg.CPG.shift_phase`) by ``PHASE_RESET_GAIN`` of the way from its phase then to
+    the reset phase: the oscillator phase at LF's first touchdown of the episode. The CPG's cycle
+    then follows LF's footfalls instead of running on regardless, as in phase-resetting CPG
+    controllers (Aoi and Tsuchiya 2005; Righetti and Ijspeert 2008); the chains keep every other
+    leg's lag behind LF. Between touchdowns it is the seed's open-loop network.
+    """
+
+    name = "cpg_reset"
+    takes_feedback = True
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Settle the network; forget the reset phase (the episode's first touchdown sets it)."""
+        super().reset(gait, frequency_hz)
+        self._lf_down = True  # a touchdown needs a lift-off first: the robot starts standing
+        self._reset_phase: float | None = None
+        self._cycles_since_touchdown = math.inf
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """The open-loop network's outputs; counts the time since LF's last touchdown."""
+        self._cycles_since_touchdown += duration_s * self.frequency_hz
+        return super().advance(duration_s, n_substeps)
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Reset the phase if LF has just landed."""
+        down = bool(foot_contacts[0])
+        landed = down and not self._lf_down
+        self._lf_down = down
+        if not landed or self._cycles_since_touchdown < PHASE_RESET_REFRACTORY_CYCLES:
+            return
+        self._cycles_since_touchdown = 0.0
+        phase = self.oscillator_phase
+        if self._reset_phase is None:
+            self._reset_phase = phase
+            return
+        self.network.shift_phase(PHASE_RESET_GAIN * math.remainder(self._reset_phase - phase, 2.0 * math.pi))
+
+
+def make_generator(
+    kind: str,
+    gait: GaitSpec | Gait,
+    frequency_hz: float,
+    g: float,
+    r0: float,
+    zero_lag: ZeroLagMode = "exact",
+    cpg_start: str = "settled",
+    switch_ramp_cycles: float = 0.0,
+) -> CPGGenerator | SineGenerator:
+    """Build the generator named ``kind`` ("cpg", "sine" or "cpg_reset"); ``cpg_start`` and
+    ``switch_ramp_cycles`` are the CPG's (see :class:`CPGGenerator`)."""
+    if kind in ("cpg", "cpg_reset"):
+        cls = CPGGenerator if kind == "cpg" else PhaseResetCPGGenerator
+        return cls(gait, frequency_hz, g, r0, zero_lag, cpg_start, switch_ramp_cycles)
+    if cpg_start != "settled":
+        raise ValueError(f"cpg_start={cpg_start!r} needs generator='cpg'; the sine gait has no transient")
+    if switch_ramp_cycles != 0.0:
+        raise ValueError(
+            f"switch_ramp_cycles={switch_ramp_cycles!r} needs generator='cpg'; a sine table jumps by design"
+        )
+    if kind == "sine":
+        return SineGenerator(gait, frequency_hz, r0)
+    raise ValueError(f"generator must be one of {GENERATORS}, got {kind!r}")
