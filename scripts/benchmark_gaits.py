@@ -32,6 +32,7 @@ from tqdm import tqdm
 from agents.analysis.baselines import CPGBaseline, SineBaseline
 from cpg_env.batch.executor import add_executor_arguments, executor_from_args
 from cpg_env.batch.tables import markdown_table, write_csv
+from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.core.gaits import gait_names
 from cpg_env.lab.benchmark import (
     BENCHMARK_COLUMNS,
@@ -40,7 +41,6 @@ from cpg_env.lab.benchmark import (
     gait_acceptance,
     run_benchmark,
 )
-from cpg_env.lab.metrics import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.lab.rollout import Agent, NamedAgent, default_warmup_s
 from cpg_env.lab.transitions import (
     TransitionPlan,

@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from cpg_env.core.checks import real_array, real_number
+from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.core.env_config import (
     DEFAULT_CONTROL_DT_S,
     MAX_FREQUENCY_HZ,
@@ -30,7 +31,6 @@ from cpg_env.core.generators import make_generator
 from cpg_env.core.mapping import load_mapping_table
 from cpg_env.core.rendering import OFFSCREEN_MODES, OffscreenFrames, resolve_camera
 from cpg_env.core.robot import HIP_RANGE_RAD, GhostDog, load_model
-from cpg_env.lab.metrics import DEFAULT_CONTACT_DEBOUNCE_S
 
 RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
 HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))

@@ -37,7 +37,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from cpg_env.lab.metrics import debounce_samples
+from cpg_env.core.contacts import debounce_samples
 
 MISSING_AFTER_CYCLES = 1.5
 """A leg with no touchdown for this many cycles holds a score of -1."""

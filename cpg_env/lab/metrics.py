@@ -28,7 +28,14 @@ from typing import ClassVar
 
 import numpy as np
 
-LEGS: tuple[str, ...] = ("LF", "LH", "RH", "RF")
+from cpg_env.core.contacts import (
+    DEFAULT_CONTACT_DEBOUNCE_S,
+    debounce_contacts,
+    debounce_samples,
+)
+from cpg_env.core.contacts import validate_contacts as _validate_contacts
+from cpg_env.core.gaits import LEGS
+
 STANDARD_GRAVITY_M_S2 = 9.81
 
 _N_LEGS = len(LEGS)
@@ -97,20 +104,6 @@ def _validate_times(t_s: np.ndarray | Sequence[float]) -> np.ndarray:
         k = int(np.argmax(steps <= 0))
         raise ValueError(f"t_s must be strictly increasing, but t_s[{k}]={t[k]} and t_s[{k + 1}]={t[k + 1]}")
     return t
-
-
-def _validate_contacts(contacts: np.ndarray | Sequence, n: int | None = None) -> np.ndarray:
-    """Return contacts as a bool (N, 4) array, raising on a wrong shape or non-binary values."""
-    c = np.asarray(contacts)
-    expected = f"({n}, {_N_LEGS})" if n is not None else f"(N, {_N_LEGS})"
-    if c.ndim != 2 or c.shape[1] != _N_LEGS or (n is not None and c.shape[0] != n):
-        raise ValueError(f"contacts has shape {c.shape}, expected {expected} with legs in order {LEGS}")
-    if c.dtype != bool:
-        # Accept 0/1 integer or float logs, but not e.g. contact forces passed by mistake.
-        if not np.all((c == 0) | (c == 1)):
-            raise ValueError("contacts must be bool (or 0/1), got values other than 0 and 1")
-        c = c.astype(bool)
-    return c
 
 
 def _validate_times_and_contacts(
@@ -210,8 +203,6 @@ def stride_frequency_hz(t_s: np.ndarray | Sequence[float], contacts: np.ndarray 
 # Footfall fidelity, measured against the CPG's own cycle
 # ---------------------------------------------------------------------------------------------
 
-DEFAULT_CONTACT_DEBOUNCE_S = 0.06
-"""Contact or no-contact runs this short, between longer ones, count as chatter (see debounce_contacts)."""
 ENTRAINED_TOUCHDOWNS_PER_CYCLE: tuple[float, float] = (0.9, 1.1)
 """A leg entrained to the CPG lands this many times per oscillator cycle."""
 ENTRAINED_MIN_LOCKING = 0.9
@@ -226,43 +217,6 @@ SPLIT_PAIR_MAX_CYCLES = 2 * ENTRAINED_MAX_LAG_ERROR_CYCLES
 """Two feet the table puts this close apart (but not together) must land in its order: within
 the lag bound alone, the gallops' 0.1-cycle splits could close or turn round, and a bound would
 pass for a gallop."""
-
-
-def _flip_short_runs(column: np.ndarray, value: bool, max_len: int) -> np.ndarray:
-    """Flip interior runs of ``value`` no longer than ``max_len`` samples (runs at either end stay)."""
-    out = column.copy()
-    edges = np.flatnonzero(np.diff(column.astype(np.int8))) + 1
-    starts = np.concatenate([[0], edges])
-    ends = np.concatenate([edges, [column.size]])
-    for start, end in zip(starts[1:-1], ends[1:-1], strict=True):
-        if column[start] == value and end - start <= max_len:
-            out[start:end] = not value
-    return out
-
-
-def debounce_contacts(contacts: np.ndarray | Sequence, max_run_samples: int) -> np.ndarray:
-    """Contacts with chatter removed: gaps, then touches, of <= ``max_run_samples`` are flipped.
-
-    A foot bouncing on landing reads as several touchdowns a few milliseconds apart, which would
-    multiply the touchdowns per cycle; gait analysis treats such runs as one stance (a gap) or as
-    no stance (a brief touch in swing).
-    """
-    c = _validate_contacts(contacts)
-    if max_run_samples <= 0:
-        return c.copy()
-    out = np.empty_like(c)
-    for leg in range(c.shape[1]):
-        closed = _flip_short_runs(c[:, leg], False, max_run_samples)
-        out[:, leg] = _flip_short_runs(closed, True, max_run_samples)
-    return out
-
-
-def debounce_samples(control_dt_s: float, debounce_s: float) -> int:
-    """How many control steps ``debounce_s`` spans (0 turns debouncing off)."""
-    _require_positive(control_dt_s, "control_dt_s")
-    if not (math.isfinite(debounce_s) and debounce_s >= 0):
-        raise ValueError(f"debounce_s must be a finite number >= 0, got {debounce_s!r}")
-    return math.floor(debounce_s / control_dt_s + 1e-9) if debounce_s > 0 else 0
 
 
 @dataclass(frozen=True)
