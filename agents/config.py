@@ -66,8 +66,10 @@ class EnvConfig(CPGQuadConfig):
     """If not empty, each episode's gait is drawn uniformly from these names at reset."""
     n_envs: int = 4
     """Environments stepped per policy call."""
-    vec_env: Literal["auto", "dummy", "subproc"] = "dummy"
-    """``dummy``: all envs in this process; ``subproc``: one process each; ``auto``: subproc if n_envs > 1.
+    vec_env: Literal["auto", "dummy", "subproc", "native"] = "dummy"
+    """``dummy``: all envs in this process; ``subproc``: one process each; ``auto``: subproc if n_envs > 1;
+    ``native``: every robot in one :class:`cpg_env.vector_env.CPGQuadVectorEnv` (one MuJoCo call a step,
+    on every CPU; the same numbers as ``dummy`` for the same seeds).
 
     One env step takes ~0.3 ms, less than a SubprocVecEnv round trip, so on few cores ``dummy``
     is faster (2 cores: 1,400 vs 710 env steps/s with 2 envs)."""

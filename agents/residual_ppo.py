@@ -10,6 +10,10 @@ The wrapper stack, innermost first::
     CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> EpisodeStats -> Monitor      (one per env)
     -> DummyVecEnv | SubprocVecEnv (env.vec_env) -> VecNormalize
 
+or, with ``env.vec_env: native``, every env in one :class:`cpg_env.vector_env.CPGQuadVectorEnv`
+behind :class:`agents.native_vec_env.NativeVecEnv` (which keeps the wrappers' episode figures)
+-> VecNormalize.
+
 A run's folder, its checkpoints and the loader of trained policies are agents/runs.py's.
 """
 
@@ -133,8 +137,12 @@ def make_env_fn(env_cfg: EnvConfig, ignore_sigint: bool = False) -> Callable[[],
 def make_vec_env(env_cfg: EnvConfig, n_envs: int | None = None, seed: int | None = 0) -> VecEnv:
     """``n_envs`` monitored envs (in processes as ``env_cfg.vec_env`` says), env i seeded with ``seed + i``."""
     n_envs = env_cfg.n_envs if n_envs is None else n_envs
-    if env_cfg.vec_env == "subproc" or (env_cfg.vec_env == "auto" and n_envs > 1):
-        venv: VecEnv = SubprocVecEnv([make_env_fn(env_cfg, ignore_sigint=True) for _ in range(n_envs)])
+    if env_cfg.vec_env == "native":
+        from agents.native_vec_env import NativeVecEnv  # (it imports this module)
+
+        venv: VecEnv = NativeVecEnv(env_cfg, n_envs)
+    elif env_cfg.vec_env == "subproc" or (env_cfg.vec_env == "auto" and n_envs > 1):
+        venv = SubprocVecEnv([make_env_fn(env_cfg, ignore_sigint=True) for _ in range(n_envs)])
     else:
         venv = DummyVecEnv([make_env_fn(env_cfg) for _ in range(n_envs)])
     if seed is not None:

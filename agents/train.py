@@ -63,9 +63,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--n-envs", type=int, default=None)
     parser.add_argument(
         "--vec-env",
-        choices=("auto", "dummy", "subproc"),
+        choices=("auto", "dummy", "subproc", "native"),
         default=None,
-        help="envs in this process, or one process each",
+        help="envs in this process, one process each, or native: all robots in one MuJoCo call",
     )
     parser.add_argument(
         "--run-root", default=None, help="folder for run folders (default: the config's train.run_root)"

@@ -21,7 +21,13 @@ if ENV_ID not in registry:
     # 1000 steps of 20 ms: the env's own default time_limit_s (20 s), so that both truncate at the
     # same step. For other episode lengths, pass max_episode_steps too, or use cpg_env.make(),
     # which matches it to time_limit_s / control_dt.
-    register(id=ENV_ID, entry_point="cpg_env.env:CPGQuadEnv", max_episode_steps=1000)
+    # gym.make_vec(ENV_ID, num_envs=n) steps every robot in one MuJoCo call (cpg_env/vector_env.py)
+    register(
+        id=ENV_ID,
+        entry_point="cpg_env.env:CPGQuadEnv",
+        vector_entry_point="cpg_env.vector_env:CPGQuadVectorEnv",
+        max_episode_steps=1000,
+    )
 
 
 def make(env_id: str = ENV_ID, **kwargs):

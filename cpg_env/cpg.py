@@ -443,6 +443,16 @@ class CPG:
         self.t += duration
         return legs_and_state[:n_legs].reshape(n_substeps, 4)
 
+    def step_operator(self, duration: float, n_substeps: int = 1) -> np.ndarray:
+        """[L; Phi^n] of one exact step: ``operator @ linear_state`` is the (n_substeps * 4) legs,
+        then the state after the step, as :meth:`advance` computes them (for batched stepping)."""
+        return _step_operator(self.params, self._check_step(duration, n_substeps), n_substeps)
+
+    @property
+    def linear_state(self) -> np.ndarray:
+        """The exact solver's 16-state x = (a0, a1, b0, b1, y2..y13) now (a copy; module docstring)."""
+        return self._x.copy()
+
     def advance_states(self, duration: float, n_substeps: int = 1) -> np.ndarray:
         """Like :meth:`advance`, but return all 14 neurons at each substep, (n_substeps, 14)."""
         dt = self._check_step(duration, n_substeps)
