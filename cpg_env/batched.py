@@ -25,10 +25,17 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
-from mujoco import batch
 
 from cpg_env.cpg import CPG
 from cpg_env.robot import FOOT_TOUCH_THRESHOLD_N, POWER_ACTUATORS, GhostDog
+
+try:
+    from mujoco import batch
+except ImportError as error:  # the rest of cpg_env runs on older MuJoCo; this part does not
+    raise ImportError(
+        f"the native vector env needs MuJoCo's batch module (mujoco.batch, in MuJoCo 4.1); this is "
+        f"MuJoCo {mujoco.__version__}: pip install 'mujoco>=4.1'"
+    ) from error
 
 
 class CPGBatch:
@@ -173,8 +180,11 @@ class GhostDogBatch:
         r, v = self.torso_xmat, self.qvel[:, self._lin_vel]
         out = np.empty((len(r), 6))
         np.negative(r[:, 6:9], out=out[:, :3])
-        for row in range(3):  # R^T v, a column of R at a time, summed as GhostDog sums it
-            out[:, 3 + row] = r[:, row] * v[:, 0] + r[:, 3 + row] * v[:, 1] + r[:, 6 + row] * v[:, 2]
+        # R^T v = R[0, :] vx + R[1, :] vy + R[2, :] vz, summed in GhostDog's order (R row-major)
+        velocity = r[:, 0:3] * v[:, 0:1]
+        velocity += r[:, 3:6] * v[:, 1:2]
+        velocity += r[:, 6:9] * v[:, 2:3]
+        out[:, 3:] = velocity
         return out
 
     def foot_contacts(self) -> np.ndarray:

@@ -404,27 +404,26 @@ class CPGQuadVectorEnv(VectorEnv):
         non_finite: np.ndarray,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Each env's reward and its terms, from that env's own reward terms and footfall score."""
-        n = self.num_envs
-        rewards = np.zeros(n)
-        terms = {name: np.zeros(n) for name in REWARD_NAMES}
-        columns = [terms[name] for name in REWARD_NAMES]
         xs, ys, ps = x_velocity.tolist(), y_velocity.tolist(), power_w.tolist()
         healthy, phase, skip = (reason == 0).tolist(), self._phase.tolist(), non_finite.tolist()
+        rewards, rows = [], []
+        nothing = [0.0] * len(REWARD_NAMES)  # a non-finite step pays nothing
         for i, base in enumerate(self._bases):
             if skip[i]:
-                continue  # a non-finite step pays nothing
-            env_terms = base._reward_terms(xs[i], ys[i], ps[i], actions[i], healthy[i], heading[i])
+                rewards.append(0.0)
+                rows.append(nothing)
+                continue
+            terms = base._reward_terms(xs[i], ys[i], ps[i], actions[i], healthy[i], heading[i])
             footfall = base._footfall
             if footfall is None:
-                reward = sum(env_terms.values())
-                env_terms["reward_gait"] = 0.0  # (not added: the sum stays the six terms', as there)
+                rewards.append(sum(terms.values()))
+                terms["reward_gait"] = 0.0  # (not added: the sum stays the six terms', as there)
             else:
-                env_terms["reward_gait"] = base.weights.gait * footfall.update(contacts[i], phase[i])
-                reward = sum(env_terms.values())
-            rewards[i] = reward
-            for column, name in zip(columns, REWARD_NAMES, strict=True):
-                column[i] = env_terms[name]
-        return rewards, terms
+                terms["reward_gait"] = base.weights.gait * footfall.update(contacts[i], phase[i])
+                rewards.append(sum(terms.values()))
+            rows.append([terms[name] for name in REWARD_NAMES])
+        table = np.array(rows).T
+        return np.array(rewards), dict(zip(REWARD_NAMES, table, strict=True))
 
     def _observe(
         self,
@@ -520,11 +519,12 @@ class CPGQuadVectorEnv(VectorEnv):
         return self.get_attr("np_random")
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
-        """Each env's attribute ``name``."""
+        """Each env's attribute ``name`` (an env's episode state, such as ``t``, its MjData or its
+        CPG, is the batches' between its resets: read a step's from its info)."""
         return tuple(getattr(env, name) for env in self.envs)
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
-        """Each env's method ``name`` called (or attribute ``name`` read)."""
+        """Each env's method ``name`` called (or attribute ``name`` read), as :meth:`get_attr` sees them."""
         values = []
         for env in self.envs:
             attr = getattr(env, name)

@@ -338,3 +338,35 @@ def test_dummy_and_native_train_the_same_policy_from_the_same_seed(tmp_path):
     dummy, native = (m.policy.state_dict() for m in models.values())
     assert all(torch.equal(dummy[k], native[k]) for k in dummy)
     assert logs["native"] == logs["dummy"] and int(logs["native"][-1]["episodes"]) >= 4  # every reward term
+
+
+# --- the benchmark script -----------------------------------------------------------------------
+
+
+def test_bench_script_times_every_vectoriser_and_trains_old_and_new_settings(load_script, tmp_path):
+    bench = load_script("bench_vector_env")
+    argv = [
+        "--sizes", "1", "2", "--threads", "1", "--steps", "20", "--repeats", "1", "--async-max", "0",
+        "--ppo", "--ppo-steps", "2048", "--checkpoint-every", "2048", "--eval-seeds", "1",
+        "--eval-episode-s", "0.5", "--run-root", str(tmp_path), "--out", str(tmp_path / "bench.json"),
+    ]  # fmt: skip
+    figures = bench.main(argv)
+    rows = {(r["vectoriser"], r["n_envs"], r["threads"]): r for r in figures["env"]}
+    assert set(rows) == {
+        ("native", 1, 1), ("physics alone", 1, 1), ("sync", 1, 1),
+        ("native", 2, 1), ("physics alone", 2, 1), ("sync", 2, 1), ("single env", 1, 1),
+    }  # fmt: skip
+    assert rows["single env", 1, 1]["vs_single_env"] == 1.0 and all(
+        r["env_steps_per_s"] > 0 for r in rows.values()
+    )
+    old, new = figures["ppo"]
+    assert (old["vec_env"], old["n_envs"], old["n_steps"]) == ("dummy", 4, 512)
+    assert new["vec_env"] == bench.resolve_config(bench.DEFAULT_CONFIG, gait="trot").env.vec_env
+    for result in (old, new):
+        assert (
+            result["curve"][0]["env_steps"] == 0
+            and len(result["curve"]) >= 2
+            and result["env_steps_per_s"] > 0
+        )
+        assert result["steps_to_target"] in (None, *(p["env_steps"] for p in result["curve"][1:]))
+    assert (tmp_path / "bench.json").is_file()
