@@ -69,9 +69,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--n-envs", type=int, default=None)
     parser.add_argument(
         "--vec-env",
-        choices=("auto", "dummy", "subproc"),
+        choices=("auto", "dummy", "subproc", "native"),
         default=None,
-        help="envs in this process, or one process each (speed only: the same seed trains the same weights)",
+        help="envs in this process, one process each, or native: all robots in one MuJoCo call "
+        "(speed only: the same seed trains the same weights)",
     )
     parser.add_argument(
         "--run-root", default=None, help="folder for run folders (default: the config's train.run_root)"

@@ -17,6 +17,7 @@ from gymnasium.envs.registration import register, registry
 
 ENV_ID = "CPGQuad-v0"
 ENTRY_POINT = "cpg_env.core.env:CPGQuadEnv"
+VECTOR_ENTRY_POINT = "cpg_env.core.vector_env:CPGQuadVectorEnv"
 LEGACY_ENTRY_POINTS = ("cpg_env.env:CPGQuadEnv",)
 """Where the env was registered before the package's layout changed (specs saved then hold it)."""
 
@@ -24,7 +25,13 @@ if ENV_ID not in registry:
     # 1000 steps of 20 ms: the env's own default time_limit_s (20 s), so that both truncate at the
     # same step. For other episode lengths, pass max_episode_steps too, or use cpg_env.make(),
     # which matches it to time_limit_s / control_dt.
-    register(id=ENV_ID, entry_point=ENTRY_POINT, max_episode_steps=1000)
+    # gym.make_vec(ENV_ID, num_envs=n) steps every robot in one MuJoCo call (cpg_env/core/vector_env.py)
+    register(
+        id=ENV_ID,
+        entry_point=ENTRY_POINT,
+        vector_entry_point=VECTOR_ENTRY_POINT,
+        max_episode_steps=1000,
+    )
 
 
 def registered_ids() -> tuple[str, ...]:
