@@ -22,6 +22,7 @@ from tqdm.auto import tqdm
 
 from agents.episode_stats import ENTRAINED_KEY, FELL_KEY
 from agents.runs import PROGRESS_FILE, save_checkpoint, sigint_deferred
+from agents.wrappers import SPEED_KEY
 from cpg_env.core.env import REWARD_NAMES
 
 REWARD_SCALARS: dict[str, str] = {
@@ -50,7 +51,6 @@ PROGRESS_COLUMNS: tuple[str, ...] = (
     "env_steps_per_s",
     *EPISODE_SCALARS,
 )
-SPEED_KEY = "episode_mean_x_velocity_m_s"
 """Key of an episode's mean forward speed in ``info`` and in SB3's ``ep_info_buffer`` entries."""
 
 

@@ -32,10 +32,9 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from agents.callbacks import SPEED_KEY
 from agents.config import ConfigError, EnvConfig
 from agents.episode_stats import ENTRAINED_KEY, EPISODE_STATS_KEYS, FELL_KEY, EpisodeStats, footfall_entrained
-from agents.residual_ppo import EpisodeSpeed, GaitSampler  # (which imports this module when it needs it)
+from agents.wrappers import SPEED_KEY, EpisodeSpeed, GaitSampler
 from cpg_env import ENV_ID
 from cpg_env.core.env import REWARD_NAMES, CPGQuadEnv
 from cpg_env.core.vector_env import CPGQuadVectorEnv, info_row

@@ -5,44 +5,27 @@ targets themselves from scratch (``"direct"``). It starts at a near-zero residua
 head's weights are zeroed (mean action exactly 0) and its log std is small, so the first
 rollouts are the hand-tuned gait plus a little exploration noise.
 
-The wrapper stack, innermost first::
-
-    CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> EpisodeStats -> Monitor      (one per env)
-    -> DummyVecEnv | Float32RewardSubprocVecEnv (env.vec_env) -> VecNormalize
-
-Both vec envs hand float32 rewards on, so that a seed trains the same policy, bit for bit,
-whichever ``env.vec_env`` runs it (:class:`Float32RewardSubprocVecEnv`).
-
-or, with ``env.vec_env: native``, every env in one :class:`cpg_env.core.vector_env.CPGQuadVectorEnv`
-behind :class:`agents.native_vec_env.NativeVecEnv` (which keeps the wrappers' episode figures)
--> VecNormalize.
-
-A run's folder, its checkpoints and the loader of trained policies are agents/runs.py's.
+The envs it trains on, and their wrapper stack, are agents/envs.py's; the trained policy as a
+user holds it is :class:`agents.agent.ResidualPolicyAgent`. A run's folder, its checkpoints and the loader of trained policies are agents/runs.py's.
 """
 
 from __future__ import annotations
 
 import shlex
-import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
-import gymnasium as gym
-import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.logger import Logger, configure
-from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import LinearSchedule
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-import cpg_env  # registers CPGQuad-v0 (also in subprocess workers); cpg_env.make builds the envs
-from agents.callbacks import SPEED_KEY, CheckpointCallback, ProgressCallback, StopOnRequest, StopRequest
-from agents.config import Config, ConfigError, EnvConfig, load_config, pin_gait_settings
-from agents.episode_stats import EPISODE_STATS_KEYS, EpisodeStats
+from agents.agent import ResidualPolicyAgent
+from agents.callbacks import CheckpointCallback, ProgressCallback, StopOnRequest, StopRequest
+from agents.config import Config, ConfigError, load_config, pin_gait_settings
+from agents.envs import Float32RewardSubprocVecEnv, make_env, make_env_fn, make_vec_env, normalize
 from agents.runs import (
     CONFIG_FILE,
     TENSORBOARD_DIR,
@@ -55,130 +38,13 @@ from agents.runs import (
     save_checkpoint,
     sigint_deferred,
 )
+from agents.wrappers import EpisodeSpeed, GaitSampler
 
 ACTIVATIONS: dict[str, type[torch.nn.Module]] = {
     "tanh": torch.nn.Tanh,
     "relu": torch.nn.ReLU,
     "elu": torch.nn.ELU,
 }
-
-
-# --- environments ---------------------------------------------------------------------------
-
-
-class GaitSampler(gym.Wrapper):
-    """Draw each episode's gait uniformly from ``gaits`` at reset, from the env's own ``np_random``.
-
-    A gait passed explicitly in ``reset(options={"gait": ...})`` wins over the draw.
-    """
-
-    def __init__(self, env: gym.Env, gaits: Sequence[str]) -> None:
-        super().__init__(env)
-        if not gaits:
-            raise ValueError("GaitSampler needs at least one gait")
-        self.gaits = tuple(gaits)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Reset on a gait drawn from ``np_random`` (seeded first when ``seed`` is given)."""
-        options = dict(options or {})
-        if options.get("gait") is None:
-            if seed is not None:
-                # The env seeds np_random inside reset(), after the gait must be known: reset once
-                # to seed it, so that the draw below is reproducible from the seed.
-                self.env.reset(seed=seed)
-                seed = None
-            options["gait"] = self.gaits[int(self.np_random.integers(len(self.gaits)))]
-        return self.env.reset(seed=seed, options=options)
-
-
-class EpisodeSpeed(gym.Wrapper):
-    """Put the episode's mean forward speed (m/s) into the last step's ``info``, for Monitor."""
-
-    def reset(self, **kwargs):
-        """Reset and clear the running speed sum."""
-        self._speed_sum, self._steps = 0.0, 0
-        return self.env.reset(**kwargs)
-
-    def step(self, action):
-        """Step, accumulating ``info["x_velocity"]``."""
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        if "x_velocity" in info:
-            self._speed_sum += info["x_velocity"]
-            self._steps += 1
-        if terminated or truncated:
-            info[SPEED_KEY] = self._speed_sum / self._steps if self._steps else 0.0
-        return obs, reward, terminated, truncated, info
-
-
-def make_env(env_cfg: EnvConfig, **env_overrides: Any) -> gym.Env:
-    """One raw env as the config describes it (``env_overrides`` replace its keyword arguments).
-
-    Multi-gait configs draw the gait at each reset, unless ``gait`` is given here.
-    """
-    # (its TimeLimit truncates where the env does: 1000 steps only for 20 s of 20 ms steps)
-    env = cpg_env.make(env_cfg.env_id, **(env_cfg.env_kwargs() | env_overrides))
-    if env_cfg.multi_gait and "gait" not in env_overrides:
-        env = GaitSampler(env, env_cfg.multi_gait)
-    return env
-
-
-def make_env_fn(env_cfg: EnvConfig, ignore_sigint: bool = False) -> Callable[[], gym.Env]:
-    """A picklable factory of one monitored training env."""
-
-    def factory() -> gym.Env:
-        if ignore_sigint:
-            # Ctrl-C reaches the whole process group; the workers must outlive it so that the
-            # main process can save its final checkpoint and then close them cleanly.
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-        return Monitor(
-            EpisodeStats(EpisodeSpeed(make_env(env_cfg))),
-            info_keywords=(SPEED_KEY, "gait", *EPISODE_STATS_KEYS),
-        )
-
-    return factory
-
-
-class Float32RewardSubprocVecEnv(SubprocVecEnv):
-    """SB3's SubprocVecEnv, handing rewards on as float32, as DummyVecEnv does.
-
-    DummyVecEnv stores each step's rewards in a float32 buffer; SubprocVecEnv stacks the envs'
-    float64 rewards. The two then differ by up to ~1e-6, and VecNormalize's return statistics,
-    the advantages and so the trained weights with them, so the same seed would train another
-    policy in processes than in one. Rounding here, where the rewards meet, makes them one.
-    """
-
-    def step_wait(self):
-        """The envs' step results, with the rewards as float32."""
-        obs, rewards, dones, infos = super().step_wait()
-        return obs, rewards.astype(np.float32), dones, infos
-
-
-def make_vec_env(env_cfg: EnvConfig, n_envs: int | None = None, seed: int | None = 0) -> VecEnv:
-    """``n_envs`` monitored envs (in processes as ``env_cfg.vec_env`` says), env i seeded with ``seed + i``;
-    float32 rewards either way, so that the choice moves no trained weight."""
-    n_envs = env_cfg.n_envs if n_envs is None else n_envs
-    if env_cfg.vec_env == "native":
-        from agents.native_vec_env import NativeVecEnv  # (it imports this module)
-
-        venv: VecEnv = NativeVecEnv(env_cfg, n_envs)
-    elif env_cfg.vec_env == "subproc" or (env_cfg.vec_env == "auto" and n_envs > 1):
-        venv = Float32RewardSubprocVecEnv([make_env_fn(env_cfg, ignore_sigint=True) for _ in range(n_envs)])
-    else:
-        venv = DummyVecEnv([make_env_fn(env_cfg) for _ in range(n_envs)])
-    if seed is not None:
-        venv.seed(seed)  # SB3 gives env i the seed seed + i at the next reset
-    return venv
-
-
-def normalize(venv: VecEnv, config: Config) -> VecNormalize:
-    """Wrap ``venv`` in fresh VecNormalize statistics as the config asks."""
-    return VecNormalize(
-        venv,
-        norm_obs=config.env.norm_obs,
-        norm_reward=config.env.norm_reward,
-        clip_obs=config.env.clip_obs,
-        gamma=config.ppo.gamma,
-    )
 
 
 # --- the model ------------------------------------------------------------------------------
@@ -384,68 +250,6 @@ def _final_save(model: PPO, vec_normalize: VecNormalize, run_dir: Path) -> Path:
     except KeyboardInterrupt:
         _say_abandoned(model, run_dir, "during the final save")
         raise
-
-
-# --- evaluation -----------------------------------------------------------------------------
-
-
-class ResidualPolicyAgent:
-    """A trained policy that acts on raw env observations (it applies the saved normalisation).
-
-    ``agents.runs.load_agent("runs/<run>")`` (or a checkpoint or shipped policy folder), then
-    ``action, _ = agent.predict(obs)`` for an observation from a plain ``gym.make`` env.
-    """
-
-    def __init__(
-        self, model: PPO, obs_normalizer: VecNormalize | None = None, config: Config | None = None
-    ) -> None:
-        self.model = model
-        self.obs_normalizer = obs_normalizer
-        if obs_normalizer is not None:
-            obs_normalizer.training = False  # evaluation never moves the statistics
-        self.config = config
-
-    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
-        """The observation as the policy saw it in training."""
-        if self.obs_normalizer is None:
-            return np.asarray(obs)
-        return self.obs_normalizer.normalize_obs(np.asarray(obs))
-
-    def predict(
-        self,
-        obs: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """(action, state) for one raw observation or a batch of them."""
-        return self.model.predict(self.normalize_obs(obs), state, episode_start, deterministic)
-
-    # Picklable, so that a process pool or Ray can run it: a VecNormalize loaded on its own (no
-    # venv) lacks what its own __getstate__ deletes, so its statistics travel as a plain dict.
-    _VENV_ONLY = ("venv", "class_attributes", "returns")
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        if self.obs_normalizer is not None:
-            stats = vars(self.obs_normalizer)
-            state["obs_normalizer"] = {k: v for k, v in stats.items() if k not in self._VENV_ONLY}
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        stats = state.get("obs_normalizer")
-        if isinstance(stats, dict):
-            normalizer = VecNormalize.__new__(VecNormalize)
-            normalizer.__dict__.update(stats)
-            normalizer.venv = None
-            state = state | {"obs_normalizer": normalizer}
-        self.__dict__.update(state)
-
-    def make_env(self, **env_overrides: Any) -> gym.Env:
-        """A raw env as in training (``env_overrides`` replace keyword arguments, e.g. ``gait``)."""
-        if self.config is None:
-            raise ValueError("this agent was loaded without its run's config.yaml; build the env yourself")
-        return make_env(self.config.env, **env_overrides)
 
 
 __all__ = [

@@ -50,7 +50,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from agents.config import Config, load_config, to_yaml
 
 if TYPE_CHECKING:
-    from agents.residual_ppo import ResidualPolicyAgent
+    from agents.agent import ResidualPolicyAgent
 
 CONFIG_FILE = "config.yaml"
 COMMAND_FILE = "command.txt"
@@ -354,7 +354,7 @@ def load_agent(path: str | Path, device: str = "cpu", action_mode: str | None = 
     A file of the checkpoint that cannot be read is a :class:`CheckpointReadError` naming it.
     ``action_mode`` ("residual" / "direct"): also require a config with that action mode.
     """
-    from agents.residual_ppo import ResidualPolicyAgent  # residual_ppo imports this module
+    from agents.agent import ResidualPolicyAgent  # (it imports torch's PPO: only when loading)
 
     checkpoint = find_checkpoint(path)
     config = checkpoint_config(checkpoint)
