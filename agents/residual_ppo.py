@@ -26,6 +26,7 @@ from agents.agent import ResidualPolicyAgent
 from agents.callbacks import CheckpointCallback, ProgressCallback, StopOnRequest, StopRequest
 from agents.config import Config, ConfigError, load_config, pin_gait_settings
 from agents.envs import Float32RewardSubprocVecEnv, make_env, make_env_fn, make_vec_env, normalize
+from agents.policy import zero_action_head
 from agents.runs import (
     CONFIG_FILE,
     TENSORBOARD_DIR,
@@ -80,11 +81,7 @@ def build_model(config: Config, env: VecEnv, seed: int | None = None) -> PPO:
         verbose=0,
     )
     if p.zero_init_action_mean:
-        # Ortho init (gain 0.01) leaves the mean a few hundredths off zero, which is a biased
-        # residual on every step; zero weights still get gradients (dL/dW = g h^T), so it learns.
-        with torch.no_grad():
-            model.policy.action_net.weight.zero_()
-            model.policy.action_net.bias.zero_()
+        zero_action_head(model.policy)
     return model
 
 

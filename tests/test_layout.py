@@ -34,6 +34,9 @@ ALLOWED: dict[str, set[str]] = {
 }  # fmt: skip
 SHIMS: dict[str, str] = {
     "cpg_env.env": "the env's old module (EnvSpec JSON and pickles name cpg_env.env:CPGQuadEnv)",
+    "cpg_env.zoo": "the rl-zoo3 recipes' old package (--conf-file cpg_env.zoo in saved commands)",
+    "cpg_env.zoo.policy": "ResidualMlpPolicy's old module (rl-zoo3 models saved with it name it)",
+    "cpg_env.zoo.__main__": "python -m cpg_env.zoo, the old name of python -m agents.zoo",
 }
 """Old module names kept so that saved work loads; each is the new module under its old name."""
 
@@ -132,3 +135,18 @@ def test_a_spec_saved_with_the_old_entry_point_loads():
     import cpg_env.env as old
 
     assert old.CPGQuadEnv is CPGQuadEnv and old._ObservationSources is not None  # the whole module
+
+
+def test_an_rl_zoo_policy_saved_under_its_old_path_loads(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import pickle
+
+    from agents.policy import ResidualMlpPolicy
+
+    # a model.zip names its policy class by module path; one saved before the move says cpg_env.zoo.policy
+    old = pickle.dumps(ResidualMlpPolicy, protocol=0).replace(b"agents.policy", b"cpg_env.zoo.policy")
+    assert b"cpg_env.zoo.policy" in old
+    assert pickle.loads(old) is ResidualMlpPolicy
+    import cpg_env.zoo
+
+    assert cpg_env.zoo.load_hyperparams()["CPGQuad-v0"]["policy"] == "agents.policy.ResidualMlpPolicy"

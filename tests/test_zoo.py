@@ -1,4 +1,4 @@
-"""RL Baselines3 Zoo recipes (cpg_env.zoo): the hyperparameters mirror the project's PPO defaults,
+"""RL Baselines3 Zoo recipes (agents.zoo): the hyperparameters mirror the project's PPO defaults,
 the launcher says what to install when rl_zoo3 is missing, and a 2k-step zoo run trains, saves,
 loads, acts, replays (enjoy) and records a video. The rl_zoo3 tests skip without the ``zoo`` extra."""
 
@@ -12,12 +12,12 @@ import torch
 
 import cpg_env
 from agents.config import DEFAULT_CONFIG, resolve_config
+from agents.zoo.__main__ import COMMANDS, main, with_defaults
 from cpg_env import zoo
-from cpg_env.zoo.__main__ import COMMANDS, main, with_defaults
 
 
 def zoo_cli(command_line: str) -> None:
-    """``python -m cpg_env.zoo <command_line>``, in this process."""
+    """``python -m agents.zoo <command_line>``, in this process."""
     main(split(command_line))
 
 
@@ -51,7 +51,7 @@ def test_zoo_hyperparameters_mirror_the_projects_residual_ppo_defaults():
         "clip_obs": config.env.clip_obs,
     }
     assert settings["env_kwargs"]["reward_weights"]["gait"] == config.env.reward_weights.gait == 0.5
-    assert settings["policy"] == "cpg_env.zoo.policy.ResidualMlpPolicy" and p.zero_init_action_mean
+    assert settings["policy"] == "agents.policy.ResidualMlpPolicy" and p.zero_init_action_mean
 
 
 def test_conf_file_module_gives_a_fresh_copy_each_read():
@@ -64,7 +64,7 @@ def test_conf_file_module_gives_a_fresh_copy_each_read():
 def test_residual_policy_starts_at_the_zero_residual():
     from stable_baselines3 import PPO
 
-    from cpg_env.zoo.policy import ResidualMlpPolicy
+    from agents.policy import ResidualMlpPolicy
 
     env = cpg_env.make()
     kwargs = policy_kwargs(zoo_settings())
@@ -77,7 +77,7 @@ def test_residual_policy_starts_at_the_zero_residual():
 
 
 def test_launcher_defaults_and_its_error_without_rl_zoo3(monkeypatch, capsys):
-    assert with_defaults("train", ["-n", "10"]) == split("--env CPGQuad-v0 -n 10 --conf-file cpg_env.zoo")
+    assert with_defaults("train", ["-n", "10"]) == split("--env CPGQuad-v0 -n 10 --conf-file agents.zoo")
     assert with_defaults("train", ["--env=X", "-conf", "my.yml"]) == ["--env=X", "-conf", "my.yml"]
     assert with_defaults("enjoy", ["--env-kwargs", "gait:'pace'"])[:2] == ["--env", "CPGQuad-v0"]
     with pytest.raises(SystemExit) as usage:
@@ -94,14 +94,14 @@ def test_launcher_defaults_and_its_error_without_rl_zoo3(monkeypatch, capsys):
 
 def test_python_m_cpg_env_zoo_runs_as_a_module():
     done = subprocess.run(
-        [sys.executable, "-m", "cpg_env.zoo", "--help"],
+        [sys.executable, "-m", "agents.zoo", "--help"],
         capture_output=True,
         text=True,
         timeout=120,
         check=False,
     )
     assert done.returncode == 0, done.stderr
-    assert "python -m cpg_env.zoo {train,enjoy,record_video}" in done.stdout
+    assert "python -m agents.zoo {train,enjoy,record_video}" in done.stdout
 
 
 def test_rl_zoo3_trains_saves_and_replays_cpgquad(tmp_path, monkeypatch):

@@ -1,22 +1,11 @@
-"""The residual policy for RL Baselines3 Zoo runs (``policy: cpg_env.zoo.policy.ResidualMlpPolicy``)."""
+"""Where ``ResidualMlpPolicy`` lived before it moved to :mod:`agents.policy`.
 
-from __future__ import annotations
+Kept so that rl-zoo3 models saved with ``policy: cpg_env.zoo.policy.ResidualMlpPolicy`` (their
+model.zip names this module) still load. This module *is* ``agents.policy`` under its old name.
+"""
 
-import torch
-from stable_baselines3.common.policies import ActorCriticPolicy
+import sys
 
+from agents import policy as _policy
 
-class ResidualMlpPolicy(ActorCriticPolicy):
-    """SB3's ``MlpPolicy`` whose action head starts at zero weights and bias.
-
-    The initial mean action is then exactly the zero residual (the hand-tuned gait), as with the
-    project's ``ppo.zero_init_action_mean``; ortho init (gain 0.01) would leave it a few
-    hundredths off. Zero weights still get gradients (dL/dW = g h^T), so the head learns. A saved
-    model's weights replace these at load, so loading needs only this class to be importable.
-    """
-
-    def _build(self, lr_schedule) -> None:
-        super()._build(lr_schedule)
-        with torch.no_grad():
-            self.action_net.weight.zero_()
-            self.action_net.bias.zero_()
+sys.modules[__name__] = _policy

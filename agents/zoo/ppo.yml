@@ -6,13 +6,13 @@
 # ResidualMlpPolicy is SB3's MlpPolicy with a zeroed action head, so that the step-0 mean action
 # is exactly the zero residual: the hand-tuned gait (the project's zero_init_action_mean).
 #
-#   python -m cpg_env.zoo train --algo ppo --env CPGQuad-v0 --conf-file cpg_env.zoo
+#   python -m agents.zoo train --algo ppo --env CPGQuad-v0 --conf-file agents.zoo
 #   python -m rl_zoo3.train --algo ppo --env CPGQuad-v0 --gym-packages cpg_env \
-#       --conf-file "$(python -c 'import cpg_env.zoo as z; print(z.HYPERPARAMS_FILE)')"
+#       --conf-file "$(python -c 'import agents.zoo as z; print(z.HYPERPARAMS_FILE)')"
 CPGQuad-v0:
   n_envs: 4
   n_timesteps: !!float 3e5
-  policy: 'cpg_env.zoo.policy.ResidualMlpPolicy'
+  policy: 'agents.policy.ResidualMlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0)"
   n_steps: 512
   batch_size: 256
