@@ -45,7 +45,7 @@ def test_an_id_registered_for_the_env_is_accepted_and_another_envs_is_not():
         (lambda: EnvConfig(multi_gait="trot"), r"env\.multi_gait: expected a list, got str 'trot'"),
         (
             lambda: EnvConfig(vec_env="fork"),
-            r"env\.vec_env: must be one of \['auto', 'dummy', 'subproc'\], got 'fork'",
+            r"env\.vec_env: must be one of \['auto', 'dummy', 'subproc', 'native'\], got 'fork'",
         ),
         (lambda: PPOConfig(learning_rate="3e-4"), r"ppo\.learning_rate: expected a number, got str '3e-4'"),
         (lambda: PPOConfig(net_arch=("64",)), r"ppo\.net_arch\[0\]: expected an integer, got str '64'"),
