@@ -7,324 +7,91 @@ Neurons use the seed's numbering, y0..y13::
     y6..y9     chain LH -> RH, input y5, lag theta23       RH = y9
     y10..y13   chain RH -> RF, input y9, lag theta34       RF = y13
 
-The equations (seed, "The Mathematical Model") are written once, in :func:`rhs`. Everything
-else here solves them. Pure numpy/scipy; nothing here knows about MuJoCo.
-
-Exact integration
------------------
-The oscillator is exactly solvable in polar form (dr/dt = g(r0 - r), dtheta/dt = omega), so
-split (y0, y1) into its limit-cycle part a = r0 (cos theta, sin theta) and its transient part
-b = (r - r0)(cos theta, sin theta): a' = omega J a and b' = (-g + omega J) b are both linear.
-The chains are linear and driven by y0 = a0 + b0. The 16-dimensional state (a, b, y2..y13)
-is therefore a linear time-invariant system x' = M x, and x(t + h) = expm(M h) x(t) exactly,
-for any step h and however stiff the chains are. :class:`CPG` and :func:`simulate` use that.
-
-Zero lag
---------
-A chain lag of exactly 0 makes tau = tan(0)/omega = 0: the neuron's limit is a pass-through,
-y_n = I (k -> 1). Written as an ODE that keeps every output continuous when a gait switches to
-a zero lag mid-run, a pass-through neuron follows its input's derivative and closes any gap
-exponentially: dy_n/dt = dI/dt + (I - y_n)/tau_settle, with tau_settle = 0.25 cycle. Once the
-gap is closed (or when it starts closed, as every start state here does) y_n = I exactly.
-``zero_lag="seed"`` instead reproduces the seed, which replaces a lag of 0 by 0.001 cycle.
+The equations (seed, "The Mathematical Model") are written once, in
+:func:`cpg_env.core.cpg_equations.rhs`, beside the network's parameters and start states (and
+how a zero lag is kept continuous); :mod:`cpg_env.core.cpg_exact` solves them exactly, as a
+linear system. This module runs them: :class:`CPG`, the stepping object for a control loop,
+:func:`simulate` for whole runs (exact, or the seed's RK45, or Radau as a reference), and the
+measurements of a run's frequency, lags and settling. Every name of those two modules is
+importable from here too. Pure numpy/scipy; nothing here knows about MuJoCo.
 """
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
 import scipy.integrate
-import scipy.linalg
 
 from cpg_env.core.checks import is_real_number, real_array, real_number
+from cpg_env.core.cpg_equations import (
+    CHAIN_FIRST,
+    CHAIN_INPUT,
+    COLD_START_KICK,
+    LEG_NEURONS,
+    MAX_FREQUENCY_HZ,
+    MAX_G_PER_S,
+    MAX_STEP_CYCLES,
+    METHODS,
+    N_NEURONS,
+    NEURONS_PER_CHAIN,
+    SEED_ZERO_LAG_CYCLES,
+    SINE_ALIGNED_PHASE_RAD,
+    START_NAMES,
+    ZERO_LAG_MODES,
+    ZERO_LAG_SETTLE_CYCLES,
+    CPGParams,
+    Method,
+    Start,
+    ZeroLagMode,
+    _check_step_cycles,
+    check_frequency,
+    check_g,
+    check_positive_finite,
+    cold_state,
+    rhs,
+    settled_state,
+    start_state,
+)
+from cpg_env.core.cpg_exact import _LEG_STATE, _S, _output_operators, _simulate_exact, _split, _step_operator
 from cpg_env.core.gaits import Gait, GaitSpec, resolve_gait
 
-N_NEURONS = 14
-LEG_NEURONS: tuple[int, int, int, int] = (0, 5, 9, 13)
-"""Neuron index of each leg's output, in LEGS order (LF, LH, RH, RF)."""
-CHAIN_FIRST: tuple[int, int, int] = (2, 6, 10)
-"""First neuron of each chain (LF->LH, LH->RH, RH->RF)."""
-CHAIN_INPUT: tuple[int, int, int] = (0, 5, 9)
-"""The neuron that feeds each chain."""
-NEURONS_PER_CHAIN = 4
-
-SEED_ZERO_LAG_CYCLES = 0.001
-"""The seed's stand-in for a zero lag ("instead of 0.0, use 0.001"), read as cycles."""
-ZERO_LAG_SETTLE_CYCLES = 0.25
-"""Time constant, in cycles, with which a pass-through neuron closes a gap to its input.
-
-A quarter cycle keeps a leg's change over a 20 ms control step at a switch to a zero lag about
-as large as the gait's own swing (0.1 cycle doubled it), and still closes the gap to 1e-3 in
-under two cycles."""
-COLD_START_KICK = 0.1
-"""The seed's cold start: every neuron at 0 except y0."""
-SINE_ALIGNED_PHASE_RAD = -math.pi / 2
-"""Oscillator phase at t = 0 that makes LF = r0 sin(2 pi f t), like the procedural sine gait."""
-
-ZeroLagMode = Literal["exact", "seed"]
-Method = Literal["exact", "rk45", "radau"]
-Start = Literal["cold", "settled"] | Sequence[float] | np.ndarray
-ZERO_LAG_MODES: tuple[str, ...] = ("exact", "seed")
-METHODS: tuple[str, ...] = ("exact", "rk45", "radau")
-START_NAMES: tuple[str, ...] = ("cold", "settled")
-
-
-MAX_FREQUENCY_HZ = 10.0
-"""The highest stride frequency the CPG (and so the env) takes. The env advances the CPG at its
-2 ms physics step, so far above this its oscillator is under-sampled (at 1e21-1e40 Hz it stuck at
-its rest point, at 1e50 Hz it gave NaN observations, and ``simulate`` at 1e300 Hz returned NaN);
-the hips' servos cannot follow a tenth of it anyway."""
-MAX_G_PER_S = 1e6
-"""The highest convergence rate g (1/s) the CPG takes. At 1e6 a transient is gone in microseconds,
-thousands of times within the env's 2 ms physics step, so a larger g changes nothing a step can
-see; past about 1e41 the exact solver's matrix exponential overflowed and gave NaN."""
-MAX_STEP_CYCLES = 1e6
-"""The most oscillator cycles one step (``dt``, or an ``advance``) may span. The exact solver's
-rounding error grows with the angle a step turns through: 3e-10 at a million cycles, 2e-6 at
-1e10, and at 1e20 cycles the state came out at the rest point."""
-
-
-def check_positive_finite(name: str, value: object) -> float:
-    """``value`` as a float, or a ValueError naming ``name`` unless it is a positive, finite real
-    number (not a bool or a string: :func:`cpg_env.core.checks.real_number`)."""
-    number = real_number(name, value, "a positive finite number")
-    if not (math.isfinite(number) and number > 0.0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return number
-
-
-def check_frequency(value: object, name: str = "frequency_hz") -> float:
-    """A stride frequency in (0, MAX_FREQUENCY_HZ] Hz, or a ValueError naming the bad value."""
-    try:
-        frequency = check_positive_finite(name, value)
-    except ValueError as error:
-        raise ValueError(f"{error}; valid frequencies are (0, {MAX_FREQUENCY_HZ:g}] Hz") from None
-    if frequency > MAX_FREQUENCY_HZ:
-        raise ValueError(f"{name} must be at most {MAX_FREQUENCY_HZ:g} Hz, got {value!r}")
-    return frequency
-
-
-def check_g(value: object) -> float:
-    """A convergence rate g in (0, MAX_G_PER_S] 1/s, or a ValueError naming the bad value."""
-    g = check_positive_finite("g", value)
-    if g > MAX_G_PER_S:
-        raise ValueError(f"g must be at most {MAX_G_PER_S:g} 1/s, got {value!r}")
-    return g
-
-
-def _check_step_cycles(name: str, seconds: float, frequency_hz: float) -> None:
-    if seconds * frequency_hz > MAX_STEP_CYCLES:
-        raise ValueError(
-            f"{name}={seconds!r} s spans {seconds * frequency_hz:.3g} cycles at {frequency_hz:g} Hz; a "
-            f"step may span at most MAX_STEP_CYCLES = {MAX_STEP_CYCLES:g} (rounding loses the phase past it)"
-        )
-
-
-@dataclass(frozen=True)
-class CPGParams:
-    """Everything the network's equations depend on. Frozen, so it can key caches."""
-
-    chain_lags: tuple[float, float, float]
-    """theta12, theta23, theta34 in cycles, each in [0, 1)."""
-    frequency_hz: float = 1.0
-    """In (0, MAX_FREQUENCY_HZ]."""
-    g: float = 5.0
-    """Rate at which the oscillator approaches its limit cycle (1/s), at most MAX_G_PER_S."""
-    r0: float = 1.0
-    """Radius of the limit cycle: every leg output's steady amplitude."""
-    zero_lag: ZeroLagMode = "exact"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "frequency_hz", check_frequency(self.frequency_hz))
-        object.__setattr__(self, "g", check_g(self.g))
-        object.__setattr__(self, "r0", check_positive_finite("r0", self.r0))
-        if self.zero_lag not in ZERO_LAG_MODES:
-            raise ValueError(f"zero_lag must be one of {ZERO_LAG_MODES}, got {self.zero_lag!r}")
-        lags = tuple(self.chain_lags) if isinstance(self.chain_lags, tuple | list | np.ndarray) else ()
-        if len(lags) != 3 or not all(is_real_number(lag) and 0.0 <= lag < 1.0 for lag in lags):
-            raise ValueError(f"chain_lags must be three lags in [0, 1) cycles, got {self.chain_lags!r}")
-        object.__setattr__(self, "chain_lags", tuple(float(lag) for lag in lags))
-
-    @classmethod
-    def for_gait(cls, gait: GaitSpec | Gait, **kwargs: float | str) -> CPGParams:
-        """Parameters whose chain lags realise ``gait`` (a name or a leg -> phase table)."""
-        return cls(chain_lags=resolve_gait(gait).chain_lags, **kwargs)  # type: ignore[arg-type]
-
-    @property
-    def omega(self) -> float:
-        """Oscillator frequency in rad/s (omega = 2 pi f)."""
-        return 2.0 * math.pi * self.frequency_hz
-
-    def effective_lags(self) -> tuple[float, float, float]:
-        """Chain lags after the seed's 0.001-cycle substitution, when ``zero_lag="seed"``."""
-        if self.zero_lag == "seed":
-            return tuple(lag if lag > 0.0 else SEED_ZERO_LAG_CYCLES for lag in self.chain_lags)  # type: ignore[return-value]
-        return self.chain_lags
-
-    def chain_constants(self) -> tuple[tuple[float, float], ...]:
-        """(tau, k) of each chain's neurons; tau = 0 marks the zero-lag pass-through."""
-        constants = []
-        for lag in self.effective_lags():
-            phase = 2.0 * math.pi * lag
-            tau = math.tan(phase / NEURONS_PER_CHAIN) / self.omega
-            k = math.sqrt(1.0 + tau * tau * self.omega * self.omega)
-            constants.append((tau, k))
-        return tuple(constants)
-
-    @property
-    def tau_settle(self) -> float:
-        """Gap-closing time constant of a pass-through neuron (s)."""
-        return ZERO_LAG_SETTLE_CYCLES / self.frequency_hz
-
-
-def rhs(t: float, y: np.ndarray, params: CPGParams) -> np.ndarray:
-    """dy/dt of the 14 neurons: the seed's equations, in the seed's numbering."""
-    del t  # autonomous
-    omega, g, r0 = params.omega, params.g, params.r0
-    dydt = np.empty(N_NEURONS)
-    # Oscillator pair: dy0/dt = g(r0/r - 1) y0 - omega y1,  dy1/dt = omega y0 + g(r0/r - 1) y1.
-    r = math.hypot(y[0], y[1])
-    dydt[0] = g * (r0 / r - 1.0) * y[0] - omega * y[1]
-    dydt[1] = omega * y[0] + g * (r0 / r - 1.0) * y[1]
-    # Phase-shift chains: dy_n/dt = (-y_n + k I)/tau, tau = tan(phi/4)/omega, k = sqrt(1 + tau^2 omega^2).
-    for first, source, (tau, k) in zip(CHAIN_FIRST, CHAIN_INPUT, params.chain_constants(), strict=True):
-        for n in range(first, first + NEURONS_PER_CHAIN):
-            i = source if n == first else n - 1
-            if tau > 0.0:
-                dydt[n] = (-y[n] + k * y[i]) / tau
-            else:  # zero lag: the tau -> 0 limit, y_n = I, kept continuous (module docstring)
-                dydt[n] = dydt[i] + (y[i] - y[n]) / params.tau_settle
-    return dydt
-
-
-# --- exact discretisation ------------------------------------------------------------------
-# Internal 16-state x = (a0, a1, b0, b1, y2..y13); see the module docstring.
-_N_LINEAR = N_NEURONS + 2
-_J = np.array([[0.0, -1.0], [1.0, 0.0]])
-
-
-def _to_neurons_matrix() -> np.ndarray:
-    """S with y = S x: y0 = a0 + b0, y1 = a1 + b1, chains copied."""
-    s = np.zeros((N_NEURONS, _N_LINEAR))
-    s[0, 0] = s[0, 2] = 1.0
-    s[1, 1] = s[1, 3] = 1.0
-    s[2:, 4:] = np.eye(N_NEURONS - 2)
-    return s
-
-
-_S = _to_neurons_matrix()
-_LEG_STATE = np.array([0, *(n + 2 for n in LEG_NEURONS[1:])])
-"""Where each leg's output lives in x: LF's limit-cycle part a0 (its transient b0 is x[2])."""
-
-
-def _generator(params: CPGParams) -> np.ndarray:
-    """M with x' = M x: the same equations as :func:`rhs`, on the split oscillator state."""
-    m = np.zeros((_N_LINEAR, _N_LINEAR))
-    m[0:2, 0:2] = params.omega * _J
-    m[2:4, 2:4] = params.omega * _J - params.g * np.eye(2)
-    for first, source, (tau, k) in zip(CHAIN_FIRST, CHAIN_INPUT, params.chain_constants(), strict=True):
-        for n in range(first, first + NEURONS_PER_CHAIN):
-            i = source if n == first else n - 1
-            row, input_row = n + 2, _S[i]  # neuron n lives at x[n + 2]
-            if tau > 0.0:
-                m[row] = k / tau * input_row
-                m[row, row] -= 1.0 / tau
-            else:
-                m[row] = input_row @ m + input_row / params.tau_settle
-                m[row, row] -= 1.0 / params.tau_settle
-    return m
-
-
-@functools.lru_cache(maxsize=64)
-def _output_operators(params: CPGParams, dt: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
-    """(Y, Phi^n): Y[j] = S Phi^(j+1) maps x to the 14 neurons j+1 steps of ``dt`` later."""
-    phi = scipy.linalg.expm(_generator(params) * dt)
-    powers = np.empty((n_steps, _N_LINEAR, _N_LINEAR))
-    powers[0] = phi
-    for j in range(1, n_steps):
-        powers[j] = phi @ powers[j - 1]
-    return _S @ powers, powers[-1]
-
-
-@functools.lru_cache(maxsize=64)
-def _step_operator(params: CPGParams, dt: float, n_steps: int) -> np.ndarray:
-    """[L; Phi^n], (n_steps * 4 + 16, 16): the first rows give the legs at each step, the last 16
-    the state after the n steps, so one matrix-vector product per control step does both (half
-    the cost of two; each row is its own dot product either way)."""
-    outputs, phi_n = _output_operators(params, dt, n_steps)
-    legs = outputs[:, LEG_NEURONS, :].reshape(n_steps * 4, _N_LINEAR)
-    return np.ascontiguousarray(np.vstack([legs, phi_n]))
-
-
-def _split(y: np.ndarray, r0: float) -> np.ndarray:
-    """Neuron state (14,) -> linear state (16,): (y0, y1) into limit-cycle and transient parts."""
-    r = math.hypot(y[0], y[1])
-    if r == 0.0:
-        raise ValueError("oscillator state (y0, y1) = (0, 0) is the unstable rest point; kick it")
-    x = np.empty(_N_LINEAR)
-    x[0:2] = r0 / r * y[0:2]
-    x[2:4] = y[0:2] - x[0:2]
-    x[4:] = y[2:]
-    return x
-
-
-# --- start states --------------------------------------------------------------------------
-
-
-def settled_state(params: CPGParams, phase_rad: float = SINE_ALIGNED_PHASE_RAD) -> np.ndarray:
-    """Every neuron on its steady state when the oscillator is at ``phase_rad``.
-
-    Neuron j of a chain with lag phi lags its input by phi/4 at unit gain (k/sqrt(1 + tau^2
-    omega^2) = 1), so on the limit cycle y_n = r0 cos(phase - accumulated lag).
-    """
-    y = np.empty(N_NEURONS)
-    y[0] = params.r0 * math.cos(phase_rad)
-    y[1] = params.r0 * math.sin(phase_rad)
-    lag_rad = 0.0
-    for first, lag in zip(CHAIN_FIRST, params.effective_lags(), strict=True):
-        for n in range(first, first + NEURONS_PER_CHAIN):
-            lag_rad += 2.0 * math.pi * lag / NEURONS_PER_CHAIN
-            y[n] = params.r0 * math.cos(phase_rad - lag_rad)
-    return y
-
-
-def cold_state(params: CPGParams) -> np.ndarray:
-    """The seed's start: every neuron at rest, the oscillator kicked (y0 = 0.1).
-
-    Pass-through (zero-lag) neurons are their input, the tau -> 0 limit, from the start.
-    """
-    y = np.zeros(N_NEURONS)
-    y[0] = COLD_START_KICK
-    for first, source, (tau, _) in zip(CHAIN_FIRST, CHAIN_INPUT, params.chain_constants(), strict=True):
-        if tau == 0.0:
-            y[first : first + NEURONS_PER_CHAIN] = y[source]
-    return y
-
-
-def start_state(params: CPGParams, start: Start, phase_rad: float = SINE_ALIGNED_PHASE_RAD) -> np.ndarray:
-    """Resolve ``start`` ("cold", "settled" or 14 values) to a neuron state."""
-    if isinstance(start, str):
-        if start == "cold":
-            return cold_state(params)
-        if start == "settled":
-            phase = real_number("phase_rad", phase_rad, "a finite angle in rad")
-            if not math.isfinite(phase):
-                raise ValueError(f"phase_rad must be a finite angle in rad, got {phase_rad!r}")
-            return settled_state(params, phase)
-        raise ValueError(
-            f"start must be one of {START_NAMES} or an array of {N_NEURONS} values, got {start!r}"
-        )
-    y = real_array("an explicit start", start)
-    if y.shape != (N_NEURONS,) or not np.all(np.isfinite(y)):
-        raise ValueError(
-            f"an explicit start must be {N_NEURONS} finite values (y0..y13), got shape {y.shape}: {start!r}"
-        )
-    return y
+__all__ = [
+    "CHAIN_FIRST",
+    "CHAIN_INPUT",
+    "COLD_START_KICK",
+    "CPG",
+    "LEG_NEURONS",
+    "MAX_FREQUENCY_HZ",
+    "MAX_G_PER_S",
+    "MAX_STEP_CYCLES",
+    "METHODS",
+    "NEURONS_PER_CHAIN",
+    "N_NEURONS",
+    "SEED_ZERO_LAG_CYCLES",
+    "SINE_ALIGNED_PHASE_RAD",
+    "START_NAMES",
+    "ZERO_LAG_MODES",
+    "ZERO_LAG_SETTLE_CYCLES",
+    "CPGParams",
+    "Method",
+    "Start",
+    "ZeroLagMode",
+    "check_frequency",
+    "check_g",
+    "check_positive_finite",
+    "cold_state",
+    "estimate_frequency_hz",
+    "measure_lags",
+    "rhs",
+    "settled_state",
+    "simulate",
+    "start_state",
+    "switch_settling_cycles",
+]
+"""This module's own names, and the equations' names it has always offered."""
 
 
 # --- bulk simulation -----------------------------------------------------------------------
@@ -380,33 +147,6 @@ def simulate(
 def _tolerances(rtol: object, atol: object) -> tuple[float, float]:
     """The adaptive solvers' tolerances, checked: a NaN one made scipy's RK45 step forever."""
     return check_positive_finite("rtol", rtol), check_positive_finite("atol", atol)
-
-
-def _simulate_exact(
-    params: CPGParams, y0: np.ndarray, t: np.ndarray, dt: float, n_uniform: int
-) -> np.ndarray:
-    """Exact samples at ``t``: ``n_uniform`` steps of ``dt``, then perhaps one shorter step.
-
-    Blocks of B ~ sqrt(N) steps: each block is one matrix-vector product from the block's start
-    state, so the work is ~2 sqrt(N) small products. (Matrix-vector, not one large
-    matrix-matrix product: multithreaded BLAS makes the latter slower on a small, busy machine.)
-    """
-    y = np.empty((len(t), N_NEURONS))
-    y[0] = y0
-    x = _split(y0, params.r0)
-    if n_uniform > 0:
-        block = max(1, math.isqrt(n_uniform))
-        outputs, phi_block = _output_operators(params, dt, block)
-        flat = outputs.reshape(block * N_NEURONS, _N_LINEAR)
-        for done in range(0, n_uniform, block):
-            n = min(block, n_uniform - done)
-            y[done + 1 : done + 1 + n] = (flat @ x).reshape(block, N_NEURONS)[:n]
-            x = phi_block @ x
-        x = _split(y[n_uniform], params.r0)
-    if n_uniform + 1 < len(t):
-        outputs, _ = _output_operators(params, float(t[-1] - t[-2]), 1)
-        y[-1] = outputs[0] @ x
-    return y
 
 
 # --- stepping object for the env -----------------------------------------------------------
