@@ -1,103 +1,80 @@
-"""The GhostDog model: names and figures in one place, and named physics accessors over MuJoCo.
+"""The GhostDog robot: named physics accessors over MuJoCo, in the manner of dm_control's Physics.
 
-The MJCF lives in ``cpg_env/assets/ghostdog.xml``. Every leg array here is in :data:`LEGS` order.
-
-Why the model looks the way it does (knee directions, splayed femurs, hip servo gains): a sweep
-over the free design choices, scored on the GhostDog bound (1.7 Hz) and a 1 Hz trot, each run for
-20 s from the stand pose. Dog-like knees (front pointing back, hind pointing forward) were the only
-combination that both walked forward; feet under the hips rolled over in the trot, so the femurs
-splay outward; hips mounted near the bottom of the body keep the belly off the floor in the bound.
+Every leg array here is in :data:`LEGS` order. The model's names and figures, and the loading of
+its MJCF, live in :mod:`cpg_env.core.ghostdog_model`; the fast step that :class:`GhostDog` runs
+(:class:`_Substeps`, ``mujoco.rollout``) in :mod:`cpg_env.core.substeps`. Every name of the
+model module is importable from here too.
 """
 
 from __future__ import annotations
 
-import logging
 import math
-from importlib.resources import files
-from pathlib import Path
 
 import mujoco
 import numpy as np
-from mujoco import rollout
 
 from cpg_env.core.gaits import LEGS
-
-MUJOCO_LOGGER = logging.getLogger("cpg_env.mujoco")
-"""Where MuJoCo's warnings go (as WARNING records), instead of a MUJOCO_LOG.TXT in the working directory."""
-
-
-def _mujoco_warning(message: str) -> None:
-    MUJOCO_LOGGER.warning("MuJoCo: %s", message.strip())
-
-
-# MuJoCo's default handler prints a warning and appends it to MUJOCO_LOG.TXT in whatever directory
-# the user runs from. A process-wide setting, so one that a caller has installed is left alone.
-if mujoco.get_mju_user_warning() is None:
-    mujoco.set_mju_user_warning(_mujoco_warning)
-
-FRONT_LEGS: tuple[int, ...] = (0, 3)
-"""Indices of LF and RF in :data:`LEGS`."""
-HIND_LEGS: tuple[int, ...] = (1, 2)
-"""Indices of LH and RH in :data:`LEGS`."""
-
-ASSETS_DIR: Path = Path(str(files("cpg_env") / "assets"))
-DEFAULT_XML = "ghostdog.xml"
-
-# Names in the MJCF.
-TORSO_BODY = "torso"
-PELVIS_BODY = "pelvis"
-FLOOR_GEOM = "floor"
-SPINE = "spine"
-STAND_KEYFRAME = "stand"
-BODY_TOUCH_SENSORS = ("torso", "head", "pelvis")
-"""Touch sensors (``<name>_touch``) enclosing the geoms whose floor contact means a fall."""
-POWER_ACTUATORS = (*(f"{leg}_hip" for leg in LEGS), SPINE)
-"""Actuators whose |torque x speed| is the mechanical power; each has ``<name>_torque`` and
-``<name>_speed`` sensors."""
-
-HIP_RANGE_RAD: tuple[float, float] = (-math.pi / 2, math.pi / 2)
-SPINE_RANGE_RAD: tuple[float, float] = (-0.6, 0.6)
-
-# Leg geometry, as written in the MJCF.
-FEMUR_LENGTH_M = 0.14
-FEMUR_SPLAY_M = 0.07
-"""How far outward the femur reaches over its length (a 30 degree splay)."""
-TIBIA_LENGTH_M = 0.14
-FOOT_RADIUS_M = 0.04
-KNEE_REST_RAD = 0.7
-KNEE_STIFFNESS_NM_PER_RAD = 25.0
-
-LEG_LENGTH_M: float = (
-    math.sqrt(FEMUR_LENGTH_M**2 - FEMUR_SPLAY_M**2) + TIBIA_LENGTH_M * math.cos(KNEE_REST_RAD) + FOOT_RADIUS_M
+from cpg_env.core.ghostdog_model import (
+    ASSETS_DIR,
+    BODY_TOUCH_SENSORS,
+    DEFAULT_XML,
+    FEMUR_LENGTH_M,
+    FEMUR_SPLAY_M,
+    FLOOR_GEOM,
+    FOOT_RADIUS_M,
+    FOOT_TOUCH_THRESHOLD_N,
+    FRONT_LEGS,
+    GHOSTDOG_FREQUENCY_HZ,
+    HIND_LEGS,
+    HIP_RANGE_RAD,
+    KNEE_REST_RAD,
+    KNEE_STIFFNESS_NM_PER_RAD,
+    LEG_LENGTH_M,
+    MUJOCO_LOGGER,
+    PELVIS_BODY,
+    POWER_ACTUATORS,
+    SPINE,
+    SPINE_RANGE_RAD,
+    STAND_KEYFRAME,
+    TIBIA_LENGTH_M,
+    TORSO_BODY,
+    ghostdog_hip_targets,
+    load_model,
+    resolve_xml,
 )
-"""Hip to foot bottom, vertically, standing with hips at 0 and knees at rest (for Froude numbers)."""
+from cpg_env.core.substeps import _Substeps
 
-GHOSTDOG_FREQUENCY_HZ = 1.7
-"""Frequency of GhostDog's own procedural bound (:func:`ghostdog_hip_targets`)."""
-
-FOOT_TOUCH_THRESHOLD_N = 1e-3
-"""A touch sensor above this counts as a contact (a resting foot carries tens of newtons)."""
-
-
-def resolve_xml(xml_file: str | Path) -> Path:
-    """The MJCF file: a path that exists (a relative one in the working directory, as Gymnasium
-    looks it up), else a file of that name in :data:`ASSETS_DIR`."""
-    path = Path(xml_file).expanduser()
-    if path.is_file():
-        return path
-    packaged = ASSETS_DIR / path
-    if not path.is_absolute() and packaged.is_file():
-        return packaged
-    available = sorted(p.name for p in ASSETS_DIR.glob("*.xml")) if ASSETS_DIR.is_dir() else []
-    raise FileNotFoundError(
-        f"MJCF file {xml_file!s} not found, neither as {path.resolve()} nor in {ASSETS_DIR}, "
-        f"which holds {available or 'no .xml files'}"
-    )
-
-
-def load_model(xml_file: str | Path = DEFAULT_XML) -> mujoco.MjModel:
-    """Compile the MJCF (found by :func:`resolve_xml`)."""
-    return mujoco.MjModel.from_xml_path(str(resolve_xml(xml_file)))
+__all__ = [
+    "ASSETS_DIR",
+    "BODY_TOUCH_SENSORS",
+    "DEFAULT_XML",
+    "FEMUR_LENGTH_M",
+    "FEMUR_SPLAY_M",
+    "FLOOR_GEOM",
+    "FOOT_RADIUS_M",
+    "FOOT_TOUCH_THRESHOLD_N",
+    "FRONT_LEGS",
+    "GHOSTDOG_FREQUENCY_HZ",
+    "HIND_LEGS",
+    "HIP_RANGE_RAD",
+    "KNEE_REST_RAD",
+    "KNEE_STIFFNESS_NM_PER_RAD",
+    "LEGS",
+    "LEG_LENGTH_M",
+    "MUJOCO_LOGGER",
+    "PELVIS_BODY",
+    "POWER_ACTUATORS",
+    "SPINE",
+    "SPINE_RANGE_RAD",
+    "STAND_KEYFRAME",
+    "TIBIA_LENGTH_M",
+    "TORSO_BODY",
+    "GhostDog",
+    "ghostdog_hip_targets",
+    "load_model",
+    "resolve_xml",
+]
+"""This module's own names, and the model's names it has always offered."""
 
 
 def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
@@ -428,116 +405,6 @@ class GhostDog:
         return math.isfinite(sum(self._qpos.tolist()) + sum(self._qvel.tolist()) + sum(self._qacc.tolist()))
 
 
-class _Substeps:
-    """A control step's physics steps, run in C by ``mujoco.rollout``: the same, bit for bit, as
-    ``data.ctrl[hips] = row; mj_step(model, data)`` per row (rows written as given).
-
-    Rollout restarts from the state it is handed (mj_getState, plus the solver's warm start) and
-    leaves ``data`` at the last step. Every other user input (spine ctrl, applied forces, mocap)
-    goes in as it is now, so rollout's defaults for missing inputs never apply. It differs from the
-    loop in one way: it zeroes the warning counters and stops stepping at the first warning. So the
-    counters are put back, and after a warning (a diverging simulation, which the env ends) the
-    start state is restored for the caller to rerun the step with the Python loop.
-    """
-
-    _STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    _INPUTS = int(mujoco.mjtState.mjSTATE_USER)
-    _SNAPSHOT = int(mujoco.mjtState.mjSTATE_INTEGRATION)
-    """All mj_step reads, in mjtState order: time ... history, warm start, inputs, plugin state."""
-    _LEADING = int(
-        mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL
-        | mujoco.mjtState.mjSTATE_ACT | mujoco.mjtState.mjSTATE_HISTORY
-    )  # fmt: skip
-
-    def __init__(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        hips: slice | np.ndarray,
-        torque: slice,
-        speed: slice,
-    ) -> None:
-        self.model, self.data = model, data
-        self._hips, self._torque, self._speed = hips, torque, speed
-        self._models, self._datas = [model], [data]  # rollout takes a batch: here, of one
-        n_state, n_inputs = mujoco.mj_stateSize(model, self._STATE), mujoco.mj_stateSize(model, self._INPUTS)
-        # Start state, warm start and inputs, side by side as in the INTEGRATION layout: then one
-        # mj_getState reads all three, unless mocap bodies, plugins or plasticity put part of
-        # the state after the inputs (then three reads fill the same arrays).
-        self._snapshot = np.empty(n_state + model.nv + n_inputs)
-        self._state0 = self._snapshot[None, :n_state]  # (1, n): rollout's batch of one
-        self._warmstart0 = self._snapshot[None, n_state : n_state + model.nv]
-        self._inputs0 = self._snapshot[n_state + model.nv :]
-        self._one_read = mujoco.mj_stateSize(model, self._LEADING) == n_state
-        self._warnings = data.warning.number  # a view into data
-        self._buffers: dict[int, tuple] = {}
-        self._rollout = rollout.Rollout(nthread=0)  # no thread pool: it runs on this thread
-        self._timestep = float(model.opt.timestep)
-
-    def run(self, targets: np.ndarray) -> float | None:
-        """Step once per row of hip targets; return the energy sum |tau * qdot| * dt (J), or None
-        after a MuJoCo warning, with ``data`` back at the start."""
-        buffers = self._buffers.get(len(targets)) or self._allocate(len(targets))
-        inputs, hip_rows, sensors, torque, speed, products, flat = buffers
-        if self._one_read:
-            mujoco.mj_getState(self.model, self.data, self._snapshot, self._SNAPSHOT)
-        else:
-            mujoco.mj_getState(self.model, self.data, self._state0[0], self._STATE)
-            np.copyto(self._warmstart0[0], self.data.qacc_warmstart)
-            mujoco.mj_getState(self.model, self.data, self._inputs0, self._INPUTS)
-        warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
-        inputs[0] = self._inputs0
-        hip_rows[...] = targets  # an input row starts with ctrl (mjtState order)
-        # skip_checks: the buffers are allocated once with the shapes rollout wants, so its
-        # shape inference and output allocation would only repeat themselves every step
-        self._rollout.rollout(
-            self._models, self._datas, self._state0, inputs, control_spec=self._INPUTS,
-            skip_checks=True, nstep=len(targets), initial_warmstart=self._warmstart0,
-            sensordata=sensors, chunk_size=1,
-        )  # fmt: skip
-        if any(self._warnings.tolist()):
-            self._restore_start(warnings0)
-            return None
-        if any(warnings0):  # else the counters rollout zeroed are as they were
-            self._warnings[:] = warnings0
-        # summed as the loop sums them: its products[:, acts] is Fortran-ordered, actuator-major,
-        # and a sum over all of it runs over memory order, as the 1-D view ``flat`` does
-        np.multiply(torque, speed, out=products)
-        return float(np.add.reduce(np.abs(flat, out=flat))) * self._timestep
-
-    def _allocate(self, n: int) -> tuple:
-        """Input and sensor rows for n steps, and views into them for the hip targets and the
-        energy (cached: the buffers never move)."""
-        inputs, sensors = np.empty((1, n, len(self._inputs0))), np.empty((1, n, self.model.nsensordata))
-        if isinstance(self._hips, slice):
-            hip_rows = inputs[0, :, self._hips]
-        else:  # a fancy index writes through __setitem__, so hand that a writer
-            hip_rows = _FancyRows(inputs[0], self._hips)
-        products = np.empty((n, len(POWER_ACTUATORS)), order="F")  # .T.reshape(-1): a 1-D view
-        self._buffers[n] = (
-            inputs, hip_rows, sensors, sensors[0, :, self._torque],
-            sensors[0, :, self._speed], products, products.T.reshape(-1),
-        )  # fmt: skip
-        return self._buffers[n]
-
-    def _restore_start(self, warnings0: list[int]) -> None:
-        model, data = self.model, self.data
-        mujoco.mj_setState(model, data, self._state0[0], self._STATE)
-        mujoco.mj_setState(model, data, self._inputs0, self._INPUTS)
-        np.copyto(data.qacc_warmstart, self._warmstart0[0])
-        self._warnings[:] = warnings0
-
-
-class _FancyRows:
-    """``rows[...] = values`` for columns that are no slice (``array[:, columns] = values``)."""
-
-    def __init__(self, array: np.ndarray, columns: np.ndarray) -> None:
-        self._array, self._columns = array, columns
-
-    def __setitem__(self, key: object, values: np.ndarray) -> None:
-        self._array[:, self._columns] = values
-
-
 def _clamps_within(model: mujoco.MjModel, actuators: np.ndarray, bounds: tuple[float, float]) -> bool:
     """Whether MuJoCo clamps these actuators' ctrl to a range within ``bounds``: then clipping
     to ``bounds`` first changes nothing MuJoCo computes (clamp(clip(x)) is clamp(x)). Decided
@@ -554,12 +421,3 @@ def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
     if len(indices) and np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
         return slice(int(indices[0]), int(indices[0]) + len(indices))
     return indices
-
-
-def ghostdog_hip_targets(time_s: float) -> np.ndarray:
-    """GhostDog's own procedural bound (Webots demo): hip targets in LEGS order at ``time_s``."""
-    phase = 2.0 * math.pi * GHOSTDOG_FREQUENCY_HZ * time_s
-    front = 0.5 * math.sin(phase) + 0.1
-    hind = 0.8 * math.sin(phase + 2.0) - 0.2
-    # Left and right legs in phase: a bound.
-    return np.array([front, hind, hind, front])
