@@ -1,4 +1,4 @@
-# Residual PPO on CPGQuad-v0 (agents/config.py documents every field).
+# Residual PPO on CPGQuad-v0 (agents/config_schema.py documents every field).
 #
 # Layers, applied in order: `defaults`, then `gaits.<gait>` (the gait being trained) or
 # `multi_gait` (a run whose gaits share one policy), then `direct` when env.action_mode is
