@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
-# CI: build the cpgquad wheel, install it in a fresh virtual environment outside the source tree,
+# CI: build the cpgquad wheel, install it in fresh virtual environments outside the source tree,
 # and check, from a working directory outside the source tree too, that what a user of the wheel
-# needs works: gym.make("CPGQuad-v0") with the shipped gait tables and mappings, a whole episode,
-# and a shipped policy (load_pretrained("trot")), all imported from that environment's site-packages;
+# needs works. First the base install alone (no extras, no torch): gym.make("CPGQuad-v0"), a whole
+# episode and a short benchmark, with the extras' packages absent and a figure and `import agents`
+# naming their extras. Then cpgquad[all] (torch's CPU build first): gym.make("CPGQuad-v0") with
+# the shipped gait tables and mappings, a whole episode, and a shipped policy
+# (load_pretrained("trot")), all imported from that environment's site-packages;
 # then the commands a wheel user has instead of scripts/: a video (python -m cpg_env.viz.video), a tiny
 # training run with TensorBoard logs (python -m agents.train) and the console scripts cpgquad-video
 # and cpgquad-train (their exit codes).
@@ -109,18 +112,90 @@ sys.exit(1 if problems else 0)
 EOF
 echo "wheel check: the wheel holds every file of cpg_env/ and agents/ (assets/*.xml, configs/*.yaml, pretrained/** among them) and the console scripts cpgquad-train, cpgquad-video"
 
-# 3. A clean venv outside the source tree: torch's CPU build first, then the wheel and its dependencies.
+mkdir "$WORK/elsewhere"
+
+# 3. The base install: the wheel alone, no extras, in a clean venv (a small install: no torch). The
+# env and a whole episode work there, the extras' packages are absent, and what needs one names it.
+"$PYTHON" -m venv "$WORK/base-venv"
+BPY="$WORK/base-venv/bin/python"
+"$BPY" -m pip install --quiet "$WHEEL" >"$WORK/base-install.log" 2>&1 ||
+    { cat "$WORK/base-install.log" >&2; fail "could not install $(basename "$WHEEL") (no extras) into a clean venv"; }
+echo "wheel check: installed without extras into a clean venv ($((SECONDS - START)) s)"
+cat >"$WORK/use_base.py" <<'EOF'
+import importlib.util
+import sys
+import sysconfig
+from pathlib import Path
+
+site = Path(sysconfig.get_paths()["purelib"]).resolve()
+
+
+def check(ok: bool, message: str) -> None:
+    if not ok:
+        print(f"wheel check (base install): {message}", file=sys.stderr)
+        sys.exit(1)
+
+
+# the extras' packages are not installed (so the run below shows the env needs none of them)
+extras_packages = ("torch", "stable_baselines3", "tensorboard", "tqdm", "matplotlib", "imageio", "rerun", "tyro",
+                   "ray", "rl_zoo3")
+present = [name for name in extras_packages if importlib.util.find_spec(name) is not None]
+check(not present, f"the base install brought packages of the extras: {present}")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import cpg_env  # noqa: E402
+
+check(Path(cpg_env.__file__).resolve().is_relative_to(site), f"cpg_env comes from {cpg_env.__file__}")
+env = gym.make("CPGQuad-v0")
+obs, info = env.reset(seed=0)
+zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+steps, terminated, truncated = 0, False, False
+while not (terminated or truncated):
+    obs, reward, terminated, truncated, info = env.step(zero)
+    steps += 1
+    check(np.all(np.isfinite(obs)) and np.isfinite(reward), f"non-finite observation or reward at step {steps}")
+env.close()
+check(truncated and steps == 1000, f"the episode ended after {steps} steps (terminated={terminated})")
+
+from cpg_env.lab.baselines import CPGBaseline  # noqa: E402
+from cpg_env.lab.benchmark import run_benchmark  # noqa: E402
+from cpg_env.viz.plots import gait_diagram  # noqa: E402
+
+result = run_benchmark([CPGBaseline()], ["trot"], [0], episode_s=2.0)
+speed = result.rows[0]["mean_speed_m_s"]
+check(speed > 0.1, f"the benchmark's trot went {speed} m/s")
+try:
+    gait_diagram({"cpg": result.episodes[("cpg", "trot")]}, "trot")
+    check(False, "gait_diagram drew a figure without matplotlib")
+except ModuleNotFoundError as error:
+    check('pip install "cpgquad[viz]"' in str(error), f"a figure without matplotlib said: {error}")
+try:
+    import agents  # noqa: F401
+
+    check(False, "import agents worked without torch")
+except ModuleNotFoundError as error:
+    check('pip install "cpgquad[rl]"' in str(error), f"import agents without torch said: {error}")
+print(f"wheel check (base install): gym.make('CPGQuad-v0'): one episode with zero actions, {steps} steps; "
+      f"the benchmark's trot {speed:.2f} m/s; a figure and import agents name their extras")
+EOF
+(cd "$WORK/elsewhere" && "$BPY" -I "$WORK/use_base.py") ||
+    fail "the wheel without extras does not run the env from outside the source tree (see above)"
+echo "wheel check: the base install runs the env ($((SECONDS - START)) s)"
+
+# 4. A clean venv outside the source tree with every extra: torch's CPU build first, then
+# cpgquad[all] from the wheel.
 "$PYTHON" -m venv "$WORK/venv"
 VPY="$WORK/venv/bin/python"
 "$VPY" -m pip install --quiet "$TORCH_PIN" >"$WORK/install.log" 2>&1 ||
     { cat "$WORK/install.log" >&2; fail "could not install $TORCH_PIN into the clean venv"; }
-"$VPY" -m pip install --quiet "$WHEEL" >>"$WORK/install.log" 2>&1 ||
-    { cat "$WORK/install.log" >&2; fail "could not install $(basename "$WHEEL") into the clean venv"; }
-echo "wheel check: installed into a clean venv ($((SECONDS - START)) s)"
+"$VPY" -m pip install --quiet "$WHEEL[all]" >>"$WORK/install.log" 2>&1 ||
+    { cat "$WORK/install.log" >&2; fail "could not install $(basename "$WHEEL")[all] into the clean venv"; }
+echo "wheel check: installed with [all] into a clean venv ($((SECONDS - START)) s)"
 
-# 4. Use it from a folder outside the source tree, in isolated mode (no PYTHONPATH, no user site,
+# 5. Use it from a folder outside the source tree, in isolated mode (no PYTHONPATH, no user site,
 # neither the working directory nor the script's folder on sys.path).
-mkdir "$WORK/elsewhere"
 cat >"$WORK/use_installed.py" <<'EOF'
 import sys
 import sysconfig
@@ -186,7 +261,7 @@ EOF
     fail "the installed wheel does not work from outside the source tree (see above)"
 echo "wheel check: the library works from the clean venv ($((SECONDS - START)) s)"
 
-# 5. The commands that stand in for scripts/ (not in the wheel), run from outside the tree: a short
+# 6. The commands that stand in for scripts/ (not in the wheel), run from outside the tree: a short
 # CPG video with its footfall diagram, and a tiny training run (1 s episodes, 64-step rollouts, 256
 # env steps) whose TensorBoard events and progress.csv must hold the reward terms and the gait verdict.
 (cd "$WORK/elsewhere" && "$VPY" -I -m cpg_env.viz.video --gaits trot --episode-s 1 --width 96 --height 72 \

@@ -1,5 +1,8 @@
 """Learning agents for CPGQuad: residual PPO on the hand-tuned CPG gait (and PPO from scratch).
 
+Needs the ``rl`` extra (torch, stable-baselines3): ``pip install "cpgquad[rl]"``; the figures of
+``agents.analysis`` need ``viz`` too.
+
 ``agents.config`` holds the typed, YAML-loaded configuration; ``agents.residual_ppo`` trains
 policies and ``agents.runs`` lays out their run folders and loads them (both import torch, so they
 are loaded only when one of their names is asked for)::
@@ -12,7 +15,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from agents.config import (
+from cpg_env.core.extras import require_installed
+
+# the whole package trains or loads SB3 policies (the rl extra): say so on import, not at the first
+# torch import deep inside a training run
+require_installed(
+    "torch", "stable_baselines3", extra="rl", needed_by="agents (training and loading policies)"
+)
+
+from agents.config import (  # noqa: E402
     Config,
     ConfigError,
     EnvConfig,

@@ -27,11 +27,10 @@ from cpg_env.lab.sweeps import (
     SWEEP_PARAMS,
     summarize_sweep,
     sweep,
-    sweep_figure,
     sweep_markdown,
     write_sweep_csv,
 )
-from cpg_env.viz.plots import save_figure
+from cpg_env.viz.plots import save_figure, sweep_figure
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

@@ -12,10 +12,10 @@ from cpg_env.lab.sweeps import (
     check_sweep,
     summarize_sweep,
     sweep,
-    sweep_figure,
     sweep_markdown,
     write_sweep_csv,
 )
+from cpg_env.viz.plots import sweep_figure
 
 FIXED_TROT = {"mapping": HipMapping(0.3449, 0.8583, 0.5025, 0.2894, -0.2427), "frequency_hz": 1.8231}
 """A tuned trot (entrained at 0.81 m/s), pinned so the energy tests do not move with mapping.yaml."""

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from agents.analysis.checkpoint_curve import CheckpointCurves
 from agents.analysis.comparison import ResidualSize
 from agents.analysis.curves import SPEED_COLUMN, Curve
+from cpg_env.viz.plots import new_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def learning_curve_figure(
@@ -19,7 +23,7 @@ def learning_curve_figure(
     checkpoints: CheckpointCurves | None = None,
 ) -> Figure:
     """Training speed and reward of each run against env steps, the CPG's speed, and checkpoint markers."""
-    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    fig = new_figure(figsize=(11, 4.2), layout="constrained")
     ax_speed, ax_reward = fig.subplots(1, 2, sharex=True)
     deterministic = checkpoints.points if checkpoints is not None else {}
     names = list(dict.fromkeys([*curves, *deterministic]))
@@ -65,7 +69,7 @@ def learning_curve_figure(
 
 def residual_size_figure(sizes: Sequence[ResidualSize]) -> Figure:
     """Mean and max |residual| per action dimension against its limit (offsets in rad, scales as fraction)."""
-    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    fig = new_figure(figsize=(10, 3.8), layout="constrained")
     axes = fig.subplots(1, 2)
     for ax, kind, title in zip(
         axes, ("offset", "scale"), ("hip offset shift", "hip amplitude change"), strict=True

@@ -12,10 +12,9 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from agents.analysis.baselines import CPGBaseline
 from agents.analysis.comparison import CPG, baseline_env_kwargs
@@ -25,6 +24,10 @@ from cpg_env.batch.tables import Column, formatted, from_row, markdown_table
 from cpg_env.lab.benchmark import gait_kept
 from cpg_env.lab.evaluation import evaluate
 from cpg_env.lab.rollout import default_warmup_s
+from cpg_env.viz.plots import new_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 GROUP_KEY = "gait_weight"
 
@@ -126,7 +129,7 @@ def tradeoff_figure(summaries: Mapping[str, Sequence[Mapping[str, Any]]]) -> Fig
 
     Speeds, not gains: a gain over a CPG that covers no x-distance (the rotary gallop turns in circles, 0.004 m/s) would
     dwarf every other line."""
-    fig = Figure(figsize=(7.0, 4.6))
+    fig = new_figure(figsize=(7.0, 4.6))
     ax = fig.subplots()
     for k, (gait, summary) in enumerate(summaries.items()):
         color = f"C{k}"

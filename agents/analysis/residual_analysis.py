@@ -21,11 +21,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
-from matplotlib.figure import Figure
 
 from agents.analysis.baselines import CPGBaseline
 from agents.analysis.comparison import CPG, ActionRecorder, baseline_env_kwargs
@@ -36,6 +35,10 @@ from cpg_env.core.env import OBSERVATION_SLICES
 from cpg_env.lab.benchmark import gait_kept
 from cpg_env.lab.evaluation import evaluate
 from cpg_env.lab.rollout import NamedAgent, default_warmup_s
+from cpg_env.viz.plots import new_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 PHASE_ROWS = OBSERVATION_SLICES["oscillator_phase_cos_sin"]
 """Observation rows holding cos and sin of the LF-oscillator phase."""
@@ -252,7 +255,7 @@ def analysis_markdown(analysis: ResidualAnalysis) -> str:
 
 def analysis_figure(analysis: ResidualAnalysis) -> Figure:
     """The phase-binned mean action of every dimension over the cycle (the open-loop schedule)."""
-    fig = Figure(figsize=(8.0, 4.2))
+    fig = new_figure(figsize=(8.0, 4.2))
     axes = fig.subplots(1, 2, sharey=True)
     n_bins = len(analysis.phase_table)
     centres = (np.arange(n_bins) + 0.5) / n_bins

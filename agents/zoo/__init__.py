@@ -20,10 +20,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from cpg_env.core.extras import install_hint
+
 HYPERPARAMS_FILE = Path(__file__).with_name("ppo.yml")
 """The rl_zoo3 hyperparameters file (``CPGQuad-v0:`` key): residual PPO with the project's defaults."""
 
-INSTALL_HINT = "pip install 'cpgquad[zoo]'"
+INSTALL_HINT = install_hint("zoo")
 
 
 def load_hyperparams() -> dict[str, Any]:

@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from cpg_env.batch.executor import Executor, executor_or
 from cpg_env.batch.tables import (
@@ -196,81 +195,6 @@ def summarize_sweep(rows: Sequence[Mapping[str, Any]]) -> list[SweepPoint]:
     return points
 
 
-def sweep_figure(points: Sequence[SweepPoint], param: str, episode_s: float | None = None) -> Figure:
-    """Mean speed and cost of transport against the parameter, error bars = std over seeds.
-
-    Filled markers are values entrained on at least 4 of 5 seeds (every foot once per CPG cycle
-    at the table's lag), hollow ones are not, so a fast point that is no longer the gait shows as
-    such; large open circles flag values where some seed fell. The CoT panel leaves out episodes
-    that made no forward progress (their CoT is infinite) and says how many in its legend.
-    """
-    fig = Figure(figsize=(11, 4.2), layout="constrained")
-    ax_speed, ax_cot = fig.subplots(1, 2, sharex=True)
-    gaits = list(dict.fromkeys(p.gait for p in points))
-    for index, gait in enumerate(gaits):
-        ps = [p for p in points if p.gait == gait]
-        x = np.array([p.value for p in ps])
-        color = f"C{index}"
-        ax_speed.errorbar(
-            x,
-            [p.speed_mean_m_s for p in ps],
-            yerr=[p.speed_std_m_s for p in ps],
-            color=color,
-            capsize=3,
-            label=f"{gait} (filled: entrained)",
-        )
-        entrained = np.array([p.n_entrained >= 0.8 * p.n_seeds for p in ps])
-        speeds = np.array([p.speed_mean_m_s for p in ps])
-        ax_speed.plot(x[entrained], speeds[entrained], "o", color=color)
-        ax_speed.plot(x[~entrained], speeds[~entrained], "o", color=color, markerfacecolor="white")
-        stuck = sum(p.n_no_progress for p in ps)
-        label = f"{gait} ({stuck} episodes without progress left out)" if stuck else gait
-        ax_cot.errorbar(
-            x,
-            [p.cot_mean for p in ps],
-            yerr=[p.cot_std for p in ps],
-            color=color,
-            marker="o",
-            capsize=3,
-            label=label,
-        )
-        fell = [p for p in ps if p.n_fell]
-        if fell:
-            ax_speed.scatter(
-                [p.value for p in fell],
-                [p.speed_mean_m_s for p in fell],
-                s=110,
-                facecolors="none",
-                edgecolors=color,
-                linewidths=1.5,
-            )
-            for p in fell:
-                ax_speed.annotate(
-                    f"{p.n_fell}/{p.n_seeds} fell",
-                    (p.value, p.speed_mean_m_s),
-                    fontsize=7,
-                    textcoords="offset points",
-                    xytext=(4, -10),
-                    color=color,
-                )
-    ax_speed.axhline(0.0, color="0.7", linewidth=0.8)
-    ax_speed.set(xlabel=PARAM_LABELS[param], ylabel="mean forward speed (m/s)", title="speed")
-    ax_cot.set(
-        xlabel=PARAM_LABELS[param], ylabel="cost of transport ∫Σ|τ·q̇|dt / (m g d)", title="cost of transport"
-    )
-    ax_cot.set_yscale("log")
-    if param == "frequency_hz":
-        for ax in (ax_speed, ax_cot):
-            top = ax.secondary_xaxis("top", functions=(lambda f: 2 * np.pi * f, lambda w: w / (2 * np.pi)))
-            top.set_xlabel("ω (rad/s)")
-    ax_speed.legend()
-    ax_cot.legend(fontsize=8)
-    n_seeds = max((p.n_seeds for p in points), default=0)
-    length = f", {episode_s:g} s episodes" if episode_s else ""
-    fig.suptitle(f"{param} sweep (mean ± std over {n_seeds} seeds{length}): {PARAM_NOTES[param]}")
-    return fig
-
-
 def write_sweep_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     """The per-episode rows as CSV (every row must have every column)."""
     return write_csv([{k: row[k] for k in CSV_COLUMNS} for row in rows], path, CSV_COLUMNS)
@@ -302,7 +226,6 @@ __all__ = [
     "summarize_sweep",
     "sweep",
     "sweep_episode",
-    "sweep_figure",
     "sweep_markdown",
     "write_sweep_csv",
 ]

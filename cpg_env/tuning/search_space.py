@@ -13,12 +13,15 @@ from dataclasses import asdict, dataclass, replace
 from typing import Annotated
 
 import numpy as np
-import tyro
 
 from cpg_env.core.checks import is_real_number
 from cpg_env.core.cpg import MAX_FREQUENCY_HZ, check_frequency
+from cpg_env.core.extras import require
 from cpg_env.core.mapping import TRIMS, HipMapping
 from cpg_env.core.robot import HIP_RANGE_RAD
+
+# tyro names the tuner's command-line flags from these fields' annotations (the tuning extra)
+tyro = require("tyro", extra="tuning", needed_by="cpg_env.tuning")
 
 MAPPING_PARAMS: tuple[str, ...] = (
     "front_offset_rad",

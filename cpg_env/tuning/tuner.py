@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import tyro
 
 from cpg_env.batch.executor import Executor, executor_or, make_executor
+from cpg_env.core.extras import require
 from cpg_env.core.gaits import check_gaits, gait_names
 from cpg_env.core.generators import GENERATORS
 from cpg_env.core.mapping import SHARED_KEY, HipMapping
@@ -35,6 +35,9 @@ from cpg_env.lab.rollout import default_warmup_s
 from cpg_env.tuning.objective import EpisodeScore, Objective
 from cpg_env.tuning.optimisers import cma_es, differential_evolution, explore_then_refine
 from cpg_env.tuning.search_space import SearchSpace
+
+# tyro builds the tuner's command line (the tuning extra)
+tyro = require("tyro", extra="tuning", needed_by="cpg_env.tuning")
 
 Method = Literal["hybrid", "cmaes", "de"]
 METHODS: tuple[str, ...] = typing.get_args(Method)

@@ -23,9 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
+from cpg_env.core.extras import require
 from cpg_env.lab.metrics import DEFAULT_CONTACT_DEBOUNCE_S, LEGS, EpisodeTrace, footfall_marks
 from cpg_env.lab.rollout import RolloutExtras, default_warmup_s
 
@@ -110,8 +109,11 @@ class FootfallPanel:
 
     def _draw_background(self, extras: RolloutExtras) -> np.ndarray:
         w, h, dpi = self.width, self.height, 100.0
-        fig = Figure(figsize=(w / dpi, h / dpi), dpi=dpi, facecolor="white")
-        canvas = FigureCanvasAgg(fig)
+        # matplotlib (the viz extra) only here, so that importing the video module needs none
+        figure = require("matplotlib.figure", extra="viz", needed_by="the footfall panel")
+        backend = require("matplotlib.backends.backend_agg", extra="viz", needed_by="the footfall panel")
+        fig = figure.Figure(figsize=(w / dpi, h / dpi), dpi=dpi, facecolor="white")
+        canvas = backend.FigureCanvasAgg(fig)
         font = float(np.clip(h / 36.0, 4.0, 10.0))
         ax = fig.add_axes((0.16, 0.2, 0.8, 0.66))
         n = len(LEGS)

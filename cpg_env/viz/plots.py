@@ -1,7 +1,10 @@
-"""Figures for the gait benchmark: gait diagrams, speed and cost-of-transport bars, transitions.
+"""Figures for the gait benchmark and the sweeps: gait diagrams, speed and cost-of-transport bars,
+transitions, parameter sweeps.
 
 Built on :class:`matplotlib.figure.Figure` directly rather than pyplot, so no global figure state
 or GUI backend is involved; every function returns the Figure, and :func:`save_figure` writes it.
+matplotlib comes with the ``viz`` extra: it is imported when a figure is drawn, so this module
+imports on the base install and a figure function without it says which extra to install.
 """
 
 from __future__ import annotations
@@ -9,11 +12,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.figure import Figure
 
+from cpg_env.core.extras import require
 from cpg_env.lab.metrics import (
     DEFAULT_CONTACT_DEBOUNCE_S,
     LEGS,
@@ -22,9 +25,18 @@ from cpg_env.lab.metrics import (
     footfall_marks,
 )
 from cpg_env.lab.rollout import RolloutExtras
+from cpg_env.lab.sweeps import PARAM_LABELS, PARAM_NOTES, SweepPoint
 from cpg_env.lab.transitions import TransitionResult
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 Episode = tuple[EpisodeTrace, RolloutExtras]
+
+
+def new_figure(**kwargs: Any) -> Figure:
+    """A new matplotlib Figure (no pyplot), or the error naming the ``viz`` extra."""
+    return require("matplotlib.figure", extra="viz", needed_by="drawing a figure").Figure(**kwargs)
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
@@ -87,7 +99,7 @@ def gait_diagram(
     names = list(episodes)
     if not names:
         raise ValueError("episodes is empty; nothing to draw")
-    fig = Figure(figsize=(12, 1.0 + 1.4 * len(names)), layout="constrained")
+    fig = new_figure(figsize=(12, 1.0 + 1.4 * len(names)), layout="constrained")
     axes = fig.subplots(len(names), 1, squeeze=False, sharex=True)[:, 0]
     n_legs = len(LEGS)
     for ax, name in zip(axes, names, strict=True):
@@ -150,7 +162,7 @@ def grouped_bars(
     """Mean ± std of ``key`` per gait (groups) and agent (bars); notes falls and infinite values."""
     gaits = list(dict.fromkeys(r["gait"] for r in rows)) if gaits is None else list(gaits)
     agents = list(dict.fromkeys(r["agent"] for r in rows)) if agents is None else list(agents)
-    fig = Figure(
+    fig = new_figure(
         figsize=(max(6.0, 1.1 * len(gaits) * max(1, len(agents)) / 2 + 2), 4.2), layout="constrained"
     )
     ax = fig.subplots()
@@ -210,7 +222,7 @@ def transition_figure(result: TransitionResult, *, around_s: float = 1.5) -> Fig
     """Hip targets around each switch, one row per agent and one column per switch."""
     names = list(result.episodes)
     switches = result.plan.switches
-    fig = Figure(figsize=(4.0 * len(switches), 2.4 * len(names)), layout="constrained")
+    fig = new_figure(figsize=(4.0 * len(switches), 2.4 * len(names)), layout="constrained")
     axes = fig.subplots(len(names), len(switches), squeeze=False, sharey=True)
     for i, name in enumerate(names):
         trace, extras = result.episodes[name]
@@ -234,11 +246,88 @@ def transition_figure(result: TransitionResult, *, around_s: float = 1.5) -> Fig
     return fig
 
 
+def sweep_figure(points: Sequence[SweepPoint], param: str, episode_s: float | None = None) -> Figure:
+    """Mean speed and cost of transport against the parameter, error bars = std over seeds.
+
+    Filled markers are values entrained on at least 4 of 5 seeds (every foot once per CPG cycle
+    at the table's lag), hollow ones are not, so a fast point that is no longer the gait shows as
+    such; large open circles flag values where some seed fell. The CoT panel leaves out episodes
+    that made no forward progress (their CoT is infinite) and says how many in its legend.
+    """
+    fig = new_figure(figsize=(11, 4.2), layout="constrained")
+    ax_speed, ax_cot = fig.subplots(1, 2, sharex=True)
+    gaits = list(dict.fromkeys(p.gait for p in points))
+    for index, gait in enumerate(gaits):
+        ps = [p for p in points if p.gait == gait]
+        x = np.array([p.value for p in ps])
+        color = f"C{index}"
+        ax_speed.errorbar(
+            x,
+            [p.speed_mean_m_s for p in ps],
+            yerr=[p.speed_std_m_s for p in ps],
+            color=color,
+            capsize=3,
+            label=f"{gait} (filled: entrained)",
+        )
+        entrained = np.array([p.n_entrained >= 0.8 * p.n_seeds for p in ps])
+        speeds = np.array([p.speed_mean_m_s for p in ps])
+        ax_speed.plot(x[entrained], speeds[entrained], "o", color=color)
+        ax_speed.plot(x[~entrained], speeds[~entrained], "o", color=color, markerfacecolor="white")
+        stuck = sum(p.n_no_progress for p in ps)
+        label = f"{gait} ({stuck} episodes without progress left out)" if stuck else gait
+        ax_cot.errorbar(
+            x,
+            [p.cot_mean for p in ps],
+            yerr=[p.cot_std for p in ps],
+            color=color,
+            marker="o",
+            capsize=3,
+            label=label,
+        )
+        fell = [p for p in ps if p.n_fell]
+        if fell:
+            ax_speed.scatter(
+                [p.value for p in fell],
+                [p.speed_mean_m_s for p in fell],
+                s=110,
+                facecolors="none",
+                edgecolors=color,
+                linewidths=1.5,
+            )
+            for p in fell:
+                ax_speed.annotate(
+                    f"{p.n_fell}/{p.n_seeds} fell",
+                    (p.value, p.speed_mean_m_s),
+                    fontsize=7,
+                    textcoords="offset points",
+                    xytext=(4, -10),
+                    color=color,
+                )
+    ax_speed.axhline(0.0, color="0.7", linewidth=0.8)
+    ax_speed.set(xlabel=PARAM_LABELS[param], ylabel="mean forward speed (m/s)", title="speed")
+    ax_cot.set(
+        xlabel=PARAM_LABELS[param], ylabel="cost of transport ∫Σ|τ·q̇|dt / (m g d)", title="cost of transport"
+    )
+    ax_cot.set_yscale("log")
+    if param == "frequency_hz":
+        for ax in (ax_speed, ax_cot):
+            top = ax.secondary_xaxis("top", functions=(lambda f: 2 * np.pi * f, lambda w: w / (2 * np.pi)))
+            top.set_xlabel("ω (rad/s)")
+    ax_speed.legend()
+    ax_cot.legend(fontsize=8)
+    n_seeds = max((p.n_seeds for p in points), default=0)
+    length = f", {episode_s:g} s episodes" if episode_s else ""
+    fig.suptitle(f"{param} sweep (mean ± std over {n_seeds} seeds{length}): {PARAM_NOTES[param]}")
+    return fig
+
+
 __all__ = [
     "cost_of_transport_bars",
     "gait_diagram",
     "grouped_bars",
+    "new_figure",
     "save_figure",
     "speed_bars",
+    "sweep_figure",
     "transition_figure",
 ]

@@ -32,10 +32,12 @@ from typing import Any
 
 import mujoco
 import numpy as np
-import rerun as rr
 
+from cpg_env.core.extras import require
 from cpg_env.core.robot import FLOOR_GEOM, FOOT_RADIUS_M, PELVIS_BODY, TORSO_BODY
 from cpg_env.lab.metrics import LEGS
+
+rr = require("rerun", extra="rerun", needed_by="cpg_env.viz.rerun_log (Rerun recordings)")
 
 SIM_TIMELINE = "sim_time"
 """Name of the Rerun timeline carrying the env's simulated time."""

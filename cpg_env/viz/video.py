@@ -21,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from cpg_env.core.extras import require
 from cpg_env.lab.rollout import Agent, make_env, rollout
 
 
@@ -98,8 +99,9 @@ def record_video(
     The episode is run first, keeping each frame's pose, and rendered after it (the diagram's
     targets and verdict need the whole episode), with shadows and reflections off.
     """
-    import imageio.v2 as imageio
     import mujoco
+
+    imageio = require("imageio.v2", extra="viz", needed_by="writing a video")
 
     from cpg_env.viz.footfall_panel import FootfallPanel
 

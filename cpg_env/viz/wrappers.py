@@ -35,9 +35,11 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import rerun as rr
 
+from cpg_env.core.extras import require
 from cpg_env.viz.rerun_log import RerunRecorder
+
+rr = require("rerun", extra="rerun", needed_by="cpg_env.viz.wrappers (Rerun recordings)")
 
 
 class RerunLogger(gym.Wrapper):
