@@ -88,7 +88,7 @@ def test_launcher_defaults_and_its_error_without_rl_zoo3(monkeypatch, capsys):
     for name in ("rl_zoo3", "rl_zoo3.utils", *COMMANDS.values()):
         monkeypatch.setitem(sys.modules, name, None)  # import of rl_zoo3 fails as if not installed
     for command in COMMANDS:
-        with pytest.raises(SystemExit, match=r"rl_zoo3 is not installed: pip install 'cpgquad\[zoo\]'"):
+        with pytest.raises(SystemExit, match=r'rl_zoo3 is not installed: pip install "cpgquad\[zoo\]"'):
             main([command, "--algo", "ppo"])
 
 
