@@ -42,7 +42,7 @@ def install_hint(extra: str) -> str:
 def require(module: str, *, extra: str, needed_by: str | None = None) -> ModuleType:
     """Import ``module``, or raise ModuleNotFoundError naming the install ``extra`` that brings it.
 
-    ``needed_by`` says what needs it (default: the module's top-level package is named alone).
+    ``needed_by`` says what needs it, as the message's subject (default: "this").
     """
     hint = install_hint(extra)  # an unknown extra is a bug here, whether or not the import works
     try:
