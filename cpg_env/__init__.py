@@ -15,6 +15,11 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
 
 from gymnasium.envs.registration import register, registry
 
+from cpg_env.cli import version as _version
+
+__version__ = _version()
+"""The installed cpgquad version (in a checkout that is not installed, its pyproject.toml's)."""
+
 ENV_ID = "CPGQuad-v0"
 ENTRY_POINT = "cpg_env.core.env:CPGQuadEnv"
 VECTOR_ENTRY_POINT = "cpg_env.core.vector_env:CPGQuadVectorEnv"

@@ -1,92 +1,22 @@
-"""Sweep the CPG's frequency (ω = 2πf), r0 or g for some gaits: speed and cost of transport curves.
+"""Sweep the CPG's frequency, r0 or g: a checkout's shim for ``cpgquad sweep`` (:mod:`cpg_env.commands.sweep`).
 
-    python scripts/sweep_params.py --gaits trot bound --param frequency_hz --values 0.6 0.9 1.2 1.5 1.8 2.1
-    python scripts/sweep_params.py --gaits trot pace --param all --seeds 3 --episode-s 20   # the default sweep
-    python scripts/sweep_params.py --param frequency_hz --ray auto    # on a running Ray cluster
+    python scripts/sweep_params.py --help        # = cpgquad sweep --help
 
-Each (gait, value, seed) is one open-loop episode with the gait's mapping from cpg_env/configs/mapping.yaml
-(and its tuned frequency, unless frequency is swept). Writes, per parameter, ``sweep_<param>.csv``
-(one row per episode), ``sweep_<param>.md`` (mean ± std per gait and value) and
-``sweep_<param>.png`` (speed and CoT curves, error bars = std over seeds) into --out.
+The command lives in the package, so that an installed wheel (which has no scripts/) has it too.
 """
 
 from __future__ import annotations
 
-import argparse
-import shlex
 import sys
-import time
-from collections.abc import Sequence
 from pathlib import Path
 
-from cpg_env.batch.executor import Executor, add_executor_arguments, executor_from_args
-from cpg_env.core.gaits import gait_names
-from cpg_env.lab.sweeps import (
-    DEFAULT_VALUES,
-    PARAM_NOTES,
-    SWEEP_PARAMS,
-    summarize_sweep,
-    sweep,
-    sweep_figure,
-    sweep_markdown,
-    write_sweep_csv,
-)
-from cpg_env.viz.plots import save_figure
+if __package__ in (None, ""):
+    # `python scripts/sweep_params.py` from a checkout without `pip install -e .`
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from cpg_env.commands.sweep import main, parse_args
 
-def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
-    """The command line."""
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument(
-        "--gaits", nargs="+", choices=gait_names(), default=["trot", "pace"], help="gaits to sweep"
-    )
-    p.add_argument("--param", choices=[*SWEEP_PARAMS, "all"], default="all", help="parameter to sweep")
-    p.add_argument(
-        "--values",
-        nargs="+",
-        type=float,
-        help="values to sweep (default: sweeps.DEFAULT_VALUES; not with --param all)",
-    )
-    p.add_argument("--seeds", type=int, default=3, help="seeds per value (0..n-1)")
-    p.add_argument("--episode-s", type=float, default=20.0, help="episode length (simulated s)")
-    add_executor_arguments(p, workers=2)  # --workers N, --ray [ADDRESS]
-    p.add_argument("--out", type=Path, default=Path("results/sweeps"), help="output folder")
-    args = p.parse_args(argv)
-    if args.param == "all" and args.values:
-        p.error("--values needs a single --param")
-    if args.seeds < 1 or args.episode_s <= 0:
-        p.error("--seeds must be >= 1 and --episode-s > 0")
-    return args
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Sweep, summarise, plot."""
-    args = parse_args(argv)
-    params = list(SWEEP_PARAMS) if args.param == "all" else [args.param]
-    args.out.mkdir(parents=True, exist_ok=True)
-    command = shlex.join(["python", "scripts/sweep_params.py", *(sys.argv[1:] if argv is None else argv)])
-    (args.out / "command.txt").write_text(command + "\n")
-    with executor_from_args(args) as executor:
-        for param in params:
-            _sweep_one(args, param, command, executor)
-    return 0
-
-
-def _sweep_one(args: argparse.Namespace, param: str, command: str, executor: Executor) -> None:
-    """Sweep one parameter on ``executor``; write its csv, md and png."""
-    start = time.perf_counter()
-    values = args.values or DEFAULT_VALUES[param]
-    rows = sweep(args.gaits, param, values, range(args.seeds), args.episode_s, executor=executor)
-    points = summarize_sweep(rows)
-    write_sweep_csv(rows, args.out / f"sweep_{param}.csv")
-    table = f"# {param} sweep\n\n{PARAM_NOTES[param]}.\n\nCommand: `{command}`\n\n" + sweep_markdown(
-        points, param
-    )
-    (args.out / f"sweep_{param}.md").write_text(table)
-    figure = save_figure(sweep_figure(points, param, args.episode_s), args.out / f"sweep_{param}.png")
-    print(table)
-    print(f"wrote {figure} and its csv/md in {time.perf_counter() - start:.0f} s\n")
-
+__all__ = ["main", "parse_args"]
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

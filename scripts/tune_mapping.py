@@ -1,89 +1,22 @@
-"""Tune the hip mapping (offsets, scales, the hind footfall delay and optionally the frequency)
-per gait and/or shared, for the most speed among the candidates that stay entrained.
+"""Tune the hip mapping: a checkout's shim for ``cpgquad tune`` (:mod:`cpg_env.commands.tune`).
 
-    python scripts/tune_mapping.py --tune-frequency --shared --write cpg_env/configs/mapping.yaml
-    python scripts/tune_mapping.py --gaits trot bound --budget 60 --episode-s 5    # a quick look
-    python scripts/tune_mapping.py --gaits trot --ray auto       # score candidates on a running Ray cluster
+    python scripts/tune_mapping.py --help        # = cpgquad tune --help
 
-The flags are generated (with tyro) from :class:`cpg_env.tuning.tuner.TuningConfig` and
-:class:`cpg_env.tuning.search_space.SearchSpace`, whose field docstrings are the help: ``--help`` lists
-them. Each set is searched on seeds 0..--seeds-1 with --episode-s episodes (see cpg_env.tuning.objective for the
-objective: entrainment is a constraint), then validated on --validation-seeds fresh seeds (1000,
-1001, ...) of 20 s. Writes
-``summary.csv``, ``summary.md``, ``convergence.csv`` and ``command.txt`` into --out; with --write,
-merges the tuned sets (and their figures) into that mapping.yaml, keeping the entries not tuned.
+The command lives in the package, so that an installed wheel (which has no scripts/) has it too.
 """
 
 from __future__ import annotations
 
-import shlex
 import sys
-import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
-import tyro
+if __package__ in (None, ""):
+    # `python scripts/tune_mapping.py` from a checkout without `pip install -e .`
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from cpg_env.batch.executor import RayNotInstalledError
-from cpg_env.core.gaits import gait_names
-from cpg_env.tuning.report import write_outputs
-from cpg_env.tuning.tuner import TuningConfig, run_tuning
+from cpg_env.commands.tune import main, parse_args
 
-
-@dataclass(frozen=True)
-class TuneMapping:
-    """Tune the hip mapping per gait and/or shared, validate it, and write the summaries."""
-
-    tuning: TuningConfig = field(default_factory=lambda: TuningConfig(gaits=gait_names()))
-    """What to tune and how (every flag but the three below)."""
-    out: Path = Path("results/tuning")
-    """Folder for the summaries."""
-    write: Path | None = None
-    """Merge the tuned sets (and their figures) into this mapping.yaml."""
-    keep_better: bool = False
-    """With --write, keep an existing entry whose search (same objective) scored higher."""
-
-
-def parse_args(argv: Sequence[str] | None) -> TuneMapping:
-    """The command line, generated from the dataclasses (``--tuning.space.offset-rad`` is ``--offset-bounds``)."""
-    return tyro.cli(
-        TuneMapping,
-        args=argv,
-        prog="tune_mapping.py",
-        description=__doc__.split("\n\n")[0],
-        config=(tyro.conf.OmitArgPrefixes,),
-    )
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Tune, validate, write."""
-    args = parse_args(argv)
-    config = args.tuning
-    command = shlex.join(["python", "scripts/tune_mapping.py", *(sys.argv[1:] if argv is None else argv)])
-    start = time.perf_counter()
-    shown: list[str] = []
-
-    def progress(name: str, evaluations: int, best: float) -> None:
-        if shown and shown[-1] != name:
-            print()
-        shown.append(name)
-        print(
-            f"\r[{time.perf_counter() - start:6.0f} s] {name:<18} {evaluations:4d} evaluations, best {best:+.3f}",
-            end="",
-            flush=True,
-        )
-
-    try:
-        sets = run_tuning(config, progress)
-    except RayNotInstalledError as err:
-        raise SystemExit(f"--ray: {err}") from err
-    print()
-    paths = write_outputs(sets, args.out, command, args.write, args.keep_better)
-    print(paths["md"].read_text())
-    print(f"wrote {', '.join(str(p) for p in paths.values())} in {time.perf_counter() - start:.0f} s")
-    return 0
-
+__all__ = ["main", "parse_args"]
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

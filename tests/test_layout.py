@@ -7,6 +7,7 @@ Rooms and the direction of their imports (an arrow is "may import"):
     cpg_env.lab          core, batch
     cpg_env.tuning       core, lab, batch
     cpg_env.viz          core, lab, batch
+    cpg_env.commands     core, lab, batch, tuning, viz (the commands of ``cpgquad``; nothing imports them)
     agents               cpg_env, agents (agents.analysis only from agents.analysis)
 
 Nothing imports ``scripts/`` or ``tests/``, ``cpg_env`` never imports ``agents`` (but through the
@@ -26,6 +27,9 @@ ALLOWED: dict[str, set[str]] = {
     "cpg_env.lab": {"cpg_env.core", "cpg_env.lab", "cpg_env.batch"},
     "cpg_env.tuning": {"cpg_env.core", "cpg_env.lab", "cpg_env.batch", "cpg_env.tuning"},
     "cpg_env.viz": {"cpg_env.core", "cpg_env.lab", "cpg_env.batch", "cpg_env.viz"},
+    "cpg_env.commands": {
+        "cpg_env.core", "cpg_env.lab", "cpg_env.batch", "cpg_env.tuning", "cpg_env.viz", "cpg_env.commands",
+    },
     "agents": {"cpg_env.core", "cpg_env.lab", "cpg_env.batch", "cpg_env.tuning", "cpg_env.viz", "agents"},
     "agents.analysis": {
         "cpg_env.core", "cpg_env.lab", "cpg_env.batch", "cpg_env.tuning", "cpg_env.viz", "agents",

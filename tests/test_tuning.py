@@ -332,7 +332,8 @@ def test_every_command_recorded_in_the_mapping_file_still_parses(load_script, ca
     script = load_script("tune_mapping")
     commands = set(
         re.findall(
-            r"command: (python scripts/tune_mapping\.py[^\n]*(?:\n {6,}[^\n:]*)*)", MAPPING_FILE.read_text()
+            r"command: ((?:python scripts/tune_mapping\.py|cpgquad tune)[^\n]*(?:\n {6,}[^\n:]*)*)",
+            MAPPING_FILE.read_text(),
         )
     )
     assert commands

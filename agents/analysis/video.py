@@ -1,5 +1,6 @@
-"""Videos of the shipped residual policies (agents/pretrained/), as ``python -m cpg_env.viz.video`` makes
-the hand-tuned CPG's: one episode per clip, the footfall diagram beside the robot.
+"""Videos of the shipped residual policies, each robot beside its footfall diagram (``cpgquad video-pretrained``).
+
+As ``cpgquad video`` films the hand-tuned CPG: one episode per clip, the footfall diagram beside the robot.
 
     python -m agents.analysis.video --pretrained trot pace --episode-s 20 --out results/videos
     python -m agents.analysis.video --pretrained multi_gait --gaits trot pace bound

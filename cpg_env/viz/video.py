@@ -1,5 +1,7 @@
-"""Videos of episodes: a recorder that keeps the poses of control steps, and one episode rendered
-into an mp4 with its footfall diagram beside the robot.
+"""Videos of the hand-tuned CPG's gaits, each robot beside its footfall diagram (``cpgquad video``).
+
+A recorder that keeps the poses of control steps, and one episode rendered into an mp4 with its
+footfall diagram beside the robot.
 
 The hand-tuned CPG's gaits as videos, one ``video_<gait>.mp4`` each (also ``cpgquad-video``)::
 
