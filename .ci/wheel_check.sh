@@ -4,8 +4,9 @@
 # needs works: gym.make("CPGQuad-v0") with the shipped gait tables and mappings, a whole episode,
 # and a shipped policy (load_pretrained("trot")), all imported from that environment's site-packages;
 # then the commands a wheel user has instead of scripts/: a video (python -m cpg_env.viz.video), a tiny
-# training run with TensorBoard logs (python -m agents.train) and the console scripts cpgquad-video
-# and cpgquad-train (their exit codes).
+# training run with TensorBoard logs (python -m agents.train), the console scripts cpgquad-video
+# and cpgquad-train (their exit codes), and the cpgquad command (its subcommands, --version, and a
+# tiny benchmark: 1 gait, 1 seed, 1 s episodes).
 #
 #     .ci/wheel_check.sh [SOURCE_DIR]      # SOURCE_DIR: the project (default: this script's ..)
 #
@@ -96,9 +97,15 @@ else:
     parser = configparser.ConfigParser()
     parser.read_string(zipfile.ZipFile(wheel).read(entry_points[0]).decode())
     scripts = dict(parser["console_scripts"]) if parser.has_section("console_scripts") else {}
-    for script, target in (("cpgquad-train", "agents.train:main"), ("cpgquad-video", "cpg_env.viz.video:main")):
+    for script, target in (("cpgquad-train", "agents.train:main"), ("cpgquad-video", "cpg_env.viz.video:main"),
+                           ("cpgquad", "cpg_env.cli:main")):
         if scripts.get(script) != target:
             problems.append(f"{entry_points[0]}: console script {script} is {scripts.get(script)!r}, not {target!r}")
+    # cpgquad's subcommands: cpg_env reaches the agents' commands through this group only
+    commands = dict(parser["cpgquad.commands"]) if parser.has_section("cpgquad.commands") else {}
+    missing_commands = sorted({"benchmark", "evaluate", "sweep", "train", "tune", "video"} - set(commands))
+    if missing_commands:
+        problems.append(f"{entry_points[0]}: the group cpgquad.commands lacks {missing_commands}")
 tops = {name.split("/")[0] for name in names}
 stray = sorted(top for top in tops if top not in ("cpg_env", "agents") and not top.endswith(".dist-info"))
 if stray:
@@ -107,7 +114,7 @@ for problem in problems:
     print(f"wheel check: {problem}", file=sys.stderr)
 sys.exit(1 if problems else 0)
 EOF
-echo "wheel check: the wheel holds every file of cpg_env/ and agents/ (assets/*.xml, configs/*.yaml, pretrained/** among them) and the console scripts cpgquad-train, cpgquad-video"
+echo "wheel check: the wheel holds every file of cpg_env/ and agents/ (assets/*.xml, configs/*.yaml, pretrained/** among them), the console scripts cpgquad, cpgquad-train, cpgquad-video and cpgquad's commands"
 
 # 3. A clean venv outside the source tree: torch's CPU build first, then the wheel and its dependencies.
 "$PYTHON" -m venv "$WORK/venv"
@@ -253,4 +260,28 @@ rc=0
 (cd "$WORK/elsewhere" && "$WORK/venv/bin/cpgquad-train" --config no_such.yaml) >"$WORK/scripts.log" 2>&1 || rc=$?
 ((rc == 2)) || { cat "$WORK/scripts.log" >&2; fail "cpgquad-train --config no_such.yaml exited $rc, not 2"; }
 echo "wheel check: cpgquad-video and cpgquad-train are installed and exit 2 on a bad argument"
+
+# the cpgquad command: its version is the wheel's, its help lists the commands the packages registered,
+# a tiny benchmark writes its outputs, and an unknown command exits 2
+[[ -x "$WORK/venv/bin/cpgquad" ]] || fail "the wheel installed no cpgquad into $WORK/venv/bin"
+expected_version="$(basename "$WHEEL" | cut -d- -f2)"
+version="$(cd "$WORK/elsewhere" && "$WORK/venv/bin/cpgquad" --version)" || fail "cpgquad --version failed"
+[[ "$version" == "cpgquad $expected_version" ]] || fail "cpgquad --version said '$version', not 'cpgquad $expected_version'"
+(cd "$WORK/elsewhere" && "$WORK/venv/bin/cpgquad" --help) >"$WORK/cli.log" 2>&1 ||
+    { cat "$WORK/cli.log" >&2; fail "cpgquad --help failed (log above)"; }
+for command in benchmark evaluate sweep train tune video; do
+    grep -q "^  $command " "$WORK/cli.log" || { cat "$WORK/cli.log" >&2; fail "cpgquad --help does not list $command"; }
+done
+(cd "$WORK/elsewhere" && "$WORK/venv/bin/cpgquad" benchmark --quick --gaits trot --seeds 1 --episode-s 1 \
+    --out "$WORK/elsewhere/bench") >"$WORK/cli.log" 2>&1 ||
+    { cat "$WORK/cli.log" >&2; fail "cpgquad benchmark failed (log above)"; }
+for output in benchmark.csv benchmark.md gait_trot.png speed.png cost_of_transport.png; do
+    [[ -s "$WORK/elsewhere/bench/$output" ]] || { cat "$WORK/cli.log" >&2; fail "cpgquad benchmark wrote no $output"; }
+done
+rows="$(($(wc -l <"$WORK/elsewhere/bench/benchmark.csv") - 1))"
+((rows == 2)) || fail "cpgquad benchmark: expected 2 rows (sine, cpg) in benchmark.csv, found $rows"
+rc=0
+(cd "$WORK/elsewhere" && "$WORK/venv/bin/cpgquad" no_such_command) >"$WORK/cli.log" 2>&1 || rc=$?
+((rc == 2)) || { cat "$WORK/cli.log" >&2; fail "cpgquad no_such_command exited $rc, not 2"; }
+echo "wheel check: cpgquad $expected_version: --help lists its commands, a tiny benchmark wrote its outputs, an unknown command exits 2 ($((SECONDS - START)) s)"
 echo "wheel check: passed ($((SECONDS - START)) s)"
