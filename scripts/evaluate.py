@@ -1,5 +1,5 @@
 """Compare a residual-PPO run with the baselines: a checkout's shim for ``cpgquad evaluate``
-(:mod:`agents.analysis.evaluate`).
+(:mod:`agents.analysis.commands.evaluate`).
 
     python scripts/evaluate.py runs/<run> --first-seed 4000     # = cpgquad evaluate runs/<run> ...
 
@@ -15,7 +15,7 @@ if __package__ in (None, ""):
     # `python scripts/evaluate.py` from a checkout without `pip install -e .`
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from agents.analysis.evaluate import main, parse_args
+from agents.analysis.commands.evaluate import main, parse_args
 
 __all__ = ["main", "parse_args"]
 

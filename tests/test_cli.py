@@ -17,7 +17,19 @@ from cpg_env.cli import CHECKOUT_PYPROJECT, commands, main, registered, version
 from cpg_env.lab.episode_flags import EpisodeFlags
 
 REPO = Path(__file__).resolve().parents[1]
-COMMANDS = ("benchmark", "evaluate", "sweep", "train", "tune", "video", "video-pretrained")
+COMMANDS = (
+    "analyze-residual",
+    "benchmark",
+    "compare-multi-gait",
+    "distill",
+    "evaluate",
+    "gait-tradeoff",
+    "sweep",
+    "train",
+    "tune",
+    "video",
+    "video-pretrained",
+)
 
 
 def cpgquad(*args: str, timeout_s: float = 240) -> subprocess.CompletedProcess:
@@ -38,7 +50,7 @@ def test_the_checkout_registers_every_command_in_its_pyproject():
     assert set(COMMANDS) <= set(commands())
     # each entry point names a callable main(argv)
     for name, command in commands().items():
-        if name in ("train", "evaluate", "video-pretrained"):
+        if command.module.startswith("agents."):
             pytest.importorskip("stable_baselines3")
         assert callable(command.load()), name
 
@@ -64,6 +76,10 @@ def test_help_lists_every_command_with_one_line_each():
         ("tune", "--budget"),
         ("video", "--no-diagram"),
         ("video-pretrained", "--pretrained"),
+        ("distill", "--episodes-per-gait"),
+        ("compare-multi-gait", "--first-seed"),
+        ("analyze-residual", "--bins"),
+        ("gait-tradeoff", "--episode-s"),
     ],
 )
 def test_each_command_help_lists_its_flags(command, flag):
@@ -75,14 +91,14 @@ def test_each_command_help_lists_its_flags(command, flag):
 def test_an_unknown_command_is_refused_naming_the_valid_ones(capsys):
     assert main(["benchmrk"]) == 2
     err = capsys.readouterr().err
-    assert "unknown command 'benchmrk'" in err
-    assert "benchmark, evaluate" in err and "train" in err
+    assert f"unknown command 'benchmrk'; the commands are: {', '.join(commands())}" in err
+    assert "benchmark" in err and "train" in err
 
 
 def test_an_unknown_command_exits_2_from_the_module_too():
     result = cpgquad("benchmrk")
     assert result.returncode == 2
-    assert "unknown command 'benchmrk'; the commands are: benchmark" in result.stderr
+    assert f"unknown command 'benchmrk'; the commands are: {', '.join(COMMANDS)}" in result.stderr
 
 
 def test_no_command_prints_the_usage_and_exits_2(capsys):

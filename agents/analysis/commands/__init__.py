@@ -1,0 +1,2 @@
+"""The agents' commands of ``cpgquad`` that study trained runs (registered in pyproject.toml's
+``cpgquad.commands``)."""
