@@ -68,8 +68,16 @@ def test_the_default_training_config_is_agents_package_data():
 def test_the_console_scripts_are_the_modules_mains():
     import importlib
 
-    scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
-    assert scripts == {"cpgquad-train": "agents.train:main", "cpgquad-video": "cpg_env.viz.video:main"}
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    scripts = project["scripts"]
+    assert scripts == {
+        "cpgquad": "cpg_env.cli:main",
+        "cpgquad-train": "agents.train:main",
+        "cpgquad-video": "cpg_env.viz.video:main",
+    }
+    # the old console scripts run what cpgquad's subcommands of the same job run
+    commands = project["entry-points"]["cpgquad.commands"]
+    assert (commands["train"], commands["video"]) == (scripts["cpgquad-train"], scripts["cpgquad-video"])
     for target in scripts.values():
         module, name = target.split(":")
         assert callable(getattr(importlib.import_module(module), name))
