@@ -19,6 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from agents.pretrained import MULTI_GAIT, PretrainedNotFoundError, as_agent, list_pretrained, load_pretrained
+from cpg_env.cli import invoked_as
 from cpg_env.lab.baselines import CPGBaseline
 from cpg_env.viz.video import add_video_arguments, check_video_arguments, record_gait_videos, video_options
 
@@ -28,8 +29,9 @@ PRETRAINED_PREFIX = "video_pretrained_"
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line."""
+    # "cpgquad video-pretrained" under the CLI
     parser = argparse.ArgumentParser(
-        prog="python -m agents.analysis.video",
+        prog=" ".join(invoked_as(["python", "-m", "agents.analysis.video"])),
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

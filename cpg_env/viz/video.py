@@ -23,6 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from cpg_env.cli import invoked_as
 from cpg_env.lab.rollout import Agent, make_env, rollout
 
 
@@ -207,7 +208,7 @@ def record_gait_videos(
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line."""
     parser = argparse.ArgumentParser(
-        prog="python -m cpg_env.viz.video",
+        prog=" ".join(invoked_as(["python", "-m", "cpg_env.viz.video"])),  # "cpgquad video" under the CLI
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
