@@ -147,8 +147,22 @@ def main(argv: Sequence[str] | None = None, prog: str = "cpgquad") -> int:
         valid = ", ".join(found) or f"none (no entry points in the group {COMMAND_GROUP})"
         print(f"{prog}: error: unknown command {name!r}; the commands are: {valid}", file=sys.stderr)
         return 2
-    run = found[name].load()
+    return run_command(found[name], rest, prog)
+
+
+def run_command(command: Registered, argv: Sequence[str], prog: str = "cpgquad") -> int:
+    """Run ``command`` with ``argv``; returns its exit code (1, naming the module, where the
+    command needs a package that is not installed: an extra the install left out)."""
+    try:
+        run = command.load()
+    except ModuleNotFoundError as err:
+        print(
+            f"{prog} {command.name}: needs the module {err.name!r}, which is not installed here "
+            f"({command.target}); install the cpgquad extra that provides it",
+            file=sys.stderr,
+        )
+        return 1
     # the command's argparse takes its prog from argv[0], and command.txt records it (invoked_as)
-    sys.argv = [f"{prog} {name}", *rest]
-    code = run(rest)
+    sys.argv = [f"{prog} {command.name}", *argv]
+    code = run(list(argv))
     return 0 if code is None else int(code)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 import cpg_env
-from cpg_env.cli import CHECKOUT_PYPROJECT, commands, main, registered, version
+from cpg_env.cli import CHECKOUT_PYPROJECT, Registered, commands, main, registered, run_command, version
 from cpg_env.lab.episode_flags import EpisodeFlags
 
 REPO = Path(__file__).resolve().parents[1]
@@ -99,6 +99,22 @@ def test_an_unknown_command_exits_2_from_the_module_too():
     result = cpgquad("benchmrk")
     assert result.returncode == 2
     assert f"unknown command 'benchmrk'; the commands are: {', '.join(COMMANDS)}" in result.stderr
+
+
+def test_a_command_whose_package_is_missing_names_the_module(capsys):
+    broken = Registered("broken", "cpgquad_no_such_module.commands:main")
+    assert run_command(broken, ["--help"]) == 1
+    err = capsys.readouterr().err
+    assert "cpgquad broken: needs the module 'cpgquad_no_such_module', which is not installed" in err
+
+
+def test_a_command_runs_with_its_arguments_and_its_exit_code_comes_back(tmp_path, monkeypatch):
+    monkeypatch.setattr(sys, "argv", list(sys.argv))  # run_command sets the command's argv[0]
+    # a real command (the sweep) refusing a bad value: argparse's exit 2 comes back through the CLI
+    with pytest.raises(SystemExit) as exit_info:
+        run_command(commands()["sweep"], ["--param", "r0", "--seeds", "0", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert sys.argv[0] == "cpgquad sweep"
 
 
 def test_no_command_prints_the_usage_and_exits_2(capsys):
