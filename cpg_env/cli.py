@@ -144,7 +144,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "cpgquad") -> int:
         return 0
     name, rest = args[0], args[1:]
     if name not in found:
-        valid = ", ".join(found) or f"none (no entry points in the group {COMMAND_GROUP})"
+        # none: neither installed metadata nor a readable checkout pyproject.toml (Python 3.10 needs tomli)
+        valid = ", ".join(found) or f"none: no entry points in the group {COMMAND_GROUP} (pip install -e .)"
         print(f"{prog}: error: unknown command {name!r}; the commands are: {valid}", file=sys.stderr)
         return 2
     return run_command(found[name], rest, prog)
