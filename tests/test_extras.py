@@ -96,6 +96,15 @@ BASE_INSTALL_RUN = textwrap.dedent(
     attempt("import cpg_env.viz.rerun_log", lambda: __import__("cpg_env.viz.rerun_log"))
     attempt("import cpg_env.tuning.tuner", lambda: __import__("cpg_env.tuning.tuner"))
     attempt("import agents", lambda: __import__("agents"))
+    # the main job from the command line: without --no-plots it stops before any episode, naming viz
+    import os, tempfile
+    from cpg_env.commands import benchmark as command
+
+    quick = ["--quick", "--gaits", "trot", "--seeds", "1", "--episode-s", "1", "--workers", "1"]
+    out = tempfile.mkdtemp()
+    attempt("cli_benchmark_no_plots", lambda: command.main([*quick, "--no-plots", "--out", out]))
+    report["cli_benchmark_files"] = sorted(os.listdir(out))
+    attempt("cli_benchmark_figures", lambda: command.main([*quick, "--out", tempfile.mkdtemp()]))
     report["optional_imported"] = sorted(
         {name.split(".")[0] for name in sys.modules} & OPTIONAL
     )
@@ -133,6 +142,15 @@ def test_the_benchmark_runs_without_any_extra(base_install):
     [row] = base_install["benchmark_rows"]
     assert row == {key: full[key] for key in row}
     assert row["gait"] == "trot" and row["steps"] == 100 and row["mean_speed_m_s"] > 0.3
+
+
+def test_the_benchmark_command_runs_without_any_extra_and_names_viz_for_its_figures(base_install):
+    assert base_install["cli_benchmark_no_plots"] == "ok"
+    assert {"benchmark.csv", "benchmark.md"} <= set(base_install["cli_benchmark_files"])
+    assert not any(name.endswith(".png") for name in base_install["cli_benchmark_files"])
+    assert "matplotlib" in base_install["cli_benchmark_figures"]
+    assert 'pip install "cpgquad[viz]"' in base_install["cli_benchmark_figures"]
+    assert "--no-plots" in base_install["cli_benchmark_figures"]
 
 
 def test_a_figure_without_matplotlib_names_the_viz_extra(base_install):

@@ -1,5 +1,7 @@
-"""Videos of episodes: a recorder that keeps the poses of control steps, and one episode rendered
-into an mp4 with its footfall diagram beside the robot.
+"""Videos of the hand-tuned CPG's gaits, each robot beside its footfall diagram (``cpgquad video``).
+
+A recorder that keeps the poses of control steps, and one episode rendered into an mp4 with its
+footfall diagram beside the robot.
 
 The hand-tuned CPG's gaits as videos, one ``video_<gait>.mp4`` each (also ``cpgquad-video``)::
 
@@ -21,6 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from cpg_env.cli import invoked_as
 from cpg_env.core.extras import require
 from cpg_env.lab.rollout import Agent, make_env, rollout
 
@@ -207,7 +210,7 @@ def record_gait_videos(
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """The command line."""
     parser = argparse.ArgumentParser(
-        prog="python -m cpg_env.viz.video",
+        prog=" ".join(invoked_as(["python", "-m", "cpg_env.viz.video"])),  # "cpgquad video" under the CLI
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
