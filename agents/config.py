@@ -38,8 +38,8 @@ import yaml
 from cpg_env import registered_ids
 from cpg_env.core.checks import is_real_number
 from cpg_env.core.env_config import CPGQuadConfig
-from cpg_env.core.gaits import gait_names
-from cpg_env.core.mapping import load_mapping
+from cpg_env.core.gaits import gait_names, resolve_gait
+from cpg_env.core.mapping import load_mapping_table
 from cpg_env.core.yaml_loader import YAMLFileError, parse_yaml
 
 CONFIG_DIR = Path(str(files("agents") / "configs"))
@@ -367,11 +367,10 @@ def pin_gait_settings(config: Config) -> Config:
     env = config.env
     if env.multi_gait or env.action_mode != "residual":
         return config
-    tuned = load_mapping(env.gait)
-    frequency = env.frequency_hz
-    if frequency is None:
-        frequency = tuned.frequency_hz if tuned.frequency_hz is not None else 1.0
-    pinned = dataclasses.replace(env, mapping=env.mapping or tuned.mapping, frequency_hz=float(frequency))
+    mapping, frequency = load_mapping_table().settings_for(
+        resolve_gait(env.gait), env.mapping, env.frequency_hz
+    )
+    pinned = dataclasses.replace(env, mapping=mapping, frequency_hz=frequency)
     return dataclasses.replace(config, env=pinned)
 
 

@@ -4,7 +4,7 @@ naming the file, the key and the valid values."""
 import numpy as np
 import pytest
 
-from cpg_env.core.gaits import LEGS
+from cpg_env.core.gaits import LEGS, resolve_gait
 from cpg_env.core.mapping import MAPPING_FILE, HipMapping, load_mapping_table
 from cpg_env.core.robot import HIP_RANGE_RAD
 
@@ -209,3 +209,51 @@ def test_a_nan_delay_in_the_file_is_refused(tmp_path):
         ValueError, match=r"shared: HipMapping\.hind_delay_cycles must be a finite number, got nan"
     ):
         load_mapping_table(mapping_file(tmp_path, f"shared: {entry}\n"))
+
+
+def test_residual_offsets_and_scales_match_a_hand_computation():
+    mapping = HipMapping(front_offset_rad=0.1, front_scale_rad=0.5, hind_offset_rad=-0.2, hind_scale_rad=0.8)
+    action = [1.0, -0.5, 0.0, 0.25, -1.0, 0.5, 0.0, 1.0]
+    offsets, scales = mapping.with_residual(action, max_offset_rad=0.2, max_scale_frac=0.4)
+    # LEGS order LF, LH, RH, RF: front, hind, hind, front
+    assert offsets.tolist() == pytest.approx([0.1 + 0.2, -0.2 - 0.1, -0.2, 0.1 + 0.05])
+    assert scales.tolist() == pytest.approx([0.5 * 0.6, 0.8 * 1.2, 0.8, 0.5 * 1.4])
+
+
+def test_a_zero_residual_is_the_mapping_itself():
+    mapping = HipMapping(left_right_offset_rad=0.03, diagonal_scale_frac=0.1)
+    offsets, scales = mapping.with_residual(np.zeros(8), 0.2, 0.4)
+    assert np.array_equal(offsets, mapping.offsets()) and np.array_equal(scales, mapping.scales())
+
+
+def test_a_residual_of_the_wrong_shape_is_refused():
+    with pytest.raises(ValueError, match=r"shape \(8,\).*got \(4,\)"):
+        HipMapping().with_residual(np.zeros(4), 0.2, 0.4)
+
+
+def test_a_gait_runs_with_its_tuned_set_unless_given_one():
+    table = load_mapping_table()
+    trot = resolve_gait("trot")
+    mapping, frequency = table.settings_for(trot)
+    assert mapping == table.for_gait("trot").mapping and frequency == table.for_gait("trot").frequency_hz
+    given = HipMapping(front_scale_rad=0.3)
+    assert table.settings_for(trot, given, 2.0) == (given, 2.0)
+    # an unnamed table, even one with a gait's phases, gets the shared set
+    custom = resolve_gait(trot.as_dict())
+    assert table.settings_for(custom)[0] == table.shared.mapping
+    with pytest.raises(ValueError, match=r"frequency_hz must be at most 10 Hz, got 11"):
+        table.settings_for(trot, None, 11.0)
+
+
+def test_commanded_gait_keeps_its_name_and_min_duty():
+    walk = resolve_gait("walk_lateral")
+    commanded = HipMapping(hind_delay_cycles=0.1).commanded(walk)
+    assert commanded.phases != walk.phases
+    assert (commanded.name, commanded.min_duty, commanded.named) == ("walk_lateral", 0.5, True)
+
+
+def test_a_named_gait_carries_its_min_duty_and_a_table_does_not():
+    assert (resolve_gait("walk_diagonal").min_duty, resolve_gait("walk_diagonal").named) == (0.5, True)
+    assert (resolve_gait("trot").min_duty, resolve_gait("trot").named) == (0.0, True)
+    table = resolve_gait(resolve_gait("walk_diagonal").as_dict())
+    assert (table.name, table.min_duty, table.named) == ("custom", 0.0, False)

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pytest
 
-from cpg_env.core.gaits import gait_min_duty
+from cpg_env.core.gaits import resolve_gait
 from cpg_env.core.mapping import DEFAULT_FREQUENCY_HZ, MAPPING_FILE, HipMapping, TunedGait, load_mapping
 from cpg_env.lab.baselines import ZeroResidual
 from cpg_env.lab.benchmark import gait_kept
@@ -409,4 +409,4 @@ def test_the_tuners_constraint_is_the_benchmarks_acceptance_rule(changes, gait):
     row["entrained"] = float(
         all(row[f"touchdowns_per_cycle_{leg}"] == 1.0 and row[f"locking_{leg}"] == 1.0 for leg in LEGS)
     )
-    assert (footfall_violation(row, gait_min_duty(gait)) == 0.0) == gait_kept(row, gait)
+    assert (footfall_violation(row, resolve_gait(gait).min_duty) == 0.0) == gait_kept(row, gait)

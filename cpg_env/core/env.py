@@ -26,7 +26,7 @@ from cpg_env.core.env_config import (
     check_frequency,
 )
 from cpg_env.core.gait_keeping import FootfallScore
-from cpg_env.core.gaits import LEGS, Gait, gait_min_duty, resolve_gait
+from cpg_env.core.gaits import LEGS, Gait, resolve_gait
 from cpg_env.core.generators import make_generator
 from cpg_env.core.mapping import load_mapping_table
 from cpg_env.core.rendering import OFFSCREEN_MODES, OffscreenFrames, resolve_camera
@@ -455,7 +455,7 @@ class CPGQuadEnv(gym.Env):
             self._obs_gait = None  # a new obs buffer content: write the gait encoding afresh
             phase = self.generator.oscillator_phase
             if self._footfall is not None:
-                self._footfall.reset(gait.phases, phase, contacts, gait_min_duty(gait.name))
+                self._footfall.reset(gait.phases, phase, contacts, gait.min_duty)
         self._get_obs(contacts, height, heading, phase)
         self._step_refusal = None
         return self._obs.copy(), self._info()
@@ -553,6 +553,11 @@ class CPGQuadEnv(gym.Env):
         return self._obs.copy(), float(reward), terminated, truncated, info
 
     @property
+    def episode_gait(self) -> Gait:
+        """The gait this episode started in (a schedule may switch the generator's later)."""
+        return self._gait
+
+    @property
     def observation_structure(self) -> dict[str, int]:
         """Each part of the observation and its size, in order, as Gymnasium's MuJoCo envs
         publish it (``previous_action`` is 8 in residual mode, 4 in direct)."""
@@ -643,7 +648,7 @@ class CPGQuadEnv(gym.Env):
             if entry.gait is not None:
                 self._target_table = entry.gait.as_dict()
                 if self._footfall is not None:
-                    self._footfall.set_table(entry.gait.phases, gait_min_duty(entry.gait.name))
+                    self._footfall.set_table(entry.gait.phases, entry.gait.min_duty)
             commanded = None if entry.gait is None else self.mapping.commanded(entry.gait)
             self.generator.switch(commanded, entry.frequency_hz)
             self._next_switch += 1

@@ -6,6 +6,7 @@ name is accepted, a mapping ``{"LF": 0, "LH": .5, "RH": 0, "RF": .5}`` is accept
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Mapping, Sequence
@@ -32,10 +33,16 @@ GaitSpec = str | Mapping[str, float]
 
 @dataclass(frozen=True)
 class Gait:
-    """A resolved gait: its name and each leg's phase after LF (cycles, in [0, 1))."""
+    """A resolved gait: its name, each leg's phase after LF (cycles, in [0, 1)), and what
+    ``cpg_env/configs/gaits.yaml`` says of it beside the table."""
 
     name: str
     phases: tuple[float, float, float, float]
+    min_duty: float = 0.0
+    """The smallest duty factor the gait asks of every foot (gaits.yaml's ``min_duty``: 0.5 for the
+    walks, which have no flight phase); 0 for a gait without one and for an unnamed table."""
+    named: bool = False
+    """Whether the gait is one of gaits.yaml's, by name (a table given as a mapping is not)."""
 
     @property
     def chain_lags(self) -> tuple[float, float, float]:
@@ -64,7 +71,10 @@ def _load_tables(path: Path) -> dict[str, Gait]:
         if not (isinstance(entry, Mapping) and "phases" in entry):
             raise ValueError(f"gait table {path}: gaits.{name} must be a mapping with phases, got {entry!r}")
         try:
-            tables[name] = phase_table(entry["phases"], name=name)
+            min_duty = float(entry.get("min_duty", 0.0))
+            tables[name] = dataclasses.replace(
+                phase_table(entry["phases"], name=name), min_duty=min_duty, named=True
+            )
         except ValueError as error:
             raise ValueError(f"gait table {path}: gaits.{name}: {error}") from None
     return tables
@@ -106,14 +116,6 @@ def gait_sources() -> dict[str, str]:
     """Each named gait's literature source, as written in ``cpg_env/configs/gaits.yaml``."""
     raw = _raw_tables(GAITS_FILE)
     return {name: str(entry.get("source", "")) for name, entry in raw["gaits"].items()}
-
-
-def gait_min_duty(name: str) -> float:
-    """The smallest duty factor a named gait asks of every foot (``min_duty`` in gaits.yaml: 0.5
-    for the walks, which have no flight phase); 0 for a gait without one or for an unnamed table."""
-    raw = _raw_tables(GAITS_FILE)
-    entry = raw["gaits"].get(name)
-    return float(entry.get("min_duty", 0.0)) if entry is not None else 0.0
 
 
 def phase_table(phases: Mapping[str, float], name: str = "custom") -> Gait:

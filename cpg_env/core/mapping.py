@@ -30,7 +30,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -153,6 +153,18 @@ class HipMapping:
             * (1.0 + self.diagonal_scale_frac * _signs(DIAGONAL))
         )
 
+    def with_residual(
+        self, action: np.ndarray, max_offset_rad: float, max_scale_frac: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The offsets and scales under a residual action ``a`` (8,), legs in LEGS order:
+        ``offset_i + a_i * max_offset_rad`` and ``scale_i * (1 + a_{4+i} * max_scale_frac)``."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (8,):
+            raise ValueError(
+                f"a residual action has shape (8,) (4 offset shifts, 4 scale factors), got {a.shape}"
+            )
+        return self.offsets() + a[:4] * max_offset_rad, self.scales() * (1.0 + a[4:] * max_scale_frac)
+
     @property
     def per_leg(self) -> bool:
         """Whether any leg's offset or scale differs from its front/hind partner's."""
@@ -201,7 +213,8 @@ class HipMapping:
             leg: phase - (self.hind_delay_cycles if leg.endswith("H") else 0.0)
             for leg, phase in gait.as_dict().items()
         }
-        return phase_table(shifted, name=gait.name)
+        # the gait stays itself (its name, min_duty, named), running other phases
+        return replace(gait, phases=phase_table(shifted, name=gait.name).phases)
 
     @classmethod
     def from_config(cls, entry: Mapping) -> HipMapping:
@@ -307,6 +320,16 @@ class TunedMappings:
     def for_gait(self, gait_name: str | None) -> TunedGait:
         """``gait_name``'s override, else the shared set (None: the shared set)."""
         return self.per_gait.get(gait_name, self.shared) if gait_name else self.shared
+
+    def settings_for(
+        self, gait: Gait | None, mapping: HipMapping | None = None, frequency_hz: float | None = None
+    ) -> tuple[HipMapping, float]:
+        """The mapping and frequency ``gait`` runs with: ``mapping`` and ``frequency_hz`` where
+        given, else its tuned set's (an unnamed table's or None's: the shared set), else
+        DEFAULT_FREQUENCY_HZ. The one place this rule is written (the env and pinned configs use it)."""
+        tuned = self.for_gait(gait.name if gait is not None and gait.named else None)
+        frequency = tuned.frequency_hz_or_default if frequency_hz is None else frequency_hz
+        return mapping or tuned.mapping, check_frequency(frequency)
 
 
 def load_mapping_table(path: str | Path = MAPPING_FILE) -> TunedMappings:

@@ -17,7 +17,7 @@ import numpy as np
 
 from cpg_env.batch.executor import Executor, SerialExecutor
 from cpg_env.batch.tables import MISSING, Column, Rows, count, group_rows, mean_std, per_leg, values
-from cpg_env.core.gaits import gait_min_duty
+from cpg_env.core.gaits import Gait, resolve_gait
 from cpg_env.lab.evaluation import evaluate
 from cpg_env.lab.metrics import DEFAULT_CONTACT_DEBOUNCE_S, LEGS, EpisodeTrace
 from cpg_env.lab.rollout import DEFAULT_WARMUP_S, Agent, Recorder, RolloutExtras, agent_name
@@ -165,10 +165,10 @@ ACCEPT_SPEED_M_S = 0.3
 """The speed bar of the benchmark's acceptance: this fast over the whole episode, without a fall."""
 
 
-def gait_kept(row: Mapping[str, Any], gait: str) -> bool:
+def gait_kept(row: Mapping[str, Any], gait: str | Gait) -> bool:
     """Whether a scored episode (an :func:`cpg_env.lab.evaluation.evaluate` row) kept its gait: entrained, upright, and
     every duty at least the gait's ``min_duty`` (the walks': no flight phase)."""
-    need = gait_min_duty(gait)
+    need = resolve_gait(gait).min_duty
     duties = [float(row[f"duty_{leg}"]) for leg in LEGS]
     return bool(row["entrained"]) and not row["fell"] and all(d >= need for d in duties)
 

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 from cpg_env.core.gait_keeping import footfall_score_trace
-from cpg_env.core.gaits import gait_min_duty
 from cpg_env.core.robot import LEG_LENGTH_M
 from cpg_env.lab.metrics import (
     DEFAULT_CONTACT_DEBOUNCE_S,
@@ -72,7 +71,7 @@ def _mean_footfall_score(
         return math.nan  # no cycle to score on (direct hip targets run no CPG: the phase is nan)
     table = [extras.gait_table[leg] for leg in LEGS]
     scores = footfall_score_trace(
-        trace.contacts, phase, table, extras.control_dt_s, contact_debounce_s, gait_min_duty(extras.gait)
+        trace.contacts, phase, table, extras.control_dt_s, contact_debounce_s, extras.gait_min_duty
     )
     return float(scores[steady].mean())
 

@@ -87,6 +87,8 @@ class RolloutExtras:
     """The gait the episode started in."""
     gait_table: dict[str, float]
     """That gait's target phase table, leg -> phase after LF in cycles."""
+    gait_min_duty: float
+    """That gait's ``min_duty`` (:attr:`cpg_env.core.gaits.Gait.min_duty`; 0 for an unnamed table)."""
     frequency_hz: float
     """The frequency the episode started at."""
     generator: str | None
@@ -221,6 +223,7 @@ def rollout(
         episode_reward=episode_reward,
         gait=start_gait,
         gait_table=start_table,
+        gait_min_duty=base.episode_gait.min_duty,
         frequency_hz=start_frequency_hz,
         generator=base.generator_kind,
         termination_reason=reason,

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from cpg_env.core.env import CPGQuadEnv
-from cpg_env.core.gaits import check_gaits, gait_min_duty
+from cpg_env.core.gaits import check_gaits, resolve_gait
 from cpg_env.core.mapping import HipMapping
 from cpg_env.lab.baselines import ZeroResidual
 from cpg_env.lab.evaluation import score_episode
@@ -162,7 +162,7 @@ class Objective:
         row = self.score_row(gait, mapping, frequency_hz, seed)
         duration_s = float(row["duration_s"])
         speed = float(row["mean_speed_m_s"]) if duration_s > 0 else 0.0
-        violation = footfall_violation(row, gait_min_duty(gait))
+        violation = footfall_violation(row, resolve_gait(gait).min_duty)
         score = speed if violation == 0.0 else INFEASIBLE_SCORE - violation
         duties = [float(row[f"duty_{leg}"]) for leg in LEGS]
         return EpisodeScore(
