@@ -79,8 +79,8 @@ class EpisodeStats(gym.Wrapper):
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         base = env.unwrapped
-        self._control_dt = float(base.control_dt)
-        self._warmup_s = default_warmup_s(float(base.time_limit_s))
+        self._control_dt = float(base.dt)
+        self._warmup_s = default_warmup_s(float(base.config.time_limit_s))
 
     def reset(self, **kwargs):
         """Reset and start the episode's buffers at the reset sample."""

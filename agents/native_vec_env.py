@@ -67,7 +67,7 @@ class NativeVecEnv(VecEnv):
         self._actions: np.ndarray | None = None
         self._t_start = time.time()  # Monitor's clock: from when the env was made
         self._control_dt = vector_env.control_dt
-        self._warmup_s = [default_warmup_s(float(base.time_limit_s)) for base in vector_env._bases]
+        self._warmup_s = [default_warmup_s(float(base.config.time_limit_s)) for base in vector_env._bases]
         steps = env_cfg.max_episode_steps + 1  # an episode's samples: its reset's, then one a step
         self._trace_t = np.zeros((n_envs, steps))
         self._trace_contacts = np.zeros((n_envs, steps, 4), dtype=bool)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import cpg_env
-import cpg_env.core.env as env_module
+import cpg_env.core.mujoco_conventions as mujoco_conventions
 from cpg_env.core.env import CPGQuadEnv, HealthLimits
 from cpg_env.core.gaits import phase_vector, resolve_gait
 from cpg_env.core.generators import CPGGenerator, SineGenerator
@@ -147,11 +147,11 @@ def test_zero_action_is_the_open_loop_gait_bit_for_bit():
     mapping = ref.mapping
     # the chains run the table less the hind legs' footfall delay (HipMapping.commanded)
     commanded = mapping.commanded(resolve_gait("transverse_gallop"))
-    generator = CPGGenerator(commanded, 1.4, ref.g, ref.r0)
+    generator = CPGGenerator(commanded, 1.4, ref.config.g, ref.config.r0)
     generator.reset(commanded, 1.4)
     x_ref = [float(ref.robot.body_position()[0])]
     for _ in range(60):
-        legs = generator.advance(ref.control_dt, ref.n_substeps)
+        legs = generator.advance(ref.dt, ref.frame_skip)
         for targets in mapping.offsets() + mapping.scales() * legs:
             ref.robot.set_hip_targets(targets)
             mujoco.mj_step(ref.model, ref.data)
@@ -177,6 +177,29 @@ def test_residual_shifts_offsets_and_scales_as_documented():
     offsets, scales = env._residual_mapping(action)
     np.testing.assert_allclose(offsets - env.mapping.offsets(), [0.1, -0.1, 0.05, 0.0])
     np.testing.assert_allclose(scales / env.mapping.scales(), [1.2, 0.8, 1.0, 1.1])
+
+
+def test_the_drives_fast_residual_is_bit_identical_to_the_pure_formula():
+    env = CPGQuadEnv(gait="walk_lateral", max_offset_rad=0.13, max_scale_frac=0.37)
+    env.reset(seed=0)
+    rng = np.random.default_rng(3)
+    for action in [*rng.uniform(-1, 1, (200, 8)), np.zeros(8), np.ones(8), -np.ones(8)]:
+        fast = env.drive.residual(action)
+        pure = env.mapping.with_residual(action, 0.13, 0.37)
+        assert fast[0].tobytes() == pure[0].tobytes() and fast[1].tobytes() == pure[1].tobytes()
+
+
+def test_a_pickled_env_keeps_its_fast_residual_writing_its_own_buffer():
+    env = CPGQuadEnv()
+    env.reset(seed=0)
+    clone = pickle.loads(pickle.dumps(env))
+    action = np.full(8, 0.5)
+    offsets, scales = clone.drive.residual(action)
+    expected = env.mapping.with_residual(action, env.config.max_offset_rad, env.config.max_scale_frac)
+    assert offsets.tobytes() == expected[0].tobytes() and scales.tobytes() == expected[1].tobytes()
+    # the rows are views of one buffer: the next call rewrites them
+    clone.drive.residual(np.zeros(8))
+    assert offsets.tobytes() == env.mapping.offsets().tobytes()
 
 
 def test_reward_terms_sum_to_reward():
@@ -462,7 +485,7 @@ def test_rgb_array_render_headless():
 
 
 def test_human_render_without_display_is_refused_at_construction(monkeypatch):
-    monkeypatch.setattr(env_module, "HAS_DISPLAY", False)
+    monkeypatch.setattr(mujoco_conventions, "HAS_DISPLAY", False)
     with pytest.raises(ValueError, match=r"render_mode='human' needs a display.*'rgb_array', 'depth_array'"):
         CPGQuadEnv(render_mode="human")
 
@@ -629,7 +652,7 @@ def test_target_speed_given_as_a_word_is_refused_naming_it():
 def run_open_loop(env, seconds=20.0):
     obs, info = env.reset(seed=0)
     x0 = info["x_position"]
-    for _ in range(round(seconds / env.control_dt)):
+    for _ in range(round(seconds / env.dt)):
         obs, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
         if terminated:
             return False, info["x_position"] - x0

@@ -133,7 +133,8 @@ def test_direct_mode_refuses_a_gait_weight_naming_it():
 
 def test_nested_arguments_take_plain_mappings_and_refuse_bad_values():
     env = CPGQuadEnv(reward_weights={"forward": 1.0}, health_limits={"min_upright": 0.3})
-    assert env.weights == RewardWeights(forward=1.0) and env.limits == HealthLimits(min_upright=0.3)
+    assert env.config.reward_weights == RewardWeights(forward=1.0)
+    assert env.config.health_limits == HealthLimits(min_upright=0.3)
     with pytest.raises(
         ValueError, match=r"reward_weights: unknown keys \['forwrd'\]; valid keys are \['forward'"
     ):

@@ -171,7 +171,7 @@ def test_the_open_loop_generators_ignore_the_feet():
 def test_env_scores_a_touchdown_at_the_phase_before_its_reset():
     env = CPGQuadEnv(gait="trot", generator="cpg_reset", terminate_when_unhealthy=False)
     _, info = env.reset(seed=0)
-    step_rad = 2 * math.pi * info["frequency_hz"] * env.control_dt
+    step_rad = 2 * math.pi * info["frequency_hz"] * env.dt
     phases, contacts = [info["oscillator_phase"]], [info["foot_contacts"][0]]
     for _ in range(150):
         _, _, _, _, info = env.step(np.zeros(8))

@@ -134,7 +134,7 @@ def test_a_spec_saved_with_the_old_entry_point_loads():
     assert obs.tobytes() == fresh.tobytes()
     import cpg_env.env as old
 
-    assert old.CPGQuadEnv is CPGQuadEnv and old._ObservationSources is not None  # the whole module
+    assert old.CPGQuadEnv is CPGQuadEnv and old.RESET_OPTIONS is not None  # the whole module
 
 
 def test_an_rl_zoo_policy_saved_under_its_old_path_loads(tmp_path):

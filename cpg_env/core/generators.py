@@ -98,7 +98,9 @@ class _LagRamp:
         lh = lags[0]
         rh = (lh + lags[1]) % 1.0
         rf = (rh + lags[2]) % 1.0
-        return _RampGait(self.target.name, (0.0, lh, rh, rf), lags)  # type: ignore[arg-type]
+        target = self.target
+        phases = (0.0, lh, rh, rf)
+        return _RampGait(target.name, phases, target.min_duty, target.named, lags=lags)  # type: ignore[arg-type]
 
     @property
     def done(self) -> bool:

@@ -168,8 +168,8 @@ class CPGQuadVectorEnv(VectorEnv):
         self.single_observation_space, self.single_action_space = first.observation_space, first.action_space
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
-        self.control_dt, self.n_substeps = first.control_dt, first.n_substeps
-        self.action_mode = first.action_mode
+        self.control_dt, self.n_substeps = first.dt, first.frame_skip
+        self.action_mode = first.config.action_mode
 
         self._physics = GhostDogBatch([base.robot for base in bases], self.n_substeps, num_threads)
         self._cpg_rows = np.array(
@@ -181,13 +181,13 @@ class CPGQuadVectorEnv(VectorEnv):
         self._cpg = CPGBatch(len(self._cpg_rows), self.control_dt, self.n_substeps)
         self._cpg_row_of = {int(i): row for row, i in enumerate(self._cpg_rows)}
 
-        self._limits_upright = np.array([b.limits.min_upright for b in bases])
-        self._limits_height = np.array([b.limits.min_body_height_m for b in bases])
-        self._terminates = np.array([b.terminate_when_unhealthy for b in bases])
-        self._time_limits = np.array([b.time_limit_s for b in bases])
-        self._r0 = np.array([b.r0 for b in bases])[:, None]
+        self._limits_upright = np.array([b.config.health_limits.min_upright for b in bases])
+        self._limits_height = np.array([b.config.health_limits.min_body_height_m for b in bases])
+        self._terminates = np.array([b.config.terminate_when_unhealthy for b in bases])
+        self._time_limits = np.array([b.config.time_limit_s for b in bases])
+        self._r0 = np.array([b.config.r0 for b in bases])[:, None]
         n_act = self.single_action_space.shape[0]
-        # each env's residual as its own _residual_mapping applies it: (a * gain + base) * factor
+        # each env's residual as its own drive's FastResidual applies it: (a * gain + base) * factor
         self._residual_gain, self._residual_base, self._residual_factor = (
             np.zeros((n, n_act)) for _ in range(3)
         )
@@ -234,16 +234,16 @@ class CPGQuadVectorEnv(VectorEnv):
         """Env i's own reset, then its state taken into the batches."""
         obs, info = self.envs[i].reset(seed=seed, options=options)
         base = self._bases[i]
-        if base.generator is not None and base._schedule:  # (a wrapper could have passed one on)
+        if base.drive.schedule:  # (a wrapper could have passed one on)
             raise ValueError("CPGQuadVectorEnv does not run reset schedules; use gym.make('CPGQuad-v0')")
         self._physics.load(i)
         row = self._cpg_row_of.get(i)
         if row is not None:
             self._cpg.load(row, base.generator.network)
         if base.generator is not None:
-            self._residual_gain[i] = base._residual_gain
-            self._residual_base[i] = base._residual_base
-            self._residual_factor[i] = base._residual_factor
+            residual = base.drive.residual
+            self._residual_gain[i], self._residual_base[i] = residual.gain, residual.base
+            self._residual_factor[i] = residual.factor
             self._phase[i] = info["oscillator_phase"]
         self._t[i], self._elapsed[i], self._ended[i] = base.t, 0, False
         self._obs[i] = obs
@@ -419,7 +419,9 @@ class CPGQuadVectorEnv(VectorEnv):
                 rewards.append(sum(terms.values()))
                 terms["reward_gait"] = 0.0  # (not added: the sum stays the six terms', as there)
             else:
-                terms["reward_gait"] = base.weights.gait * footfall.update(contacts[i], phase[i])
+                terms["reward_gait"] = base.config.reward_weights.gait * footfall.update(
+                    contacts[i], phase[i]
+                )
                 rewards.append(sum(terms.values()))
             rows.append([terms[name] for name in REWARD_NAMES])
         table = np.array(rows).T

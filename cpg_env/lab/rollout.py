@@ -227,7 +227,7 @@ def rollout(
         frequency_hz=start_frequency_hz,
         generator=base.generator_kind,
         termination_reason=reason,
-        control_dt_s=float(base.control_dt),
+        control_dt_s=float(base.dt),
     )
     return trace, extras
 

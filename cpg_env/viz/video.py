@@ -108,7 +108,7 @@ def record_video(
     kwargs = dict(env_kwargs) | {"render_mode": "rgb_array", "width": width, "height": height}
     env = make_env(agent, kwargs)
     base = env.unwrapped
-    fps = 1.0 / (base.control_dt * every)
+    fps = 1.0 / (base.dt * every)
     try:
         states = StateRecorder(every)
         trace, extras = rollout(env, agent, seed, recorder=states)
