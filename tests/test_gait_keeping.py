@@ -175,7 +175,7 @@ def test_a_walk_scores_each_strides_duty_against_its_least_duty():
 def test_the_env_scores_the_walks_duty_and_no_other_gaits():
     walk = CPGQuadEnv(gait="walk_lateral", reward_weights={"gait": 1.0})
     walk.reset(seed=0)
-    assert walk._footfall._min_duty == 0.5
+    assert walk.reward.footfall._min_duty == 0.5
     trot = CPGQuadEnv(gait="trot", reward_weights={"gait": 1.0})
     trot.reset(seed=0)
-    assert trot._footfall._min_duty == 0.0
+    assert trot.reward.footfall._min_duty == 0.0

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-import operator
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -12,7 +10,6 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.core.drives import ActionCheck, make_drive
 from cpg_env.core.env_config import (
     DEFAULT_CONTROL_DT_S,
@@ -22,12 +19,12 @@ from cpg_env.core.env_config import (
     RewardWeights,
     check_frequency,
 )
-from cpg_env.core.gait_keeping import FootfallScore
 from cpg_env.core.gaits import LEGS, Gait, resolve_gait
 from cpg_env.core.mapping import load_mapping_table
 from cpg_env.core.mujoco_conventions import (
     HAS_DISPLAY,
     RENDER_MODES,
+    DivergenceWatch,
     MujocoConventions,
     check_render_mode,
     frame_skip_control_dt,
@@ -38,19 +35,10 @@ from cpg_env.core.observation import (
     OBSERVATION_SLICES,
     ObservationSources,
 )
+from cpg_env.core.rewards import REWARD_NAMES, Reward
 from cpg_env.core.robot import GhostDog, load_model
-from cpg_env.core.schedule import ScheduleEntry, parse_schedule
+from cpg_env.core.schedule import RESET_OPTIONS, ScheduleEntry, check_reset_options, parse_schedule
 
-RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
-REWARD_NAMES: tuple[str, ...] = tuple(
-    f"reward_{name}" for name in ("forward", "healthy", "energy", "action", "drift", "yaw", "gait")
-)
-_DIVERGENCE_WARNINGS = [
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-]
-_divergence_counts = operator.itemgetter(*_DIVERGENCE_WARNINGS)
 _NON_FINITE_REFUSAL = (
     "the episode ended on a non-finite physics state (termination_reason 'non_finite'); "
     "call reset() before stepping again"
@@ -140,17 +128,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     ``CPGQuadEnv(config=None, *, render_mode=None, width=480, height=360, camera_name=None,
     camera_id=None, default_camera_config=None, frame_skip=None, **settings)``.
 
-    Rendering is as in Gymnasium's MuJoCo envs (:mod:`cpg_env.core.rendering`): frames of any size the
-    machine's OpenGL renders (the MJCF's 640 x 480 offscreen buffer is grown to fit). The camera is
-    the one named by ``camera_name`` or ``camera_id`` (-1: the free camera), else the free camera
-    placed by ``default_camera_config`` if one is given, else the MJCF's tracking camera (the free
-    camera in an MJCF without it); a config beside a fixed MJCF camera, which would ignore it, is
-    an error. A bad camera or camera setting is an error here; the GL context is made at the first
-    ``render()`` (a missing one is an error there), because one made before a fork leaves the
-    forked child hanging, and Gymnasium's async vector env makes an env in the parent before it
-    forks. ``frame_skip`` (physics steps per ``step``, Gymnasium's MuJoCo keyword) sets
-    ``control_dt`` to ``frame_skip`` times the MJCF's timestep (2 ms), as a keyword changes a
-    ``config``'s field; a ``control_dt`` keyword beside it that disagrees is an error.
+    Rendering, cameras and ``frame_skip`` are as in Gymnasium's MuJoCo envs: see
+    :class:`cpg_env.core.mujoco_conventions.MujocoConventions`, which documents them.
 
     The settings are the fields of :class:`cpg_env.core.env_config.CPGQuadConfig`, where
     each is documented and checked, given as one ``config``, as keywords (``gym.make("CPGQuad-v0",
@@ -181,20 +160,10 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
 
     ## Gymnasium's MuJoCo conventions
-    The env does not subclass ``gymnasium.envs.mujoco.MujocoEnv``; it provides what code written
-    for those envs reaches for, with the same meaning: ``dt`` (= ``control_dt``), ``frame_skip``
-    (physics steps per ``step``), ``init_qpos``/``init_qvel`` (the stand keyframe, before reset
-    noise), ``state_vector()``, ``set_state(qpos, qvel)``, ``camera_name``/``camera_id``/
-    ``default_camera_config``, the ``frame_skip`` keyword, the ``rgb_array``, ``depth_array`` and
-    ``rgbd_tuple`` modes (depth in metres, as ``mujoco.Renderer`` gives it), and a
-    ``metadata["render_fps"]`` of ``1 / dt``. Why not the base class: it owns the step
-    (``do_simulation`` runs ``mj_step`` in a Python loop) and builds its renderer its own way,
-    while this env runs each control step's substeps in C through ``mujoco.rollout`` with the CPG
-    sampled between them (the hot loop; see scripts/bench_env.py), and its observation, reward and
-    episode end are composed from named parts (:class:`cpg_env.core.robot.GhostDog`, the generator, the
-    mapping). ``CPGQuad-v0`` is registered with ``max_episode_steps=1000``, the default
-    ``time_limit_s`` at the default ``control_dt``; :func:`cpg_env.make` matches the count to
-    other settings.
+    ``dt``, ``frame_skip``, ``init_qpos``/``init_qvel``, ``state_vector()``, ``set_state()``, the
+    cameras and render modes, with the same meaning (:mod:`cpg_env.core.mujoco_conventions`, which
+    says why the env does not subclass ``MujocoEnv``). ``CPGQuad-v0`` is registered with
+    ``max_episode_steps=1000``; :func:`cpg_env.make` matches the count to other settings.
 
     ## How it is built
     As Gymnasium's ``ant_v5.py``: ``step`` reads the torso's position, simulates, reads it again,
@@ -252,12 +221,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         # cpg_env/configs/mapping.yaml, read once here: each episode's tuned set is looked up, not re-read
         self.drive = make_drive(config, load_mapping_table())
         """The hip drive (:mod:`cpg_env.core.drives`): what an action means, and what runs the hips."""
-        # the gait-keeping term's state, only kept when it is paid (at 0 nothing is computed)
-        self._footfall = (
-            FootfallScore(config.control_dt, DEFAULT_CONTACT_DEBOUNCE_S)
-            if config.reward_weights.gait != 0.0
-            else None
-        )
+        self.reward = Reward(config.reward_weights, config.target_speed, config.control_dt)
+        """The reward's terms and the gait-keeping score's state (:mod:`cpg_env.core.rewards`)."""
         n_actions = self.drive.n_actions
         self.action_space = spaces.Box(-1.0, 1.0, (n_actions,), np.float32)
         self._parts = self.drive.observation_parts
@@ -271,7 +236,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self._obs = np.zeros(self.observation_space.shape, np.float32)
         """The last finite observation, rewritten in place by :meth:`_observe`; only copies go out."""
         self._sources = ObservationSources(self.robot)
-        self._warning_counts = self.data.warning.number  # a view into data
+        self._divergence = DivergenceWatch(self.data)
         self._step_refusal: str | None = "step() before reset(): call reset() first, which starts the episode"
         """Why ``step`` is refused until ``reset`` (None: it is not): set here, since there is no
         episode yet, and by a non-finite termination, after which the physics is at the stand pose."""
@@ -303,28 +268,19 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         super().reset(seed=seed)
         # until this reset is through: one that raises leaves no episode to step on
         self._step_refusal = "the last reset() raised an error; call reset() again before stepping"
-        if options is not None and not isinstance(options, Mapping):
-            raise ValueError(
-                f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}; "
-                f"valid keys are {list(RESET_OPTIONS)}"
-            )
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
-            raise ValueError(f"unknown reset options {unknown}; valid options are {list(RESET_OPTIONS)}")
+        options = check_reset_options(options)
         gait = resolve_gait(options["gait"]) if options.get("gait") is not None else self._default_gait
         self._gait, self._target_table = gait, gait.as_dict()
         self.drive.reset(gait, options)
         self.robot.reset_to_stand()
         self._add_reset_noise()
-        self._warnings_at_reset = self._divergence_warnings()
+        self._divergence.mark()
         self.t = 0.0
         self._prev_action = np.zeros(self.action_space.shape[0])
         self._last_hip_targets = self.drive.hip_targets_now()
         _, _, height, _, heading = self.robot.torso_pose()
         contacts, phase = self.robot.foot_contacts(), self.drive.phase
-        if self._footfall is not None:
-            self._footfall.reset(gait.phases, phase, contacts, gait.min_duty)
+        self.reward.reset(gait, phase, contacts)
         self._observe(contacts, height, heading, phase)
         self._step_refusal = None
         return self._obs.copy(), self._info()
@@ -349,8 +305,9 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         power_w = energy_j / self.dt
         reason = self._fall_reason(upright, height)
         contacts, phase = self.robot.foot_contacts(), self.drive.phase
-        terms = self._reward_terms(x_velocity, y_velocity, power_w, action, reason is None, heading)
-        reward = self._add_gait_term(terms, contacts, phase)
+        reward, terms = self.reward(
+            x_velocity, y_velocity, power_w, action, reason is None, heading, contacts, phase
+        )
         # the last row is only read (info copies it), so a view of this step's fresh targets will do
         self._prev_action, self._last_hip_targets = action, hip_targets[-1]
         self._observe(contacts, height, heading, phase)
@@ -366,18 +323,6 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             self.render()
         return self._obs.copy(), float(reward), terminated, truncated, info
 
-    @property
-    def observation_structure(self) -> dict[str, int]:
-        """Each part of the observation and its size, in order, as Gymnasium's MuJoCo envs
-        publish it (``previous_action`` is 8 in residual mode, 4 in direct)."""
-        return dict(self._parts) | {"previous_action": self.action_space.shape[0]}
-
-    @property
-    def observation_slices(self) -> dict[str, slice]:
-        """Each part of the observation as a slice into it (``obs[env.observation_slices["foot_contacts"]]``)."""
-        slices = {name: OBSERVATION_SLICES[name] for name, _ in self._parts}  # the body's come first
-        return slices | {"previous_action": slice(self._n_rows, self._n_rows + self.action_space.shape[0])}
-
     # --- the parts ------------------------------------------------------------------------
 
     def _residual_mapping(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -387,8 +332,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     def _switch_table(self, gait: Gait) -> None:
         """A schedule switched to ``gait``: the footfalls are scored against its table from now."""
         self._target_table = gait.as_dict()
-        if self._footfall is not None:
-            self._footfall.set_table(gait.phases, gait.min_duty)
+        self.reward.switch(gait)
 
     def _diverged(self) -> bool:
         """Whether the step left a non-finite or diverged physics state.
@@ -398,7 +342,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         warning are the state and the divergence counters read (a measured 0.015 of bench_env's ratio).
         """
         robot = self.robot
-        return robot.last_step_warned and (not robot.state_is_finite() or self._physics_diverged())
+        return robot.last_step_warned and (not robot.state_is_finite() or self._divergence.diverged())
 
     def _end_on_divergence(self, x: float, y: float):
         """End the episode on the last finite observation (never hand out NaNs), paying nothing."""
@@ -406,15 +350,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self.robot.reset_to_stand()
         # the physics was put back to the standing pose: a step from there is no episode's
         self._step_refusal = _NON_FINITE_REFUSAL
-        self._warnings_at_reset = self._divergence_warnings()
+        self._divergence.mark()
         return self._obs.copy(), 0.0, True, False, info
-
-    def _physics_diverged(self) -> bool:
-        """MuJoCo silently resets a diverged state (bad qpos/qvel/qacc); its warning counters tell."""
-        return self._divergence_warnings() > self._warnings_at_reset
-
-    def _divergence_warnings(self) -> int:
-        return sum(_divergence_counts(self._warning_counts.tolist()))
 
     def _fall_reason(self, upright: float, height: float) -> str | None:
         """Why the robot counts as fallen, or None; ``upright`` and ``height`` are the torso's
@@ -427,38 +364,6 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         if self.robot.body_touches_floor():
             return "body_contact"
         return None
-
-    def _reward_terms(
-        self,
-        x_velocity: float,
-        y_velocity: float,
-        power_w: float,
-        action: np.ndarray,
-        healthy: bool,
-        heading: float,
-    ) -> dict[str, float]:
-        w, target_speed = self.config.reward_weights, self.config.target_speed
-        if target_speed is None:
-            forward = w.forward * x_velocity
-        else:
-            forward = w.forward * math.exp(-(((x_velocity - target_speed) / w.tracking_sigma_m_s) ** 2))
-        return {
-            "reward_forward": forward,
-            "reward_healthy": w.healthy if healthy else 0.0,
-            "reward_energy": -w.energy * power_w,
-            "reward_action": -w.action * float(action @ action),
-            "reward_drift": -w.drift * y_velocity**2,
-            "reward_yaw": -w.yaw * heading**2,
-        }
-
-    def _add_gait_term(self, terms: dict[str, float], contacts: np.ndarray, phase: float) -> float:
-        """Add ``reward_gait`` to ``terms``; return the reward, the terms' sum in their order."""
-        if self._footfall is None:
-            reward = sum(terms.values())
-            terms["reward_gait"] = 0.0  # (not added: the sum stays bit-identical to the six terms')
-            return reward
-        terms["reward_gait"] = self.config.reward_weights.gait * self._footfall.update(contacts, phase)
-        return sum(terms.values())
 
     def _add_reset_noise(self) -> None:
         s = self.config.reset_noise_scale

@@ -8,6 +8,7 @@ or the hip drive: ``dt``, ``frame_skip``, ``init_qpos``/``init_qvel``, ``state_v
 from __future__ import annotations
 
 import math
+import operator
 import os
 from collections.abc import Mapping
 from typing import Any
@@ -18,12 +19,40 @@ import numpy as np
 
 from cpg_env.core.checks import real_array
 from cpg_env.core.env_config import check_choice
+from cpg_env.core.observation import OBSERVATION_SLICES
 from cpg_env.core.rendering import OFFSCREEN_MODES, OffscreenFrames, resolve_camera
 
 HAS_DISPLAY = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 RENDER_MODES: tuple[str, ...] = OFFSCREEN_MODES + (("human",) if HAS_DISPLAY else ())
 """The render modes this machine can serve: ``human`` needs a display, so a headless machine does
 not advertise it (then Gymnasium's ``check_env`` checks every advertised mode, headless too)."""
+
+
+_divergence_counts = operator.itemgetter(
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+)
+
+
+class DivergenceWatch:
+    """MuJoCo silently resets a diverged state (bad qpos, qvel or qacc) and counts a warning: this
+    tells whether one was counted since :meth:`mark`."""
+
+    def __init__(self, data: mujoco.MjData) -> None:
+        self._data = data
+        self.mark()
+
+    def _count(self) -> int:
+        return sum(_divergence_counts(self._data.warning.number.tolist()))
+
+    def mark(self) -> None:
+        """Count from now."""
+        self._at_mark = self._count()
+
+    def diverged(self) -> bool:
+        """Whether MuJoCo reset a diverged state since the last :meth:`mark`."""
+        return self._count() > self._at_mark
 
 
 def frame_skip_control_dt(frame_skip: object, timestep: float, control_dt: float | None = None) -> float:
@@ -64,11 +93,42 @@ def check_render_mode(render_mode: str | None) -> None:
 
 
 class MujocoConventions:
-    """Gymnasium's MuJoCo conventions for an env with ``model``, ``data`` and ``config.control_dt``."""
+    """Gymnasium's MuJoCo conventions for an env with ``model``, ``data`` and ``config.control_dt``.
+
+    The env does not subclass ``gymnasium.envs.mujoco.MujocoEnv``; it provides what code written
+    for those envs reaches for, with the same meaning: ``dt`` (= ``control_dt``), ``frame_skip``
+    (physics steps per ``step``), ``init_qpos``/``init_qvel`` (the stand keyframe, before reset
+    noise), ``state_vector()``, ``set_state(qpos, qvel)``, ``camera_name``/``camera_id``/
+    ``default_camera_config``, the ``frame_skip`` keyword, the ``rgb_array``, ``depth_array`` and
+    ``rgbd_tuple`` modes (depth in metres, as ``mujoco.Renderer`` gives it), and a
+    ``metadata["render_fps"]`` of ``1 / dt``. Why not the base class: it owns the step
+    (``do_simulation`` runs ``mj_step`` in a Python loop) and builds its renderer its own way,
+    while this env runs each control step's substeps in C through ``mujoco.rollout`` with the CPG
+    sampled between them (the hot loop; see scripts/bench_env.py), and its observation, reward and
+    episode end are composed from named parts (:class:`cpg_env.core.robot.GhostDog`, the generator, the
+    mapping). ``CPGQuad-v0`` is registered with ``max_episode_steps=1000``, the default
+    ``time_limit_s`` at the default ``control_dt``; :func:`cpg_env.make` matches the count to
+    other settings.
+
+    Rendering is as in Gymnasium's MuJoCo envs (:mod:`cpg_env.core.rendering`): frames of any size the
+    machine's OpenGL renders (the MJCF's 640 x 480 offscreen buffer is grown to fit). The camera is
+    the one named by ``camera_name`` or ``camera_id`` (-1: the free camera), else the free camera
+    placed by ``default_camera_config`` if one is given, else the MJCF's tracking camera (the free
+    camera in an MJCF without it); a config beside a fixed MJCF camera, which would ignore it, is
+    an error. A bad camera or camera setting is an error here; the GL context is made at the first
+    ``render()`` (a missing one is an error there), because one made before a fork leaves the
+    forked child hanging, and Gymnasium's async vector env makes an env in the parent before it
+    forks. ``frame_skip`` (physics steps per ``step``, Gymnasium's MuJoCo keyword) sets
+    ``control_dt`` to ``frame_skip`` times the MJCF's timestep (2 ms), as a keyword changes a
+    ``config``'s field; a ``control_dt`` keyword beside it that disagrees is an error.
+    """
 
     model: mujoco.MjModel
     data: mujoco.MjData
     config: Any
+    action_space: Any
+    _parts: tuple[tuple[str, int], ...]
+    _n_rows: int
 
     def _init_mujoco(
         self,
@@ -113,6 +173,18 @@ class MujocoConventions:
     # the names scripts/ (bench_env.py, bench_vector_env.py) read; dt and frame_skip are the ones to use
     control_dt = dt
     n_substeps = frame_skip
+
+    @property
+    def observation_structure(self) -> dict[str, int]:
+        """Each part of the observation and its size, in order, as Gymnasium's MuJoCo envs
+        publish it (``previous_action`` is 8 in residual mode, 4 in direct)."""
+        return dict(self._parts) | {"previous_action": self.action_space.shape[0]}
+
+    @property
+    def observation_slices(self) -> dict[str, slice]:
+        """Each part of the observation as a slice into it (``obs[env.observation_slices["foot_contacts"]]``)."""
+        slices = {name: OBSERVATION_SLICES[name] for name, _ in self._parts}  # the body's come first
+        return slices | {"previous_action": slice(self._n_rows, self._n_rows + self.action_space.shape[0])}
 
     def state_vector(self) -> np.ndarray:
         """qpos and qvel, concatenated, as in Gymnasium's MuJoCo envs."""
@@ -172,6 +244,7 @@ class MujocoConventions:
 __all__ = [
     "HAS_DISPLAY",
     "RENDER_MODES",
+    "DivergenceWatch",
     "MujocoConventions",
     "check_render_mode",
     "frame_skip_control_dt",

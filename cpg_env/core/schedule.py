@@ -1,4 +1,4 @@
-"""A reset's schedule: gait and frequency switches at given times of an episode."""
+"""A reset's options: the gait, the frequency, and a schedule of switches at given times of the episode."""
 
 from __future__ import annotations
 
@@ -10,6 +10,22 @@ from typing import Any
 from cpg_env.core.checks import real_number
 from cpg_env.core.env_config import check_frequency
 from cpg_env.core.gaits import Gait, resolve_gait
+
+RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
+
+
+def check_reset_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``reset``'s options as a dict, or a ValueError naming the bad ones and the valid keys."""
+    if options is not None and not isinstance(options, Mapping):
+        raise ValueError(
+            f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}; "
+            f"valid keys are {list(RESET_OPTIONS)}"
+        )
+    options = dict(options or {})
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown reset options {unknown}; valid options are {list(RESET_OPTIONS)}")
+    return options
 
 
 @dataclass(frozen=True)
@@ -56,4 +72,4 @@ def parse_schedule(schedule: Sequence[Mapping[str, Any]]) -> tuple[ScheduleEntry
     return tuple(entries)
 
 
-__all__ = ["ScheduleEntry", "parse_schedule"]
+__all__ = ["RESET_OPTIONS", "ScheduleEntry", "check_reset_options", "parse_schedule"]

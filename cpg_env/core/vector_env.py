@@ -332,7 +332,7 @@ class CPGQuadVectorEnv(VectorEnv):
         non_finite = np.zeros(n, dtype=bool)
         for i in np.flatnonzero(physics.last_step_warned).tolist():
             base = self._bases[i]
-            non_finite[i] = not base.robot.state_is_finite() or base._physics_diverged()
+            non_finite[i] = not base.robot.state_is_finite() or base._divergence.diverged()
 
         x_velocity = (x - x_before) / self.control_dt
         y_velocity = (y - y_before) / self.control_dt
@@ -403,7 +403,7 @@ class CPGQuadVectorEnv(VectorEnv):
         contacts: np.ndarray,
         non_finite: np.ndarray,
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Each env's reward and its terms, from that env's own reward terms and footfall score."""
+        """Each env's reward and its terms, from that env's own Reward (its terms and footfall score)."""
         xs, ys, ps = x_velocity.tolist(), y_velocity.tolist(), power_w.tolist()
         healthy, phase, skip = (reason == 0).tolist(), self._phase.tolist(), non_finite.tolist()
         rewards, rows = [], []
@@ -413,16 +413,10 @@ class CPGQuadVectorEnv(VectorEnv):
                 rewards.append(0.0)
                 rows.append(nothing)
                 continue
-            terms = base._reward_terms(xs[i], ys[i], ps[i], actions[i], healthy[i], heading[i])
-            footfall = base._footfall
-            if footfall is None:
-                rewards.append(sum(terms.values()))
-                terms["reward_gait"] = 0.0  # (not added: the sum stays the six terms', as there)
-            else:
-                terms["reward_gait"] = base.config.reward_weights.gait * footfall.update(
-                    contacts[i], phase[i]
-                )
-                rewards.append(sum(terms.values()))
+            reward, terms = base.reward(
+                xs[i], ys[i], ps[i], actions[i], healthy[i], heading[i], contacts[i], phase[i]
+            )
+            rewards.append(reward)
             rows.append([terms[name] for name in REWARD_NAMES])
         table = np.array(rows).T
         return np.array(rewards), dict(zip(REWARD_NAMES, table, strict=True))
