@@ -174,7 +174,7 @@ def test_residual_shifts_offsets_and_scales_as_documented():
     env = CPGQuadEnv(max_offset_rad=0.1, max_scale_frac=0.2)
     env.reset(seed=0)
     action = np.array([1.0, -1.0, 0.5, 0.0, 1.0, -1.0, 0.0, 0.5])
-    offsets, scales = env._residual_mapping(action)
+    offsets, scales = env.drive.residual(action)
     np.testing.assert_allclose(offsets - env.mapping.offsets(), [0.1, -0.1, 0.05, 0.0])
     np.testing.assert_allclose(scales / env.mapping.scales(), [1.2, 0.8, 1.0, 1.1])
 

@@ -28,7 +28,7 @@ def test_max_scale_frac_of_one_is_refused_by_gym_make_too():
 def test_max_scale_frac_just_below_one_keeps_every_scale_positive():
     env = gym.make("CPGQuad-v0", max_scale_frac=0.99).unwrapped
     env.reset(seed=0)
-    _, scales = env._residual_mapping(-np.ones(8))
+    _, scales = env.drive.residual(-np.ones(8))
     assert np.all(scales > 0)
 
 

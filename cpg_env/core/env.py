@@ -39,11 +39,6 @@ from cpg_env.core.rewards import REWARD_NAMES, Reward
 from cpg_env.core.robot import GhostDog, load_model
 from cpg_env.core.schedule import RESET_OPTIONS, ScheduleEntry, check_reset_options, parse_schedule
 
-_NON_FINITE_REFUSAL = (
-    "the episode ended on a non-finite physics state (termination_reason 'non_finite'); "
-    "call reset() before stepping again"
-)
-
 
 class CPGQuadEnv(MujocoConventions, gym.Env):
     """A GhostDog-like quadruped whose hips follow a Central Pattern Generator.
@@ -131,20 +126,14 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     Rendering, cameras and ``frame_skip`` are as in Gymnasium's MuJoCo envs: see
     :class:`cpg_env.core.mujoco_conventions.MujocoConventions`, which documents them.
 
-    The settings are the fields of :class:`cpg_env.core.env_config.CPGQuadConfig`, where
-    each is documented and checked, given as one ``config``, as keywords (``gym.make("CPGQuad-v0",
-    gait="pace", r0=0.8)``), or both (the keywords change the config's fields). They are ``gait``
-    (name or leg -> phase table), ``frequency_hz`` (in (0, ``MAX_FREQUENCY_HZ`` = 10] Hz; None: the
-    gait's tuned frequency in cpg_env/configs/mapping.yaml, else 1.0), ``g``, ``r0``, ``zero_lag``,
-    ``mapping`` (a :class:`HipMapping`, or None for cpg_env/configs/mapping.yaml, which is read once, when
-    the env is made), ``generator`` ("cpg" | "sine" | "cpg_reset": the CPG with phase resetting at
-    LF touchdown, opt-in sensory feedback), ``cpg_start`` ("settled" | "cold": the seed's start,
-    whose transient is where g acts), ``switch_ramp_cycles`` (0: a schedule's gait switch changes
-    the chain lags at once, as in the seed; > 0: they move there linearly over that many cycles;
-    CPG only), ``action_mode`` ("residual" | "direct"), ``max_offset_rad``, ``max_scale_frac``,
-    ``control_dt``, ``reward_weights``, ``target_speed``, ``terminate_when_unhealthy``,
-    ``health_limits``, ``reset_noise_scale``, ``spine_target_rad``, ``time_limit_s`` and
-    ``xml_file``. ``env.config`` holds them, checked.
+    The settings are the fields of :class:`cpg_env.core.env_config.CPGQuadConfig`, where each is
+    documented and checked, given as one ``config``, as keywords (``gym.make("CPGQuad-v0",
+    gait="pace", r0=0.8)``), or both (the keywords change the config's fields): among them ``gait``
+    (name or leg -> phase table), ``frequency_hz`` (None: the gait's tuned one in
+    cpg_env/configs/mapping.yaml), ``mapping`` (None: that file's, read once, when the env is made),
+    ``generator`` ("cpg" | "sine" | "cpg_reset"), ``action_mode`` ("residual" | "direct"),
+    ``control_dt`` and ``reward_weights``. ``env.config`` holds them, checked: each setting has
+    this one name.
 
     In direct mode no rhythm generator is built: the observation is rows 0-31 and the previous
     action, ``info`` has no ``frequency_hz``, ``oscillator_phase`` or ``mapping``, and ``gait``
@@ -167,13 +156,10 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     ## How it is built
     As Gymnasium's ``ant_v5.py``: ``step`` reads the torso's position, simulates, reads it again,
-    and composes the observation, reward and info from named parts. The hip drive is an object
-    of its own (:mod:`cpg_env.core.drives`: ``ResidualDrive`` runs the generator through the
-    episode's mapping and the residual, ``DirectDrive`` takes hip targets), the observation rows
-    are gathered by :class:`cpg_env.core.observation.ObservationSources`, the schedule is parsed
-    by :mod:`cpg_env.core.schedule`, and the Gymnasium-MuJoCo plumbing is
-    :class:`cpg_env.core.mujoco_conventions.MujocoConventions`. Each setting has one name, in
-    ``env.config``.
+    and composes observation, reward and info from named parts: the hip drive
+    (:mod:`cpg_env.core.drives`), the observation rows (:mod:`cpg_env.core.observation`), the
+    reward (:mod:`cpg_env.core.rewards`) and Gymnasium's MuJoCo plumbing
+    (:mod:`cpg_env.core.mujoco_conventions`).
 
     ## Version History
     - v0: initial release.
@@ -206,10 +192,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         config = CPGQuadConfig.from_kwargs(config, **settings) if settings else config or CPGQuadConfig()
         self.model = load_model(config.xml_file)
         if frame_skip is not None:
-            control_dt = frame_skip_control_dt(
-                frame_skip, self.model.opt.timestep, settings.get("control_dt")
-            )
-            config = CPGQuadConfig.from_kwargs(config, control_dt=control_dt)
+            dt = frame_skip_control_dt(frame_skip, self.model.opt.timestep, settings.get("control_dt"))
+            config = CPGQuadConfig.from_kwargs(config, control_dt=dt)
         check_render_mode(render_mode)
         self.config = config
         """The env's settings, checked (:class:`cpg_env.core.env_config.CPGQuadConfig`)."""
@@ -283,15 +267,16 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self.reward.reset(gait, phase, contacts)
         self._observe(contacts, height, heading, phase)
         self._step_refusal = None
-        return self._obs.copy(), self._info()
+        return self._obs.copy(), self._info(*self.robot.body_xy(), contacts, phase)
 
     def step(self, action):
         """Hold the action for one control step while the drive sets the hips at every substep."""
         if self._step_refusal is not None:  # no episode yet, or one that ended on a non-finite state
             raise RuntimeError(self._step_refusal)
         action = self._check_action(action)
-        for gait in self.drive.switches(self.t):
-            self._switch_table(gait)
+        for gait in self.drive.switches(self.t):  # a schedule's gait switch: the feet are scored on it
+            self._target_table = gait.as_dict()
+            self.reward.switch(gait)
         x_before, y_before = self.robot.body_xy()
         hip_targets = self.drive.hip_targets(action, self.dt, self.frame_skip)
         energy_j = self.robot.step_hip_targets(hip_targets)
@@ -326,13 +311,9 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     # --- the parts ------------------------------------------------------------------------
 
     def _residual_mapping(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Offsets and scales with the residual applied (residual mode; read them before the next call)."""
+        """Offsets and scales with the residual applied, by the drive's fast form (residual mode;
+        scripts/bench_env.py replays it); read them before the next call."""
         return self.drive.residual(action)
-
-    def _switch_table(self, gait: Gait) -> None:
-        """A schedule switched to ``gait``: the footfalls are scored against its table from now."""
-        self._target_table = gait.as_dict()
-        self.reward.switch(gait)
 
     def _diverged(self) -> bool:
         """Whether the step left a non-finite or diverged physics state.
@@ -346,10 +327,14 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     def _end_on_divergence(self, x: float, y: float):
         """End the episode on the last finite observation (never hand out NaNs), paying nothing."""
-        info = self._info(x, y) | {"termination_reason": "non_finite"} | dict.fromkeys(REWARD_NAMES, 0.0)
+        info = self._info(x, y, self.robot.foot_contacts(), self.drive.phase)
+        info |= {"termination_reason": "non_finite"} | dict.fromkeys(REWARD_NAMES, 0.0)
         self.robot.reset_to_stand()
         # the physics was put back to the standing pose: a step from there is no episode's
-        self._step_refusal = _NON_FINITE_REFUSAL
+        self._step_refusal = (
+            "the episode ended on a non-finite physics state (termination_reason 'non_finite'); "
+            "call reset() before stepping again"
+        )
         self._divergence.mark()
         return self._obs.copy(), 0.0, True, False, info
 
@@ -379,27 +364,18 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self.drive.observe(self._obs, self._sources, height, heading, contacts, phase)
         self._obs[self._n_rows :] = self._prev_action
 
-    def _info(
-        self,
-        x: float | None = None,
-        y: float | None = None,
-        contacts: np.ndarray | None = None,
-        phase: float | None = None,
-    ) -> dict[str, Any]:
-        """The per-step info (fresh containers); the torso's x, y, the foot contacts and the
-        oscillator phase if the caller has them already."""
-        if x is None or y is None:
-            x, y = self.robot.body_xy()
+    def _info(self, x: float, y: float, contacts: np.ndarray, phase: float) -> dict[str, Any]:
+        """The per-step info (fresh containers), from the torso's x, y, the contacts and the phase."""
         info = {
             "t_s": self.t,
             "gait": self.drive.gait.name,
             "gait_table": self._target_table.copy(),
             "x_position": x,
             "y_position": y,
-            "foot_contacts": self.robot.foot_contacts() if contacts is None else contacts,
+            "foot_contacts": contacts,
             "hip_targets": self._last_hip_targets.copy(),
         }
-        return info | self.drive.info(self.drive.phase if phase is None else phase)
+        return info | self.drive.info(phase)
 
 
 __all__ = [
