@@ -45,6 +45,12 @@ def gait_encoding(gait: Gait) -> np.ndarray:
     return np.column_stack([np.cos(phases), np.sin(phases)]).ravel()
 
 
+def cos_sin_columns(angles: list[float]) -> np.ndarray:
+    """(n, 2) cos, sin of each angle, by ``math`` as :class:`ObservationSources` computes them
+    (numpy's own cos and sin may round differently): the vector env's heading and phase rows."""
+    return np.column_stack([list(map(math.cos, angles)), list(map(math.sin, angles))])
+
+
 class ObservationSources:
     """Observation rows 0-37 (see :class:`cpg_env.core.env.CPGQuadEnv`), from as few numpy calls as possible.
 
@@ -129,5 +135,6 @@ __all__ = [
     "OBSERVATION_PARTS",
     "OBSERVATION_SLICES",
     "ObservationSources",
+    "cos_sin_columns",
     "gait_encoding",
 ]

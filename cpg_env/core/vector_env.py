@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -15,20 +14,16 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from cpg_env.core import vector_conventions as conventions
 from cpg_env.core.batched import CPGBatch, GhostDogBatch
 from cpg_env.core.env import OBSERVATION_SLICES, REWARD_NAMES, CPGQuadEnv
 from cpg_env.core.env_config import CPGQuadConfig
+from cpg_env.core.observation import cos_sin_columns
 from cpg_env.core.robot import HIP_RANGE_RAD
+from cpg_env.core.vector_conventions import AUTORESET_MODES, default_num_threads, info_row
 
-AUTORESET_MODES: tuple[str, ...] = tuple(mode.value for mode in AutoresetMode)
 _REASON_NAMES = np.array([None, "upright", "body_height", "body_contact", "non_finite"], dtype=object)
 """``info["termination_reason"]`` by code (0: none)."""
-
-
-def default_num_threads(num_envs: int) -> int:
-    """Threads for ``num_envs`` robots: every CPU this process may run on, at most one per robot."""
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    return max(1, min(num_envs, cpus))
 
 
 class CPGQuadVectorEnv(VectorEnv):
@@ -39,10 +34,9 @@ class CPGQuadVectorEnv(VectorEnv):
     rewards, terminations, truncations and ``info`` (as arrays, with Gymnasium's ``_key`` masks,
     exactly as :class:`gymnasium.vector.SyncVectorEnv` would batch them).
 
-    How: env i is a plain :class:`cpg_env.core.env.CPGQuadEnv`, and its episode is run by that env's
-    own parts. Its ``reset`` runs as it is (seeding, options and their checks, reset noise, the
-    generator's settled start, the gait's mapping, the first observation). Each step batches the
-    arithmetic that is the same operation for every robot, in the single env's order:
+    How: env i is a plain :class:`cpg_env.core.env.CPGQuadEnv`, whose own ``reset`` starts each
+    episode as it is. Each step batches what is the same operation for every robot, in the single
+    env's order:
 
     * the residual on each env's offsets and scales, and the hip targets, as array operations;
     * every ``generator="cpg"`` network advanced by one stacked product (:class:`CPGBatch`);
@@ -51,10 +45,9 @@ class CPGQuadVectorEnv(VectorEnv):
     * the observation rows, filled by name (:data:`cpg_env.core.env.OBSERVATION_SLICES`).
 
     Per env, with that env's own objects: the action check where an action needs clipping or is
-    refused (the single env's errors, naming the env), the reward terms and their sum, the
-    gait-keeping score (:class:`cpg_env.core.gait_keeping.FootfallScore`), the ``"sine"`` and
-    ``"cpg_reset"`` generators (advanced, and fed the contacts, one by one), and a step in which
-    MuJoCo warned (run again on the robot's own MjData, as the single env does).
+    refused (the single env's errors, naming the env), the reward (:class:`cpg_env.core.rewards.Reward`:
+    the terms, their sum, the gait-keeping score), the ``"sine"`` and ``"cpg_reset"`` generators
+    (advanced, and fed the contacts, one by one), and a step in which MuJoCo warned.
 
     Refused, with an error naming it: the ``schedule`` reset option (a mid-episode switch changes
     a network's operator in the middle of an episode; run schedules on ``gym.make`` or a sync
@@ -140,28 +133,18 @@ class CPGQuadVectorEnv(VectorEnv):
         if not envs:
             raise ValueError("a vector env needs at least one env")
         for env in envs:
-            _check_reset_only_wrappers(env)
+            conventions.check_reset_only_wrappers(env, CPGQuadEnv)
         self.envs = tuple(envs)
         """The envs, as given (wrappers included): their ``reset`` starts each episode."""
         bases: tuple[CPGQuadEnv, ...] = tuple(env.unwrapped for env in envs)
         self._bases = bases
         first = bases[0]
         for i, base in enumerate(bases):
-            _check_same_step(i, base, first)
-        try:
-            self.autoreset_mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            raise ValueError(
-                f"autoreset_mode must be one of {AUTORESET_MODES}, got {autoreset_mode!r}"
-            ) from None
-        if max_episode_steps is not None and not (
-            isinstance(max_episode_steps, int | np.integer) and max_episode_steps >= 1
-        ):
-            raise ValueError(f"max_episode_steps must be an integer >= 1 or None, got {max_episode_steps!r}")
+            conventions.check_same_step(i, base, first)
         n = len(bases)
-        num_threads = default_num_threads(n) if num_threads is None else num_threads
-        if not (isinstance(num_threads, int) and num_threads >= 1):
-            raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+        self.autoreset_mode, num_threads = conventions.check_vector_settings(
+            autoreset_mode, max_episode_steps, num_threads, n
+        )
         self.num_envs, self.num_threads, self.max_episode_steps = n, num_threads, max_episode_steps
         self.metadata = {**first.metadata, "autoreset_mode": self.autoreset_mode}
         self.render_mode = None
@@ -172,10 +155,9 @@ class CPGQuadVectorEnv(VectorEnv):
         self.action_mode = first.config.action_mode
 
         self._physics = GhostDogBatch([base.robot for base in bases], self.n_substeps, num_threads)
-        self._cpg_rows = np.array(
-            [i for i, b in enumerate(bases) if b.generator_kind == "cpg"], dtype=np.intp
-        )
-        self._own_rows = [i for i, b in enumerate(bases) if b.generator_kind not in (None, "cpg")]
+        kinds = [base.generator_kind for base in bases]
+        self._cpg_rows = np.array([i for i, kind in enumerate(kinds) if kind == "cpg"], dtype=np.intp)
+        self._own_rows = [i for i, kind in enumerate(kinds) if kind not in (None, "cpg")]
         self._feedback_rows = [i for i in self._own_rows if bases[i].generator.takes_feedback]
         self._all_cpg = len(self._cpg_rows) == n
         self._cpg = CPGBatch(len(self._cpg_rows), self.control_dt, self.n_substeps)
@@ -211,7 +193,7 @@ class CPGQuadVectorEnv(VectorEnv):
         self, *, seed: int | Sequence[int | None] | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset every env (or those ``options["reset_mask"]`` marks); return (obs, infos)."""
-        seeds = self._seeds(seed)
+        seeds = conventions.seeds_for(self.num_envs, seed)
         if options is not None and not isinstance(options, Mapping):
             raise ValueError(f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}")
         options = dict(options or {})
@@ -222,7 +204,11 @@ class CPGQuadVectorEnv(VectorEnv):
                 "a network's operator mid-episode); use gym.make('CPGQuad-v0') or "
                 "gym.make_vec(..., vectorization_mode='sync') for schedules"
             )
-        ids = range(self.num_envs) if mask is None else np.flatnonzero(self._check_reset_mask(mask)).tolist()
+        ids = (
+            range(self.num_envs)
+            if mask is None
+            else np.flatnonzero(conventions.check_reset_mask(mask, self.num_envs, self._needs_reset)).tolist()
+        )
         infos: dict[str, Any] = {}
         for i in ids:
             _, info = self._reset_env(i, seeds[i], options or None)
@@ -276,12 +262,12 @@ class CPGQuadVectorEnv(VectorEnv):
         if mode == AutoresetMode.SAME_STEP and done.any():
             # an env that ended is reset at once: its step's info and observation go to final_*
             full = self._step_infos(step, stepped)
-            infos = _restrict(full, stepped & ~done)
+            infos = conventions.restrict(full, stepped & ~done)
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(done).tolist():
                 final_obs[i] = self._obs[i].copy()
             infos |= {"final_obs": final_obs, "_final_obs": done.copy()}
-            infos |= {"final_info": _restrict(full, done), "_final_info": done.copy()}
+            infos |= {"final_info": conventions.restrict(full, done), "_final_info": done.copy()}
             for i in np.flatnonzero(done).tolist():
                 infos = self._add_info(infos, self._reset_env(i)[1], i)
             done[:] = False
@@ -334,9 +320,8 @@ class CPGQuadVectorEnv(VectorEnv):
             base = self._bases[i]
             non_finite[i] = not base.robot.state_is_finite() or base._divergence.diverged()
 
-        x_velocity = (x - x_before) / self.control_dt
-        y_velocity = (y - y_before) / self.control_dt
-        power_w = energy_j / self.control_dt
+        dt = self.control_dt
+        x_velocity, y_velocity, power_w = (x - x_before) / dt, (y - y_before) / dt, energy_j / dt
         # the first reason that holds, in the single env's order (upright, height, body contact)
         reason = np.where(physics.body_touches_floor(), 3, 0)
         reason[height < self._limits_height] = 2
@@ -438,14 +423,14 @@ class CPGQuadVectorEnv(VectorEnv):
         obs[:, rows["torso_linear_velocity"]] = gravity_velocity[:, 3:]
         obs[:, rows["torso_angular_velocity"]] = physics.qvel[:, root + 3 : root + 6]
         obs[:, rows["torso_height"]] = height[:, None]
-        obs[:, rows["heading_cos_sin"]] = _cos_sin(heading)
+        obs[:, rows["heading_cos_sin"]] = cos_sin_columns(heading)
         obs[:, rows["hip_angles"].start : rows["knee_angles"].stop] = physics.qpos[:, robot.joint_qpos_ids]
         obs[:, rows["hip_velocities"].start : rows["knee_velocities"].stop] = physics.qvel[
             :, robot.joint_dof_ids
         ]
         obs[:, rows["foot_contacts"]] = contacts
         if legs_now is not None:
-            obs[:, rows["oscillator_phase_cos_sin"]] = _cos_sin(self._phase.tolist())
+            obs[:, rows["oscillator_phase_cos_sin"]] = cos_sin_columns(self._phase.tolist())
             obs[:, rows["leg_outputs"]] = legs_now / self._r0
         obs[:, self._action_rows] = actions
 
@@ -469,40 +454,12 @@ class CPGQuadVectorEnv(VectorEnv):
             "mechanical_power_w": step["power_w"],
             "fallen": step["fallen"],
         }
-        infos = _restrict(self._episode_infos, present)
-        for columns, mask in ((every_env, present), (moved, present & ~step["non_finite"])):
-            if not mask.any():
-                continue
-            everyone = bool(mask.all())
-            for key, values in columns.items():
-                infos[key] = values.copy() if everyone else _masked(values, mask)
-                infos[f"_{key}"] = mask.copy()
-        return infos
+        infos = conventions.add_columns(
+            conventions.restrict(self._episode_infos, present), every_env, present
+        )
+        return conventions.add_columns(infos, moved, present & ~step["non_finite"])
 
     # --- Gymnasium's vector env attributes ---------------------------------------------------
-
-    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
-        if seed is None:
-            return [None] * self.num_envs
-        if isinstance(seed, int | np.integer):
-            return [int(seed) + i for i in range(self.num_envs)]
-        seeds = list(seed)
-        if len(seeds) != self.num_envs:
-            raise ValueError(
-                f"seed must be an int, None or one per env ({self.num_envs}), got {len(seeds)}: {seed!r}"
-            )
-        return seeds
-
-    def _check_reset_mask(self, mask: Any) -> np.ndarray:
-        if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
-            raise ValueError(
-                f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},), got {mask!r}"
-            )
-        if not mask.any():
-            raise ValueError("options['reset_mask'] marks no env to reset")
-        if self._needs_reset and not mask.all():
-            raise ValueError("the first reset resets every env: drop reset_mask (or mark every env)")
-        return mask
 
     @property
     def np_random_seed(self) -> tuple[int | None, ...]:
@@ -532,87 +489,6 @@ class CPGQuadVectorEnv(VectorEnv):
         self._physics.close()
         for env in self.envs:
             env.close()
-
-
-def info_row(infos: Mapping[str, Any], i: int) -> dict[str, Any]:
-    """Env i's entries of batched ``infos``, as the single env's ``info`` holds them (Python
-    scalars, arrays, nested dicts); the keys whose mask leaves env i out are left out."""
-    row: dict[str, Any] = {}
-    for key, value in infos.items():
-        mask = infos.get(f"_{key}")
-        if mask is None or not mask[i]:
-            continue
-        if isinstance(value, Mapping):
-            row[key] = info_row(value, i)
-        elif value.ndim > 1:
-            row[key] = value[i].copy()
-        else:
-            item = value[i]
-            row[key] = item.item() if isinstance(item, np.generic) else item
-    return row
-
-
-def _cos_sin(angles: list[float]) -> np.ndarray:
-    """(n, 2) cos, sin of each angle, by ``math`` as the single env computes them (numpy's own
-    cos and sin may round differently)."""
-    return np.column_stack([list(map(math.cos, angles)), list(map(math.sin, angles))])
-
-
-def _masked(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """A copy of ``values`` with the rows ``mask`` leaves out zeroed (None in an object array), as
-    Gymnasium leaves an env's missing entry."""
-    out = values.copy()
-    out[~mask] = None if out.dtype == object else 0
-    return out
-
-
-def _restrict(infos: Mapping[str, Any], mask: np.ndarray) -> dict[str, Any]:
-    """Batched ``infos`` as if only the envs ``mask`` marks had given theirs (copies)."""
-    everyone = bool(mask.all())
-    out: dict[str, Any] = {}
-    for key, value in infos.items():
-        key_mask = infos.get(f"_{key}")
-        if key_mask is None:
-            continue  # a mask: written with its key
-        if isinstance(value, Mapping):
-            nested = _restrict(value, mask)
-            if nested:
-                out[key], out[f"_{key}"] = nested, key_mask & mask
-        elif everyone and key_mask.all():
-            out[key], out[f"_{key}"] = value.copy(), key_mask.copy()
-        elif (key_mask := key_mask & mask).any():
-            out[key], out[f"_{key}"] = _masked(value, key_mask), key_mask
-    return out
-
-
-def _check_reset_only_wrappers(env: gym.Env) -> None:
-    """Refuse an env that is not a CPGQuadEnv, or whose wrappers change ``step`` (the vector env
-    steps the envs itself, so such a wrapper would be skipped without a word)."""
-    layer = env
-    while isinstance(layer, gym.Wrapper):
-        if type(layer).step is not gym.Wrapper.step:
-            raise ValueError(
-                f"{type(layer).__name__} changes step, which CPGQuadVectorEnv runs itself; pass envs whose "
-                "wrappers change only reset (the TimeLimit's max_episode_steps is an argument here)"
-            )
-        layer = layer.env
-    if not isinstance(layer, CPGQuadEnv):
-        raise ValueError(f"CPGQuadVectorEnv runs CPGQuadEnv envs, got {type(layer).__name__}")
-
-
-def _check_same_step(i: int, env: CPGQuadEnv, first: CPGQuadEnv) -> None:
-    """Every env needs the first one's step shape and model (one batched step for all)."""
-    for name in ("action_mode", "control_dt", "xml_file"):
-        mine, theirs = getattr(env.config, name), getattr(first.config, name)
-        if mine != theirs:
-            raise ValueError(
-                f"every env of a CPGQuadVectorEnv needs the same {name}: env {i} has {mine!r}, env 0 {theirs!r}"
-            )
-    if env.render_mode is not None:
-        raise ValueError(
-            f"CPGQuadVectorEnv renders nothing (env {i} has render_mode={env.render_mode!r}); render one "
-            "env with gym.make('CPGQuad-v0', render_mode='rgb_array')"
-        )
 
 
 __all__ = ["AUTORESET_MODES", "CPGQuadVectorEnv", "default_num_threads", "info_row"]
