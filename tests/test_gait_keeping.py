@@ -133,7 +133,8 @@ def test_direct_mode_refuses_a_gait_weight_naming_it():
 
 def test_nested_arguments_take_plain_mappings_and_refuse_bad_values():
     env = CPGQuadEnv(reward_weights={"forward": 1.0}, health_limits={"min_upright": 0.3})
-    assert env.weights == RewardWeights(forward=1.0) and env.limits == HealthLimits(min_upright=0.3)
+    assert env.config.reward_weights == RewardWeights(forward=1.0)
+    assert env.config.health_limits == HealthLimits(min_upright=0.3)
     with pytest.raises(
         ValueError, match=r"reward_weights: unknown keys \['forwrd'\]; valid keys are \['forward'"
     ):
@@ -174,7 +175,7 @@ def test_a_walk_scores_each_strides_duty_against_its_least_duty():
 def test_the_env_scores_the_walks_duty_and_no_other_gaits():
     walk = CPGQuadEnv(gait="walk_lateral", reward_weights={"gait": 1.0})
     walk.reset(seed=0)
-    assert walk._footfall._min_duty == 0.5
+    assert walk.reward.footfall._min_duty == 0.5
     trot = CPGQuadEnv(gait="trot", reward_weights={"gait": 1.0})
     trot.reset(seed=0)
-    assert trot._footfall._min_duty == 0.0
+    assert trot.reward.footfall._min_duty == 0.0
