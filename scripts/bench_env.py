@@ -30,10 +30,10 @@ def replayed_targets(env: CPGQuadEnv, n_steps: int) -> np.ndarray:
     """The hip targets of ``n_steps`` zero-action control steps from seed 0, (n_steps, n_substeps, 4)."""
     env.reset(seed=0)
     action = np.zeros(env.action_space.shape)
-    targets = np.empty((n_steps, env.n_substeps, 4))
+    targets = np.empty((n_steps, env.frame_skip, 4))
     for step in range(n_steps):
-        offsets, scales = env._residual_mapping(action)
-        targets[step] = offsets + scales * env.generator.advance(env.control_dt, env.n_substeps)
+        offsets, scales = env.drive.residual(action)
+        targets[step] = offsets + scales * env.generator.advance(env.dt, env.frame_skip)
     return targets
 
 
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         ant_s = min(ant_s, time_ant(args.steps))
     figures = {
         "env_steps_per_s": args.steps / env_s,
-        "sim_s_per_wall_s": args.steps * env.control_dt / env_s,
+        "sim_s_per_wall_s": args.steps * env.dt / env_s,
         "bare_steps_per_s": args.steps / bare_s,
         "overhead_ratio": statistics.median(ratios),
         "overhead_ratio_min": min(ratios),
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         "ant_v5_steps_per_s": args.steps / ant_s,
     }
     print(
-        f"CPGQuad-v0 ({args.gait}, control_dt {env.control_dt} s, {env.n_substeps} substeps of "
+        f"CPGQuad-v0 ({args.gait}, control_dt {env.dt} s, {env.frame_skip} substeps of "
         f"{env.model.opt.timestep} s; {args.repeats} repeats of {args.steps} steps, in turns of {args.block})"
     )
     print(f"  env steps/s                  {figures['env_steps_per_s']:10.0f}")

@@ -310,11 +310,6 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     # --- the parts ------------------------------------------------------------------------
 
-    def _residual_mapping(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Offsets and scales with the residual applied, by the drive's fast form (residual mode;
-        scripts/bench_env.py replays it); read them before the next call."""
-        return self.drive.residual(action)
-
     def _diverged(self) -> bool:
         """Whether the step left a non-finite or diverged physics state.
 

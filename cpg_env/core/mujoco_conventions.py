@@ -170,10 +170,6 @@ class MujocoConventions:
         """Physics steps per control step (Gymnasium's MuJoCo name for it)."""
         return self._frame_skip
 
-    # the names scripts/ (bench_env.py, bench_vector_env.py) read; dt and frame_skip are the ones to use
-    control_dt = dt
-    n_substeps = frame_skip
-
     @property
     def observation_structure(self) -> dict[str, int]:
         """Each part of the observation and its size, in order, as Gymnasium's MuJoCo envs
