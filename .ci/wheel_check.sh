@@ -3,9 +3,9 @@
 # and check, from a working directory outside the source tree too, that what a user of the wheel
 # needs works. First the base install alone (no extras, no torch): gym.make("CPGQuad-v0"), a whole
 # episode and a short benchmark, with the extras' packages absent and a figure and `import agents`
-# naming their extras. Then cpgquad[all] (torch's CPU build first): gym.make("CPGQuad-v0") with
-# the shipped gait tables and mappings, a whole episode, and a shipped policy
-# (load_pretrained("trot")), all imported from that environment's site-packages;
+# naming their extras. Then cpgquad[all] (torch's CPU build first): the shipped gait tables,
+# mappings and training config, and a shipped policy (load_pretrained("trot")), all imported from
+# that environment's site-packages;
 # then the commands a wheel user has instead of scripts/: a video (python -m cpg_env.viz.video), a tiny
 # training run with TensorBoard logs (python -m agents.train), the console scripts cpgquad-video
 # and cpgquad-train (their exit codes), and the cpgquad command (its subcommands, --version, and a
@@ -231,21 +231,9 @@ for what, file in (("cpg_env", cpg_env.__file__), ("agents", agents.__file__), (
     check(not path.is_relative_to(src), f"{what} comes from the source tree: {path}")
 check(resolve_config(DEFAULT_CONFIG, gait="trot").env.gait == "trot", f"{DEFAULT_CONFIG} did not resolve for trot")
 
-import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
-env = gym.make("CPGQuad-v0")
-obs, info = env.reset(seed=0)
-zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
-steps, terminated, truncated = 0, False, False
-while not (terminated or truncated):
-    obs, reward, terminated, truncated, info = env.step(zero)
-    steps += 1
-    check(np.all(np.isfinite(obs)) and np.isfinite(reward), f"non-finite observation or reward at step {steps}")
-env.close()
-print(f"wheel check: gym.make('CPGQuad-v0'): one episode with zero actions, {steps} steps "
-      f"({'terminated' if terminated else 'truncated'})")
-
+# (a whole zero-action episode is the base venv's check above; this venv adds the agents)
 from agents.pretrained import load_pretrained  # noqa: E402
 
 agent = load_pretrained("trot")
