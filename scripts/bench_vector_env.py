@@ -6,10 +6,10 @@
 Env throughput: env steps per second against the number of envs N and of threads, for the native
 vector env (:class:`cpg_env.core.vector_env.CPGQuadVectorEnv`), Gymnasium's sync and async vector envs
 over ``gym.make`` envs, one single env (one core), and the physics alone (every robot's control
-step in one ``mujoco.batch`` call, no env around it: the limit the native env can reach). Each
-repeat times every configuration in turn, so that a slowdown of the shared machine hits them
-alike; the figures are each configuration's best repeat, and the ratios are against the single
-env's best in the same run. The envs run the shipped trot training settings, with the initial
+step in one ``mujoco.batch`` call on its gait's hip targets, no env around it: the limit the
+native env can reach). Each repeat times every configuration in turn, so that a slowdown of the
+shared machine hits them alike; the figures are each configuration's best repeat, and the ratios
+are against the single env's best in the same run. The envs run the shipped trot training settings, with the initial
 policy's exploration as actions (Gaussian, std 0.2).
 
 ``--ppo``: residual PPO on trot, trained with the old settings (today's: 4 envs x 512 steps in a
@@ -26,6 +26,7 @@ import argparse
 import csv
 import json
 import math
+import os
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -46,7 +47,7 @@ from agents.config import DEFAULT_CONFIG, Config, resolve_config
 from agents.residual_ppo import train
 from agents.runs import PROGRESS_FILE
 from cpg_env.core.env import CPGQuadEnv
-from cpg_env.core.vector_env import CPGQuadVectorEnv
+from cpg_env.core.vector_env import CPGQuadVectorEnv, default_num_threads
 
 OLD_SETTINGS: dict[str, Any] = {
     "env": {"vec_env": "dummy", "n_envs": 4},
@@ -98,15 +99,17 @@ def time_single_env(actions: np.ndarray) -> float:
 
 
 def time_physics(n_envs: int, threads: int, n_steps: int) -> float:
-    """Env steps per second of the physics alone: every robot's control step in one batch call."""
+    """Env steps per second of the physics alone: every robot's control step in one batch call,
+    walking on the hip targets of its CPG gait (zero residual), computed beforehand."""
     env = CPGQuadVectorEnv(n_envs, num_threads=threads, **env_settings())
     env.reset(seed=0)
+    offsets, scales = env._residual_base[:, None, :4], env._residual_factor[:, None, 4:]
+    targets = np.array([env._cpg.advance() * scales + offsets for _ in range(n_steps + 1)])
     physics = env._physics
-    targets = np.zeros((n_envs, env.n_substeps, 4))
-    physics.step_hip_targets(targets)
+    physics.step_hip_targets(targets[-1])
     start = time.perf_counter()
-    for _ in range(n_steps):
-        physics.step_hip_targets(targets)
+    for step_targets in targets[:-1]:
+        physics.step_hip_targets(step_targets)
     elapsed = time.perf_counter() - start
     env.close()
     return n_steps * n_envs / elapsed
@@ -177,9 +180,9 @@ def wall_time_at(run: Path, env_steps: int) -> float:
 def ppo_run(label: str, config: Config, seeds: Sequence[int], episode_s: float = 20.0) -> dict[str, Any]:
     """Train ``config``, evaluate its checkpoints on ``episode_s`` episodes; its speed and its time to
     the target."""
-    start = time.perf_counter()
+    start, cpu_start, load_start = time.perf_counter(), time.process_time(), os.getloadavg()[0]
     run = train(config, command=f"scripts/bench_vector_env.py --ppo ({label})")
-    wall_s = time.perf_counter() - start
+    wall_s, cpu_s = time.perf_counter() - start, time.process_time() - cpu_start
     points = checkpoint_curve(run, gait="trot", seeds=seeds, episode_s=episode_s)
     cpg_speed = points[0].speed_mean_m_s  # step 0 of a zero-initialised residual: the CPG itself
     steps = steps_to_keep_and_reach(points, (1.0 + SPEED_GAIN) * cpg_speed)
@@ -194,6 +197,8 @@ def ppo_run(label: str, config: Config, seeds: Sequence[int], episode_s: float =
         "torch_threads": config.train.torch_threads,
         "env_steps": config.train.total_timesteps,
         "train_wall_s": wall_s,
+        "train_cpu_s": cpu_s,
+        "load_1min": [load_start, os.getloadavg()[0]],
         "env_steps_per_s": config.train.total_timesteps / wall_s,
         "cpg_speed_m_s": cpg_speed,
         "steps_to_target": steps,
@@ -244,7 +249,8 @@ def print_ppo(results: Sequence[dict[str, Any]]) -> None:
         print(
             f"{r['label']}: {r['vec_env']} {r['n_envs']} x {r['n_steps']}, batch {r['batch_size']}, "
             f"{r['n_epochs']} epochs, {r['torch_threads']} torch thread(s): {r['env_steps_per_s']:,.0f} env "
-            f"steps/s end to end ({r['train_wall_s']:.0f} s); +{SPEED_GAIN:.0%} and kept: {to_target}"
+            f"steps/s end to end ({r['train_wall_s']:.0f} s, {r['train_cpu_s']:.0f} CPU s; load "
+            f"{r['load_1min'][0]:.2f} -> {r['load_1min'][1]:.2f}); +{SPEED_GAIN:.0%} and kept: {to_target}"
         )
     if len(results) == 2:
         print(f"hand-tuned CPG: {results[0]['cpg_speed_m_s']:.3f} m/s; curve (speed m/s, kept/seeds):")
@@ -256,6 +262,21 @@ def print_ppo(results: Sequence[dict[str, Any]]) -> None:
                 for c in (old.get(steps), new.get(steps))
             ]
             print(f"  {steps:>9,}  old {cells[0]:>12s}   new {cells[1]:>12s}")
+
+
+def print_physics_limit(env_rows: Sequence[dict[str, Any]], new: dict[str, Any]) -> None:
+    """The physics alone at the new settings' N on every CPU, and the share of it the training reaches."""
+    threads = default_num_threads(new["n_envs"])
+    limit = [
+        r["env_steps_per_s"]
+        for r in env_rows
+        if (r["vectoriser"], r["n_envs"], r["threads"]) == ("physics alone", new["n_envs"], threads)
+    ]
+    if limit:
+        print(
+            f"physics alone, {new['n_envs']} robots on {threads} threads: {limit[0]:,.0f} env steps/s; "
+            f"the new training runs at {new['env_steps_per_s'] / limit[0]:.0%} of it"
+        )
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -286,16 +307,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         parser.error("--sizes, --threads, --steps, --repeats, --ppo-steps and --eval-seeds must be >= 1")
     if not args.eval_episode_s > 0:
         parser.error(f"--eval-episode-s must be > 0, got {args.eval_episode_s}")
+    load = os.getloadavg()[0]
     figures: dict[str, Any] = {
         "env": env_throughput(args.sizes, args.threads, args.steps, args.repeats, args.async_max)
     }
+    figures["env_load_1min"] = [load, os.getloadavg()[0]]
     print_env_table(figures["env"])
+    print(f"(1-minute load {load:.2f} before, {os.getloadavg()[0]:.2f} after)")
     if args.ppo:
         root = args.run_root or Path(tempfile.mkdtemp(prefix="bench_vector_env_"))
         figures["ppo"] = end_to_end(
             args.ppo_steps, args.checkpoint_every, args.eval_seeds, root, args.eval_episode_s
         )
         print_ppo(figures["ppo"])
+        print_physics_limit(figures["env"], figures["ppo"][-1])
     if args.out is not None:
         args.out.write_text(json.dumps(figures, indent=2))
     return figures

@@ -177,9 +177,10 @@ def test_the_multi_gait_layer_puts_many_gaits_into_every_rollout():
     multi = resolve_config(shipped, overrides={"env": {"multi_gait": ["trot", "pace"]}})
     single = resolve_config(shipped, gait="trot")
     assert (multi.env.n_envs, multi.ppo.n_steps) == (16, 128)
-    # the same 2048 steps per rollout, spread over four times as many episodes
+    # the same 2048 steps per rollout as one gait's (32 native envs of 64 steps since the vector env;
+    # the multi-gait policy was trained with 16 x 128, four times the episodes of the 4 x 512 then)
     assert multi.env.n_envs * multi.ppo.n_steps == single.env.n_envs * single.ppo.n_steps
-    assert (single.env.n_envs, single.ppo.n_steps) == (4, 512)
+    assert (single.env.n_envs, single.ppo.n_steps) == (32, 64)
 
 
 class _ConstantTeacher:

@@ -25,7 +25,7 @@ from cpg_env.core.vector_env import CPGQuadVectorEnv, info_row
 
 RESIDUAL_SETTINGS = [
     {"gait": "trot", "time_limit_s": 1.0},  # truncates every 50 steps
-    {"gait": "pace", "reward_weights": {"gait": 0.5}},  # the gait-keeping term
+    {"gait": "pace", "reward_weights": {"gait": 0.5, "drift": 0.0}, "target_speed": 0.5},  # every term kind
     {"gait": "bound", "generator": "sine", "time_limit_s": 0.7},
     {"gait": "walk_lateral", "generator": "cpg_reset", "health_limits": {"min_upright": 0.97}},  # falls
 ]

@@ -33,7 +33,7 @@ def test_zoo_hyperparameters_mirror_the_projects_residual_ppo_defaults():
     config = resolve_config(DEFAULT_CONFIG, gait="trot")
     p, settings = config.ppo, zoo_settings()
     assert zoo.HYPERPARAMS_FILE.is_file() and zoo.HYPERPARAMS_FILE.name == "ppo.yml"
-    assert settings["n_envs"] == config.env.n_envs == 4
+    assert settings["n_envs"] == config.env.n_envs == 32
     assert settings["n_timesteps"] == config.train.total_timesteps
     for key in ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "clip_range", "ent_coef"):
         assert settings[key] == getattr(p, key), key

@@ -6,17 +6,24 @@
 # Unknown keys at any level are errors. A run's resolved config.yaml is a valid --config too.
 #
 # Budget: 300k env steps, the budget of the shipped per-gait policies (agents/pretrained/; the
-# multi-gait one had 2M). Measured on the 2-core dev machine, 4 envs in one process (vec_env:
-# dummy) including the PPO updates: 2,300-2,400 env steps/s with two runs sharing the cores, so
-# about 2.2 min per 300k run.
+# multi-gait one had 2M). Speed on the 2-core dev machine, trot, seed 0, the machine otherwise idle
+# (python scripts/bench_vector_env.py --ppo --sizes 32 --threads 2): 3,959 env steps/s end to end
+# including the PPO updates (76 s per 300k run), against 1,675 for the settings before the native
+# vector env (4 envs x 512 steps in a DummyVecEnv, in the same run); +20 % over the hand-tuned
+# CPG with the gait kept after 225,280 steps, 58 s (before: 245,760 steps, 147 s). The updates are
+# now about half the time; they cost per minibatch (80 a rollout), hardly per sample, and fewer
+# minibatches learned slower (batch 512, 10 epochs: not within 300k; batch 512, 5 epochs: not
+# within 400k).
 
 defaults:
   env:                            # the env's own defaults (cpg_env/core/env_config.py) unless set here
     reward_weights:
       gait: 0.5                   # the gait-keeping term; 0.5 from the measured trade-off (README)
+    vec_env: native               # all robots in one MuJoCo call (CPGQuadVectorEnv); the same numbers as dummy
+    n_envs: 32                    # more robots per policy call and per MuJoCo call: both cost per call
   ppo:
     learning_rate: 3.0e-4
-    n_steps: 512                  # x 4 envs = 2048 steps per rollout (~2 episodes of 20 s)
+    n_steps: 64                   # x 32 envs = 2048 steps per rollout, as with 4 x 512
     batch_size: 256
     n_epochs: 10
     gamma: 0.99                   # ~100-step (2 s) horizon: a few gait cycles
@@ -34,6 +41,7 @@ defaults:
     checkpoint_every_steps: 100000
     log_every_steps: 20000
     run_root: runs
+    torch_threads: 1              # 2 was slower: torch's OpenMP workers spin while MuJoCo's threads step
 
 # Per-gait overrides (same sections as `defaults`). Every gait runs on its own frequency and hip
 # mapping from cpg_env/configs/mapping.yaml, which the run pins in its config.yaml.

@@ -1,7 +1,8 @@
 # RL Baselines3 Zoo hyperparameters for residual PPO on CPGQuad-v0.
 #
 # Mirrors the project's own defaults (agents/configs/ppo_residual.yaml, agents/config.py PPOConfig):
-# 4 envs x 512 steps, VecNormalize on observations and rewards (gamma 0.99), tanh [64, 64]
+# 32 envs x 64 steps (the zoo steps them in its own vec env, not the project's native one; the same
+# numbers either way), VecNormalize on observations and rewards (gamma 0.99), tanh [64, 64]
 # policy and value nets, log_std_init -1.6 (std 0.2), gait-keeping reward weight 0.5, 300k steps.
 # ResidualMlpPolicy is SB3's MlpPolicy with a zeroed action head, so that the step-0 mean action
 # is exactly the zero residual: the hand-tuned gait (the project's zero_init_action_mean).
@@ -10,11 +11,11 @@
 #   python -m rl_zoo3.train --algo ppo --env CPGQuad-v0 --gym-packages cpg_env \
 #       --conf-file "$(python -c 'import agents.zoo as z; print(z.HYPERPARAMS_FILE)')"
 CPGQuad-v0:
-  n_envs: 4
+  n_envs: 32
   n_timesteps: !!float 3e5
   policy: 'agents.policy.ResidualMlpPolicy'
   normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0)"
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.99

@@ -35,6 +35,13 @@ class Reward:
         if self.footfall is not None:
             self.footfall.set_table(gait.phases, gait.min_duty)
 
+    def forward(self, x_velocity: float) -> float:
+        """The forward term: ``forward * v_x``, or with a target speed the tracking kernel's."""
+        w = self.weights
+        if self.target_speed is None:
+            return w.forward * x_velocity
+        return w.forward * math.exp(-(((x_velocity - self.target_speed) / w.tracking_sigma_m_s) ** 2))
+
     def __call__(
         self,
         x_velocity: float,
@@ -48,12 +55,8 @@ class Reward:
     ) -> tuple[float, dict[str, float]]:
         """The reward and its terms (by :data:`REWARD_NAMES`), which add up to it exactly."""
         w = self.weights
-        if self.target_speed is None:
-            forward = w.forward * x_velocity
-        else:
-            forward = w.forward * math.exp(-(((x_velocity - self.target_speed) / w.tracking_sigma_m_s) ** 2))
         terms = {
-            "reward_forward": forward,
+            "reward_forward": self.forward(x_velocity),
             "reward_healthy": w.healthy if healthy else 0.0,
             "reward_energy": -w.energy * power_w,
             "reward_action": -w.action * float(action @ action),
@@ -68,4 +71,65 @@ class Reward:
         return sum(terms.values()), terms
 
 
-__all__ = ["REWARD_NAMES", "Reward"]
+class RewardBatch:
+    """Many envs' :class:`Reward` in batched form, for the native vector env: each term is the
+    same IEEE operation on each env's numbers as there (``-w * x`` is the negated weight times x),
+    with the squares and the dot products on Python floats and numpy's 1-D product, which a
+    batched numpy square or product may round differently; a tracked speed's kernel and the
+    footfall score come from each env's own :class:`Reward`, and each env's terms are summed by
+    Python's ``sum`` in their order, as there."""
+
+    def __init__(self, rewards: list[Reward]) -> None:
+        self.rewards = rewards
+        signs = {"forward": 1.0, "healthy": 1.0, "energy": -1.0, "action": -1.0, "drift": -1.0, "yaw": -1.0}
+        self._weights = {
+            name: np.array([getattr(r.weights, name) * sign for r in rewards]) for name, sign in signs.items()
+        }
+        self._tracking = [i for i, r in enumerate(rewards) if r.target_speed is not None]
+        self._footfall = [i for i, r in enumerate(rewards) if r.footfall is not None]
+        self._pays_gait = [r.footfall is not None for r in rewards]
+
+    def __call__(
+        self,
+        x_velocity: np.ndarray,
+        y_velocity: np.ndarray,
+        power_w: np.ndarray,
+        actions: np.ndarray,
+        healthy: np.ndarray,
+        heading: list[float],
+        contacts: np.ndarray,
+        phase: list[float],
+        paid: np.ndarray,
+    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Every env's reward and its terms (arrays by :data:`REWARD_NAMES`); the envs ``paid``
+        leaves out (a non-finite step) get 0 and leave their footfall score untouched."""
+        w, fine = self._weights, paid.tolist()
+        terms = {
+            "reward_forward": w["forward"] * x_velocity,
+            "reward_healthy": np.where(healthy, w["healthy"], 0.0),
+            "reward_energy": w["energy"] * power_w,
+            "reward_action": w["action"] * np.array([float(a @ a) for a in actions]),
+            "reward_drift": w["drift"] * np.array([v**2 for v in y_velocity.tolist()]),
+            "reward_yaw": w["yaw"] * np.array([h**2 for h in heading]),
+            "reward_gait": np.zeros(len(self.rewards)),
+        }
+        for i in self._tracking:
+            if fine[i]:
+                terms["reward_forward"][i] = self.rewards[i].forward(float(x_velocity[i]))
+        for i in self._footfall:
+            if fine[i]:
+                terms["reward_gait"][i] = self.rewards[i].weights.gait * self.rewards[i].footfall.update(
+                    contacts[i], phase[i]
+                )
+        if not paid.all():
+            for values in terms.values():
+                values[~paid] = 0.0
+        rows = zip(*(terms[name].tolist() for name in REWARD_NAMES), strict=True)
+        # without a gait-keeping term the sum is the six terms', not plus 0.0, as in Reward
+        rewards = [
+            sum(row) if gait else sum(row[:-1]) for row, gait in zip(rows, self._pays_gait, strict=True)
+        ]
+        return np.array(rewards), terms
+
+
+__all__ = ["REWARD_NAMES", "Reward", "RewardBatch"]

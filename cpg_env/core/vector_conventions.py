@@ -95,6 +95,70 @@ def restrict(infos: Mapping[str, Any], mask: np.ndarray) -> dict[str, Any]:
     return out
 
 
+class EpisodeInfos:
+    """The batched infos that every step of an episode repeats (gait, table, frequency, mapping),
+    with their float leaves also kept as one block, so that a step where every env gives them
+    copies them in one operation instead of one per key (the copies are the same numbers)."""
+
+    def __init__(self) -> None:
+        self.infos: dict[str, Any] = {}
+        self._paths: list[tuple[str, str | None]] = []
+        self._block: np.ndarray | None = None
+
+    def add(self, vector_env: Any, info: Mapping[str, Any], i: int) -> None:
+        """Take env i's episode entries (batched by Gymnasium's own rule) and re-pack the block."""
+        self.infos = vector_env._add_info(self.infos, info, i)
+        paths, leaves = [], []
+        for key, value in self.infos.items():
+            if key.startswith("_"):
+                continue
+            if isinstance(value, Mapping):
+                nested = [(leaf, v) for leaf, v in value.items() if not leaf.startswith("_")]
+                paths += [(key, leaf) for leaf, _ in nested]
+                leaves += [v for _, v in nested]
+            elif value.dtype != object:
+                paths.append((key, None))
+                leaves.append(value)
+        every = all(self._mask(key, leaf).all() for key, leaf in paths)
+        floats = every and all(leaf.dtype == np.float64 and leaf.ndim == 1 for leaf in leaves)
+        self._paths, self._block = paths, np.stack(leaves) if floats and leaves else None
+
+    def _mask(self, key: str, leaf: str | None) -> np.ndarray:
+        return self.infos[f"_{key}"] if leaf is None else self.infos[key][f"_{leaf}"]
+
+    def copy_for(self, mask: np.ndarray) -> dict[str, Any]:
+        """The infos as if only the envs ``mask`` marks had given theirs (fresh arrays)."""
+        if self._block is None or not mask.all():
+            return restrict(self.infos, mask)
+        values, masks = self._block.copy(), np.ones((len(self._paths), len(mask)), dtype=bool)
+        out: dict[str, Any] = {}
+        for row, (key, leaf) in enumerate(self._paths):
+            container = out if leaf is None else out.setdefault(key, {})
+            name = key if leaf is None else leaf
+            container[name], container[f"_{name}"] = values[row], masks[row]
+        for key, value in self.infos.items():
+            if isinstance(value, Mapping):
+                out[f"_{key}"] = self.infos[f"_{key}"].copy()
+            elif key not in out and not key.startswith("_"):
+                out[key], out[f"_{key}"] = value.copy(), self.infos[f"_{key}"].copy()
+        return out
+
+
+def add_every_column(infos: dict[str, Any], columns: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """``infos`` with every env's entry of each of ``columns`` (:func:`add_columns` for a mask of
+    all envs): the 1-D float columns copied as one block, the masks cut from one block of ones."""
+    floats = {
+        key: row
+        for row, key in enumerate(k for k, v in columns.items() if v.dtype == np.float64 and v.ndim == 1)
+    }
+    block = np.array([columns[key] for key in floats])
+    masks = np.ones((len(columns), len(next(iter(columns.values())))), dtype=bool)
+    for row, (key, values) in enumerate(columns.items()):
+        infos[key] = block[floats[key]] if key in floats else values.copy()
+        infos[f"_{key}"] = masks[row]
+    return infos
+
+
 def seeds_for(num_envs: int, seed: int | Sequence[int | None] | None) -> list[int | None]:
     """Each env's reset seed: None for all, ``seed + i`` for an int, or one given per env."""
     if seed is None:
@@ -153,7 +217,9 @@ def check_same_step(i: int, env: gym.Env, first: gym.Env) -> None:
 
 __all__ = [
     "AUTORESET_MODES",
+    "EpisodeInfos",
     "add_columns",
+    "add_every_column",
     "check_reset_mask",
     "check_reset_only_wrappers",
     "check_same_step",

@@ -16,9 +16,10 @@ from gymnasium.vector.utils import batch_space
 
 from cpg_env.core import vector_conventions as conventions
 from cpg_env.core.batched import CPGBatch, GhostDogBatch
-from cpg_env.core.env import OBSERVATION_SLICES, REWARD_NAMES, CPGQuadEnv
+from cpg_env.core.env import OBSERVATION_SLICES, CPGQuadEnv
 from cpg_env.core.env_config import CPGQuadConfig
 from cpg_env.core.observation import cos_sin_columns
+from cpg_env.core.rewards import RewardBatch
 from cpg_env.core.robot import HIP_RANGE_RAD
 from cpg_env.core.vector_conventions import AUTORESET_MODES, default_num_threads, info_row
 
@@ -45,8 +46,9 @@ class CPGQuadVectorEnv(VectorEnv):
     * the observation rows, filled by name (:data:`cpg_env.core.env.OBSERVATION_SLICES`).
 
     Per env, with that env's own objects: the action check where an action needs clipping or is
-    refused (the single env's errors, naming the env), the reward (:class:`cpg_env.core.rewards.Reward`:
-    the terms, their sum, the gait-keeping score), the ``"sine"`` and ``"cpg_reset"`` generators
+    refused (the single env's errors, naming the env), a tracked speed's kernel and the gait-keeping
+    score (each env's :class:`cpg_env.core.rewards.Reward`; the other terms and the sums in
+    :class:`cpg_env.core.rewards.RewardBatch`'s batched form), the ``"sine"`` and ``"cpg_reset"`` generators
     (advanced, and fed the contacts, one by one), and a step in which MuJoCo warned.
 
     Refused, with an error naming it: the ``schedule`` reset option (a mid-episode switch changes
@@ -168,6 +170,7 @@ class CPGQuadVectorEnv(VectorEnv):
         self._terminates = np.array([b.config.terminate_when_unhealthy for b in bases])
         self._time_limits = np.array([b.config.time_limit_s for b in bases])
         self._r0 = np.array([b.config.r0 for b in bases])[:, None]
+        self._reward = RewardBatch([b.reward for b in bases])
         n_act = self.single_action_space.shape[0]
         # each env's residual as its own drive's FastResidual applies it: (a * gain + base) * factor
         self._residual_gain, self._residual_base, self._residual_factor = (
@@ -179,7 +182,7 @@ class CPGQuadVectorEnv(VectorEnv):
         self._hip_targets = np.zeros((n, 4))
         self._legs = np.zeros((n, self.n_substeps, 4))
         self._phase = np.full(n, math.nan)
-        self._episode_infos: dict[str, Any] = {}
+        self._episode_infos = conventions.EpisodeInfos()
         self._ended = np.zeros(n, dtype=bool)
         """Which envs ended at their last step (and have not been reset since)."""
         self._needs_reset = True
@@ -236,7 +239,7 @@ class CPGQuadVectorEnv(VectorEnv):
         self._hip_targets[i] = info["hip_targets"]
         # what the episode's step infos repeat, batched by Gymnasium's own rule
         keys = ("gait", "gait_table", "frequency_hz", "mapping") if self._rhythm else ("gait", "gait_table")
-        self._episode_infos = self._add_info(self._episode_infos, {key: info[key] for key in keys}, i)
+        self._episode_infos.add(self, {key: info[key] for key in keys}, i)
         return obs, info
 
     def step(
@@ -286,7 +289,8 @@ class CPGQuadVectorEnv(VectorEnv):
         a = np.array(actions, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}, got {np.shape(actions)}")
-        a[resetting] = 0.0
+        if resetting.any():
+            a[resetting] = 0.0
         if not (np.all(np.isfinite(a)) and a.min() >= -1.0 and a.max() <= 1.0):
             for i, base in enumerate(self._bases):
                 try:
@@ -331,15 +335,26 @@ class CPGQuadVectorEnv(VectorEnv):
             self._phase[self._cpg_rows] = self._cpg.oscillator_phases()
             for i in self._own_rows:
                 self._phase[i] = self._bases[i].generator.oscillator_phase
-        rewards, terms = self._rewards(
-            x_velocity, y_velocity, power_w, actions, reason, heading, contacts, non_finite
-        )
-
         fine = ~non_finite
-        kept = self._obs[non_finite]  # a non-finite step returns the last finite observation
-        self._observe(actions, contacts, height, heading, legs_now)
-        self._obs[non_finite] = kept
-        self._hip_targets[fine] = targets[fine, -1]
+        rewards, terms = self._reward(
+            x_velocity,
+            y_velocity,
+            power_w,
+            actions,
+            reason == 0,
+            heading,
+            contacts,
+            self._phase.tolist(),
+            fine,
+        )
+        if non_finite.any():  # a non-finite step returns the last finite observation
+            kept = self._obs[non_finite]
+            self._observe(actions, contacts, height, heading, legs_now)
+            self._obs[non_finite] = kept
+            self._hip_targets[fine] = targets[fine, -1]
+        else:
+            self._observe(actions, contacts, height, heading, legs_now)
+            self._hip_targets[...] = targets[:, -1]
         fallen = reason != 0
         terminated = (fallen & self._terminates) | non_finite
         truncated = (self._t >= self._time_limits - 1e-9) & ~terminated
@@ -376,35 +391,6 @@ class CPGQuadVectorEnv(VectorEnv):
         for i in self._own_rows:
             legs[i] = self._bases[i].generator.advance(self.control_dt, self.n_substeps)
         return legs
-
-    def _rewards(
-        self,
-        x_velocity: np.ndarray,
-        y_velocity: np.ndarray,
-        power_w: np.ndarray,
-        actions: np.ndarray,
-        reason: np.ndarray,
-        heading: list[float],
-        contacts: np.ndarray,
-        non_finite: np.ndarray,
-    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Each env's reward and its terms, from that env's own Reward (its terms and footfall score)."""
-        xs, ys, ps = x_velocity.tolist(), y_velocity.tolist(), power_w.tolist()
-        healthy, phase, skip = (reason == 0).tolist(), self._phase.tolist(), non_finite.tolist()
-        rewards, rows = [], []
-        nothing = [0.0] * len(REWARD_NAMES)  # a non-finite step pays nothing
-        for i, base in enumerate(self._bases):
-            if skip[i]:
-                rewards.append(0.0)
-                rows.append(nothing)
-                continue
-            reward, terms = base.reward(
-                xs[i], ys[i], ps[i], actions[i], healthy[i], heading[i], contacts[i], phase[i]
-            )
-            rewards.append(reward)
-            rows.append([terms[name] for name in REWARD_NAMES])
-        table = np.array(rows).T
-        return np.array(rewards), dict(zip(REWARD_NAMES, table, strict=True))
 
     def _observe(
         self,
@@ -454,9 +440,10 @@ class CPGQuadVectorEnv(VectorEnv):
             "mechanical_power_w": step["power_w"],
             "fallen": step["fallen"],
         }
-        infos = conventions.add_columns(
-            conventions.restrict(self._episode_infos, present), every_env, present
-        )
+        infos = self._episode_infos.copy_for(present)
+        if present.all() and not step["non_finite"].any():  # the usual step: every column, every env
+            return conventions.add_every_column(infos, every_env | moved)
+        infos = conventions.add_columns(infos, every_env, present)
         return conventions.add_columns(infos, moved, present & ~step["non_finite"])
 
     # --- Gymnasium's vector env attributes ---------------------------------------------------
