@@ -301,7 +301,11 @@ def test_a_frame_skip_keyword_sets_control_dt_as_gymnasium_envs_take_it():
         assert a[1] == b[1]
     env = gym.make("CPGQuad-v0", frame_skip=5)
     base = env.unwrapped
-    assert base.config.control_dt == base.dt == 0.01 and base.frame_skip == 5 and base.metadata["render_fps"] == 100
+    assert (
+        base.config.control_dt == base.dt == 0.01
+        and base.frame_skip == 5
+        and base.metadata["render_fps"] == 100
+    )
     assert cpg_env.make(frame_skip=20, time_limit_s=2.0).spec.max_episode_steps == 50
     assert CPGQuadEnv(frame_skip=np.int64(4), control_dt=0.008).config.control_dt == 0.008  # they agree
     for bad in (0, -2, 2.5, 10.0, True, "5"):
