@@ -211,12 +211,20 @@ def ppo_run(label: str, config: Config, seeds: Sequence[int], episode_s: float =
 
 
 def end_to_end(
-    total_steps: int, checkpoint_every: int, n_seeds: int, run_root: Path, episode_s: float = 20.0
+    total_steps: int,
+    checkpoint_every: int,
+    n_seeds: int,
+    run_root: Path,
+    episode_s: float = 20.0,
+    shapes: Sequence[tuple[int, int]] = (),
 ) -> list[dict[str, Any]]:
-    """Residual PPO on trot with the old settings, then the shipped ones."""
+    """Residual PPO on trot with the old settings, then the shipped ones, then the shipped ones
+    with each of ``shapes`` (n_envs, n_steps) instead of theirs."""
     seeds = tuple(DEFAULT_SEEDS[:n_seeds])
     results = []
-    for label, settings in (("old", OLD_SETTINGS), ("new", None)):
+    candidates = [("old", OLD_SETTINGS), ("new", None)]
+    candidates += [(f"{n}x{k}", {"env": {"n_envs": n}, "ppo": {"n_steps": k}}) for n, k in shapes]
+    for label, settings in candidates:
         config = ppo_config(settings, total_steps, run_root / label, checkpoint_every)
         rollout = config.env.n_envs * config.ppo.n_steps
         every = math.ceil(checkpoint_every / rollout) * rollout  # a checkpoint at a rollout's end
@@ -252,16 +260,15 @@ def print_ppo(results: Sequence[dict[str, Any]]) -> None:
             f"steps/s end to end ({r['train_wall_s']:.0f} s, {r['train_cpu_s']:.0f} CPU s; load "
             f"{r['load_1min'][0]:.2f} -> {r['load_1min'][1]:.2f}); +{SPEED_GAIN:.0%} and kept: {to_target}"
         )
-    if len(results) == 2:
+    if len(results) >= 2:
         print(f"hand-tuned CPG: {results[0]['cpg_speed_m_s']:.3f} m/s; curve (speed m/s, kept/seeds):")
-        old = {p["env_steps"]: p for p in results[0]["curve"]}
-        new = {p["env_steps"]: p for p in results[1]["curve"]}
-        for steps in sorted(set(old) | set(new)):
+        curves = [{p["env_steps"]: p for p in r["curve"]} for r in results]
+        for steps in sorted(set().union(*curves)):
             cells = [
-                f"{c['speed_m_s']:.3f} {c['kept']}/{c['episodes']}" if c else ""
-                for c in (old.get(steps), new.get(steps))
+                f"{r['label']} " + (f"{c['speed_m_s']:.3f} {c['kept']}/{c['episodes']}" if c else "-")
+                for r, c in zip(results, (curve.get(steps) for curve in curves), strict=True)
             ]
-            print(f"  {steps:>9,}  old {cells[0]:>12s}   new {cells[1]:>12s}")
+            print(f"  {steps:>9,}  " + "   ".join(f"{cell:>18s}" for cell in cells))
 
 
 def print_physics_limit(env_rows: Sequence[dict[str, Any]], new: dict[str, Any]) -> None:
@@ -293,6 +300,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     parser.add_argument("--ppo", action="store_true", help="also train residual PPO, old settings and new")
     parser.add_argument("--ppo-steps", type=int, default=300_000, help="env steps of each PPO run")
+    parser.add_argument(
+        "--ppo-shapes",
+        nargs="*",
+        default=[],
+        metavar="NxK",
+        help="also train the shipped settings with N native envs x K steps a rollout (e.g. 64x32)",
+    )
     parser.add_argument("--checkpoint-every", type=int, default=20_000, help="env steps between checkpoints")
     parser.add_argument(
         "--eval-seeds", type=int, default=DEFAULT_CHECKPOINT_SEEDS, help="seeds per checkpoint"
@@ -307,6 +321,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         parser.error("--sizes, --threads, --steps, --repeats, --ppo-steps and --eval-seeds must be >= 1")
     if not args.eval_episode_s > 0:
         parser.error(f"--eval-episode-s must be > 0, got {args.eval_episode_s}")
+    try:
+        shapes = [tuple(int(v) for v in shape.split("x")) for shape in args.ppo_shapes]
+    except ValueError:
+        parser.error(f"--ppo-shapes takes NxK pairs such as 64x32, got {args.ppo_shapes}")
+    if any(len(shape) != 2 or min(shape) < 1 for shape in shapes):
+        parser.error(f"--ppo-shapes takes NxK pairs of integers >= 1, got {args.ppo_shapes}")
     load = os.getloadavg()[0]
     figures: dict[str, Any] = {
         "env": env_throughput(args.sizes, args.threads, args.steps, args.repeats, args.async_max)
@@ -317,10 +337,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.ppo:
         root = args.run_root or Path(tempfile.mkdtemp(prefix="bench_vector_env_"))
         figures["ppo"] = end_to_end(
-            args.ppo_steps, args.checkpoint_every, args.eval_seeds, root, args.eval_episode_s
+            args.ppo_steps, args.checkpoint_every, args.eval_seeds, root, args.eval_episode_s, shapes
         )
         print_ppo(figures["ppo"])
-        print_physics_limit(figures["env"], figures["ppo"][-1])
+        for result in figures["ppo"][1:]:
+            print_physics_limit(figures["env"], result)
     if args.out is not None:
         args.out.write_text(json.dumps(figures, indent=2))
     return figures
