@@ -35,6 +35,7 @@ from cpg_env.core.observation import (
     OBSERVATION_SLICES,
     ObservationSources,
 )
+from cpg_env.core.perturbations import BodySettings, Perturbations, PushSettings, settings_from
 from cpg_env.core.rewards import REWARD_NAMES, Reward
 from cpg_env.core.robot import GhostDog, load_model
 from cpg_env.core.schedule import RESET_OPTIONS, ScheduleEntry, check_reset_options, parse_schedule
@@ -143,10 +144,20 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     earlier (see :class:`HipMapping`), so that the footfalls, which ``info["gait_table"]`` holds,
     follow the table; with a zero delay they are the table.
 
-    ``reset(options=...)`` accepts ``gait``, ``frequency_hz`` and ``schedule`` (a list of
+    ``reset(options=...)`` accepts ``gait``, ``frequency_hz``, ``pushes``, ``body`` and ``schedule`` (a list of
     ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode). An episode whose
     schedule switches gait uses the shared mapping of cpg_env/configs/mapping.yaml (and its frequency
     until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
+
+    ## Perturbations
+    ``pushes`` (kicks on the torso's world xy velocity, scheduled or random) and ``body`` (the
+    wrong body, drawn at each reset: masses, the torso's centre of mass, foot friction, knee
+    springs, hip servo gains, a hip servo latency in physics steps, observation noise) are
+    settings and ``reset`` options (an option replaces the setting for that episode; None keeps
+    it): see :mod:`cpg_env.core.perturbations`. Both are off by default, and then nothing is drawn
+    and nothing moves. With pushes on, ``info`` holds ``push_dv`` and ``push_impulse_ns`` (this
+    step's kick, zeros when none); with a body on, ``body`` (the episode's drawn values and total
+    mass). Each reset undoes the last episode's body first.
 
     ## Gymnasium's MuJoCo conventions
     ``dt``, ``frame_skip``, ``init_qpos``/``init_qvel``, ``state_vector()``, ``set_state()``, the
@@ -220,6 +231,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self._obs = np.zeros(self.observation_space.shape, np.float32)
         """The last finite observation, rewritten in place by :meth:`_observe`; only copies go out."""
         self._sources = ObservationSources(self.robot)
+        self.perturbations = Perturbations(self.robot, self._parts)
+        """This episode's kicks, body, servo delay and observation noise (:mod:`cpg_env.core.perturbations`)."""
         self._divergence = DivergenceWatch(self.data)
         self._step_refusal: str | None = "step() before reset(): call reset() first, which starts the episode"
         """Why ``step`` is refused until ``reset`` (None: it is not): set here, since there is no
@@ -253,11 +266,17 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         # until this reset is through: one that raises leaves no episode to step on
         self._step_refusal = "the last reset() raised an error; call reset() again before stepping"
         options = check_reset_options(options)
+        pushes = settings_from("pushes option", options.get("pushes"), PushSettings) or self.config.pushes
+        body = settings_from("body option", options.get("body"), BodySettings) or self.config.body
         gait = resolve_gait(options["gait"]) if options.get("gait") is not None else self._default_gait
         self._gait, self._target_table = gait, gait.as_dict()
         self.drive.reset(gait, options)
+        self.perturbations.restore()
         self.robot.reset_to_stand()
         self._add_reset_noise()
+        # drawn after the reset noise, so that a seed starts from the same pose with them or without
+        if self.perturbations.start(pushes, body, self.np_random):
+            mujoco.mj_forward(self.model, self.data)  # the new masses' contact forces and sensors
         self._divergence.mark()
         self.t = 0.0
         self._prev_action = np.zeros(self.action_space.shape[0])
@@ -278,8 +297,9 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             self._target_table = gait.as_dict()
             self.reward.switch(gait)
         x_before, y_before = self.robot.body_xy()
+        self.perturbations.kick(self.t)
         hip_targets = self.drive.hip_targets(action, self.dt, self.frame_skip)
-        energy_j = self.robot.step_hip_targets(hip_targets)
+        energy_j = self.robot.step_hip_targets(self.perturbations.delayed(hip_targets))
         self.t += self.dt
         x_after, y_after, height, upright, heading = self.robot.torso_pose()
         if self._diverged():
@@ -357,6 +377,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         """Write the observation into ``self._obs`` (the env's own array: hand out copies): the
         drive's rows, then the previous action."""
         self.drive.observe(self._obs, self._sources, height, heading, contacts, phase)
+        self.perturbations.add_noise(self._obs, self.np_random)
         self._obs[self._n_rows :] = self._prev_action
 
     def _info(self, x: float, y: float, contacts: np.ndarray, phase: float) -> dict[str, Any]:
@@ -370,7 +391,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             "foot_contacts": contacts,
             "hip_targets": self._last_hip_targets.copy(),
         }
-        return info | self.drive.info(phase)
+        info |= self.drive.info(phase)
+        return info | self.perturbations.info() if self.perturbations.active else info
 
 
 __all__ = [

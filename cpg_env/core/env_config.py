@@ -28,6 +28,7 @@ from cpg_env.core.cpg import (
 from cpg_env.core.gaits import GaitSpec, resolve_gait
 from cpg_env.core.generators import CPG_STARTS, GENERATORS
 from cpg_env.core.mapping import HipMapping
+from cpg_env.core.perturbations import BodySettings, PushSettings, settings_from
 from cpg_env.core.robot import DEFAULT_XML, HIP_RANGE_RAD, SPINE_RANGE_RAD
 
 ACTION_MODES: tuple[str, ...] = ("residual", "direct")
@@ -104,8 +105,8 @@ class CPGQuadConfig:
     """The settings of a ``CPGQuad-v0`` env (everything but rendering); see :class:`CPGQuadEnv`.
 
     ``gym.make("CPGQuad-v0", gait="pace")`` and ``CPGQuadEnv(CPGQuadConfig(gait="pace"))`` make
-    the same env. Nested settings (``reward_weights``, ``health_limits``, ``mapping``) also take
-    plain mappings of their fields.
+    the same env. Nested settings (``reward_weights``, ``health_limits``, ``mapping``, ``pushes``,
+    ``body``) also take plain mappings of their fields.
     """
 
     gait: GaitSpec = "trot"
@@ -157,6 +158,10 @@ class CPGQuadConfig:
     """Simulated seconds per episode before the env truncates it."""
     xml_file: str | os.PathLike = DEFAULT_XML
     """The MJCF: a path, or a file name in cpg_env/assets/."""
+    pushes: PushSettings | None = None
+    """Kicks on the torso (:class:`cpg_env.core.perturbations.PushSettings`); None: none."""
+    body: BodySettings | None = None
+    """The wrong body, drawn at each reset (:class:`cpg_env.core.perturbations.BodySettings`); None: the model's own."""
 
     def __post_init__(self) -> None:
         resolve_gait(self.gait)  # an unknown name or a bad table is an error now, not at reset
@@ -226,6 +231,8 @@ class CPGQuadConfig:
             raise ValueError(
                 f"xml_file must be a path or a file name in cpg_env/assets/, got {self.xml_file!r}"
             )
+        self._set("pushes", settings_from("pushes", self.pushes, PushSettings))
+        self._set("body", settings_from("body", self.body, BodySettings))
         if self.reward_weights.gait != 0.0 and self.action_mode == "direct":
             raise ValueError(
                 f"reward_weights.gait={self.reward_weights.gait!r} needs the CPG's cycle, which "

@@ -26,6 +26,17 @@ _REASON_NAMES = np.array([None, "upright", "body_height", "body_contact", "non_f
 """``info["termination_reason"]`` by code (0: none)."""
 
 
+def _refuse_perturbations(pushes: object, body: object, kind: str) -> None:
+    """A ValueError naming ``pushes`` or ``body`` if either is given: the batched step runs no kicks,
+    no servo delay and no observation noise (only the single env does)."""
+    given = [name for name, value in (("pushes", pushes), ("body", body)) if value is not None]
+    if given:
+        raise ValueError(
+            f"CPGQuadVectorEnv does not run the {kind}s {given} (perturbations); the single env takes "
+            "them: use gym.make('CPGQuad-v0', ...) or gym.make_vec(..., vectorization_mode='sync')"
+        )
+
+
 class CPGQuadVectorEnv(VectorEnv):
     """``num_envs`` CPGQuad-v0 robots as one Gymnasium vector env, stepped together.
 
@@ -49,9 +60,10 @@ class CPGQuadVectorEnv(VectorEnv):
     the terms, their sum, the gait-keeping score), the ``"sine"`` and ``"cpg_reset"`` generators
     (advanced, and fed the contacts, one by one), and a step in which MuJoCo warned.
 
-    Refused, with an error naming it: the ``schedule`` reset option (a mid-episode switch changes
-    a network's operator in the middle of an episode; run schedules on ``gym.make`` or a sync
-    vector env), a render mode, and, in :meth:`from_envs`, wrappers that change ``step``. Every
+    Refused, with an error naming it: the ``pushes`` and ``body`` settings and reset options (the
+    batched step runs no kicks, servo delay or observation noise: the single env takes them), the
+    ``schedule`` reset option (a mid-episode switch changes a network's operator in the middle of
+    an episode; run schedules on ``gym.make`` or a sync vector env), a render mode, and, in :meth:`from_envs`, wrappers that change ``step``. Every
     env needs the same action mode, ``control_dt`` and ``xml_file`` (one step shape, one model).
 
     ## Arguments
@@ -134,6 +146,7 @@ class CPGQuadVectorEnv(VectorEnv):
             raise ValueError("a vector env needs at least one env")
         for env in envs:
             conventions.check_reset_only_wrappers(env, CPGQuadEnv)
+            _refuse_perturbations(env.unwrapped.config.pushes, env.unwrapped.config.body, "setting")
         self.envs = tuple(envs)
         """The envs, as given (wrappers included): their ``reset`` starts each episode."""
         bases: tuple[CPGQuadEnv, ...] = tuple(env.unwrapped for env in envs)
@@ -198,6 +211,7 @@ class CPGQuadVectorEnv(VectorEnv):
             raise ValueError(f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}")
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
+        _refuse_perturbations(options.get("pushes"), options.get("body"), "reset option")
         if options.get("schedule") is not None:
             raise ValueError(
                 "CPGQuadVectorEnv does not run the reset option 'schedule' (a mid-episode switch changes "
@@ -222,6 +236,8 @@ class CPGQuadVectorEnv(VectorEnv):
         base = self._bases[i]
         if base.drive.schedule:  # (a wrapper could have passed one on)
             raise ValueError("CPGQuadVectorEnv does not run reset schedules; use gym.make('CPGQuad-v0')")
+        if base.perturbations.active:
+            _refuse_perturbations(base.perturbations.pushes, base.perturbations.body_values, "reset option")
         self._physics.load(i)
         row = self._cpg_row_of.get(i)
         if row is not None:
