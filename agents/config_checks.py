@@ -105,6 +105,14 @@ def _coerce(value: Any, hint: Any, where: str) -> Any:
         item = args[0] if args else Any
         items = [_coerce(v, item, f"{where}[{i}]") for i, v in enumerate(value)]
         return tuple(items) if origin is tuple else items
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__} {value!r}")
+        key_hint, value_hint = args or (Any, Any)
+        return {
+            _coerce(k, key_hint, f"{where} key"): _coerce(v, value_hint, f"{where}.{k}")
+            for k, v in value.items()
+        }
     if hint is Any:
         return value
     if hint is bool:

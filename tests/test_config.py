@@ -76,3 +76,22 @@ def test_numpy_numbers_are_taken_where_config_numbers_go():
     train = TrainConfig(seed=np.int64(3), total_timesteps=np.int32(100))
     assert (train.seed, train.total_timesteps) == (3, 100) and type(train.seed) is int
     assert type(PPOConfig(learning_rate=np.float32(0.5)).learning_rate) is float
+
+
+def test_pushes_and_body_round_trip_through_a_run_configs_yaml():
+    import yaml
+
+    env = {
+        "pushes": {"kicks": [{"time_s": 4, "dv_xy_m_s": [0, 1]}]},
+        "body": {
+            "mass_scale": [0.8, 1.2], "com_offset_m": [0, [0, 0.01], 0], "latency_s": 0.02,
+            "observation_noise": {"torso_height": 0.01},
+        },
+    }  # fmt: skip
+    config = Config.from_dict({"env": env})
+    assert config.env.body.com_offset_m == ((0.0, 0.0), (0.0, 0.01), (0.0, 0.0))
+    assert Config.from_dict(yaml.safe_load(yaml.safe_dump(config.to_dict()))) == config
+    with pytest.raises(
+        ConfigError, match=r"env.body.observation_noise: expected float \| dict\[str, float\]"
+    ):
+        Config.from_dict({"env": {"body": {"observation_noise": {"torso_height": "loud"}}}})

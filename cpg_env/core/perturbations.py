@@ -122,7 +122,8 @@ class Kick:
 
 @dataclass(frozen=True)
 class PushSettings:
-    """Kicks on the torso: a schedule (``kicks``), or random ones (``interval_s`` and ``size_m_s``).
+    """Kicks on the torso: a schedule (``kicks``), or random ones (``interval_s`` and ``size_m_s``,
+    each a (low, high) range or one number, kept as a (low, high) pair).
 
     Random kicks, as legged_gym's ``push_robots``: each of a size drawn from ``size_m_s`` in a
     horizontal direction drawn uniformly, the next one a drawn ``interval_s`` later; the first at
@@ -133,9 +134,9 @@ class PushSettings:
 
     kicks: tuple[Kick, ...] = ()
     """Scheduled kicks, times increasing (``Kick`` or mappings of its fields)."""
-    interval_s: Range | None = None
+    interval_s: float | Range | None = None
     """Random kicks: seconds between kicks, a (low, high) range with low > 0, or one number."""
-    size_m_s: Range | None = None
+    size_m_s: float | Range | None = None
     """Random kicks: the velocity change's size in m/s, a (low, high) range >= 0, or one number."""
     first_s: float | None = None
     """Random kicks: the first one's time in s (None: one drawn interval after the reset)."""
@@ -221,27 +222,28 @@ def kick_torso(robot: GhostDog, dv_xy_m_s: np.ndarray) -> None:
 @dataclass(frozen=True)
 class BodySettings:
     """The wrong body, drawn at reset: each field a (low, high) range (or one number), None the
-    model's own. Scales multiply the model's values; every change is undone at the next reset.
+    model's own; each range is kept as a (low, high) pair. Scales multiply the model's values;
+    every change is undone at the next reset.
 
     Given as this class or a plain mapping of its fields, e.g. ``{"mass_scale": [0.7, 1.3],
     "latency_s": 0.02, "observation_noise": {"torso_angular_velocity": 0.1}}``.
     """
 
-    mass_scale: Range | None = None
+    mass_scale: float | Range | None = None
     """Every body's mass and inertia times this (so the total mass too), > 0."""
-    com_offset_m: tuple[Range, Range, Range] | None = None
+    com_offset_m: float | Range | tuple[float | Range, float | Range, float | Range] | None = None
     """The torso's centre of mass moved by this, in its own frame, m: one range for each of x, y
     and z, or one range for all three."""
-    friction_scale: Range | None = None
+    friction_scale: float | Range | None = None
     """The feet's sliding friction times this, > 0; the feet's friction then decides their
     contacts (MuJoCo would otherwise take the larger of foot and floor)."""
-    knee_stiffness_scale: Range | None = None
+    knee_stiffness_scale: float | Range | None = None
     """The knee springs' stiffness times this, >= 0."""
-    knee_damping_scale: Range | None = None
+    knee_damping_scale: float | Range | None = None
     """The knees' damping times this, >= 0."""
-    hip_gain_scale: Range | None = None
+    hip_gain_scale: float | Range | None = None
     """The hip servos' kp and kv times this, > 0 (a weaker or stronger servo, same time constant)."""
-    latency_s: Range | None = None
+    latency_s: float | Range | None = None
     """How late the hip targets reach the servos, s >= 0, rounded to whole physics steps."""
     observation_noise: float | dict[str, float] | None = None
     """Gaussian noise on the observation, drawn each step: one std for every sensed part (rows of

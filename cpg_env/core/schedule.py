@@ -1,4 +1,5 @@
-"""A reset's options: the gait, the frequency, and a schedule of switches at given times of the episode."""
+"""A reset's options: the gait, the frequency, a schedule of switches at given times of the episode,
+and the episode's perturbations (``pushes``, ``body``: :mod:`cpg_env.core.perturbations` checks them)."""
 
 from __future__ import annotations
 
