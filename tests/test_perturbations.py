@@ -356,3 +356,18 @@ def test_the_native_vector_env_refuses_perturbations_naming_the_setting_and_the_
         ValueError, match=rf"does not run the reset options \['{name}'\].*single env takes them"
     ):
         vector_env.reset(seed=0, options={name: value})
+
+
+def test_a_pickled_perturbed_env_continues_as_the_original():
+    import pickle
+
+    env = cpg_env.make(pushes={"interval_s": [0.1, 0.2], "size_m_s": 0.3})
+    env.reset(seed=12, options={"body": EVERY_BODY_CHANGE | {"observation_noise": 0.01}})
+    zero_steps(env, 20)
+    clone = pickle.loads(pickle.dumps(env))
+    original, copied = zero_steps(env, 40), zero_steps(clone, 40)
+    assert original[0].tobytes() == copied[0].tobytes()
+    assert [i["push_dv"].tolist() for i in original[1]] == [i["push_dv"].tolist() for i in copied[1]]
+    # and the clone's next reset undoes the body in its own model
+    clone.reset(seed=0)
+    assert np.array_equal(clone.unwrapped.model.body_mass, load_model("ghostdog.xml").body_mass)

@@ -6,17 +6,18 @@ The settings are frozen values, checked when made, as the rest of
 one episode's kicks, body, servo delay and observation noise. With neither setting given it draws
 nothing and changes nothing, so the rollouts stay bit-identical to an env without it.
 
-Kicks change the torso's world xy velocity, as legged_gym's ``push_robots`` does: adding ``dv``
-to the free joint's linear velocity moves every body of the tree by ``dv``, so the robot's linear
-momentum changes by the impulse ``total mass * dv`` (``info["push_impulse_ns"]``), whatever the
-body's mass this episode.
+Kicks change the torso's world xy velocity, as legged_gym's ``push_robots`` does (which sets it
+to a random value; here a random or scheduled change is added, so a kick is an impulse whatever
+the robot was doing): adding ``dv`` to the free joint's linear velocity moves every body of the
+tree by ``dv``, so the robot's linear momentum changes by ``total mass * dv``
+(``info["push_impulse_ns"]``), whatever the body's mass this episode.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -125,7 +126,7 @@ class PushSettings:
     """Kicks on the torso: a schedule (``kicks``), or random ones (``interval_s`` and ``size_m_s``,
     each a (low, high) range or one number, kept as a (low, high) pair).
 
-    Random kicks, as legged_gym's ``push_robots``: each of a size drawn from ``size_m_s`` in a
+    Random kicks, as legged_gym's ``push_robots`` (which sets the velocity; these add to it): each of a size drawn from ``size_m_s`` in a
     horizontal direction drawn uniformly, the next one a drawn ``interval_s`` later; the first at
     ``first_s`` (None: one drawn interval after the reset). Given as this class or a plain
     mapping of its fields, e.g. ``{"kicks": [{"time_s": 4, "dv_xy_m_s": [0, 1]}]}`` or
@@ -299,51 +300,53 @@ def _noise_stds(value: object) -> float | dict[str, float]:
     return std
 
 
-class NominalModel:
-    """The model as compiled, and the undoing of what a body changed in it.
+class ModelChanges:
+    """A change to the model, its derived constants brought up to date, and its undoing.
 
     Changing a mass needs ``mj_setConst`` (the total and subtree masses, the constraint
-    regularisers, ``stat.meaninertia``...), so instead of listing what it writes, every array of
-    the model is kept, and at restore the elements that differ are copied back (only those: what
-    else changes the model between episodes is left as it is).
+    regularisers, ``stat.meaninertia``...), so instead of listing what that writes, every array of
+    the model is compared before and after the change, and the undoing puts back exactly the
+    elements that moved (what else changes the model between episodes is left as it is).
     """
 
     _STAT = ("center", "extent", "meaninertia", "meanmass", "meansize")
 
     def __init__(self, model: mujoco.MjModel) -> None:
         self.model = model
-        self._arrays = {
-            name: value.copy()
-            for name in dir(model)
-            if not name.startswith("_") and isinstance(value := getattr(model, name), np.ndarray)
-        }
-        self._stat = {name: np.copy(getattr(model.stat, name)) for name in self._STAT}
-        self._scratch = mujoco.MjData(model)  # mj_setConst runs the model at qpos0 in a data of its own
-        self._changed: list[tuple[str, np.ndarray]] = []
-        self._changed_stat: list[str] = []
-
-    def recompute(self) -> None:
-        """Update the model's derived constants after a change, and note what changed."""
-        mujoco.mj_setConst(self.model, self._scratch)
-        model = self.model
-        self._changed = [
-            (name, mask)
-            for name, nominal in self._arrays.items()
-            if (mask := getattr(model, name) != nominal).any()
-        ]
-        self._changed_stat = [
+        self._names = [
             name
-            for name, nominal in self._stat.items()
-            if not np.array_equal(getattr(model.stat, name), nominal)
+            for name in dir(model)
+            if not name.startswith("_") and isinstance(getattr(model, name), np.ndarray)
         ]
+        self._scratch = mujoco.MjData(model)  # mj_setConst runs the model at qpos0 in a data of its own
+        self._undo: list[tuple[str, np.ndarray, np.ndarray]] = []
+        self._undo_stat: dict[str, np.ndarray] = {}
 
-    def restore(self) -> None:
-        """Put back every value a body changed (bit for bit the compiled model)."""
-        for name, mask in self._changed:
-            getattr(self.model, name)[mask] = self._arrays[name][mask]
-        for name in self._changed_stat:
-            setattr(self.model.stat, name, self._stat[name])
-        self._changed, self._changed_stat = [], []
+    def apply(self, change: Callable[[mujoco.MjModel], None]) -> None:
+        """Run ``change`` on the model and ``mj_setConst``; note what moved, to undo it."""
+        model = self.model
+        before = {name: getattr(model, name).copy() for name in self._names}
+        stat_before = {name: np.copy(getattr(model.stat, name)) for name in self._STAT}
+        change(model)
+        mujoco.mj_setConst(model, self._scratch)
+        self._undo = [
+            (name, moved, old[moved])
+            for name, old in before.items()
+            if (moved := getattr(model, name) != old).any()
+        ]
+        self._undo_stat = {
+            name: old
+            for name, old in stat_before.items()
+            if not np.array_equal(getattr(model.stat, name), old)
+        }
+
+    def undo(self) -> None:
+        """Put back every element the last change moved (bit for bit), once."""
+        for name, moved, old in self._undo:
+            getattr(self.model, name)[moved] = old
+        for name, old in self._undo_stat.items():
+            setattr(self.model.stat, name, old)
+        self._undo, self._undo_stat = [], {}
 
 
 @dataclass(frozen=True)
@@ -463,7 +466,7 @@ class Perturbations:
     def __init__(self, robot: GhostDog, observation_parts: Sequence[tuple[str, int]]) -> None:
         self.robot = robot
         self._parts = tuple(observation_parts)
-        self._nominal: NominalModel | None = None  # kept once a body first changes the model
+        self._changes: ModelChanges | None = None  # made when a body first changes the model
         self._body_parts = _BodyParts.of(robot)
         self._start(None, None, None)
 
@@ -477,8 +480,8 @@ class Perturbations:
 
     def restore(self) -> None:
         """Undo the last episode's body (call before the physics is reset)."""
-        if self._nominal is not None:
-            self._nominal.restore()
+        if self._changes is not None:
+            self._changes.undo()
 
     def start(
         self,
@@ -498,10 +501,9 @@ class Perturbations:
         model = self.robot.model
         changes_model = any(not name.startswith("latency") for name in values)
         if changes_model:
-            if self._nominal is None:
-                self._nominal = NominalModel(model)
-            apply_body(model, self._body_parts, values)
-            self._nominal.recompute()
+            if self._changes is None:
+                self._changes = ModelChanges(model)
+            self._changes.apply(lambda m: apply_body(m, self._body_parts, values))
         latency = None
         if "latency_s" in values:
             n_steps = round(values["latency_s"] / model.opt.timestep)
@@ -551,7 +553,7 @@ __all__ = [
     "BodySettings",
     "HipLatency",
     "Kick",
-    "NominalModel",
+    "ModelChanges",
     "ObservationNoise",
     "Perturbations",
     "PushPlan",
