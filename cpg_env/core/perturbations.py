@@ -245,7 +245,9 @@ class BodySettings:
     hip_gain_scale: float | Range | None = None
     """The hip servos' kp and kv times this, > 0 (a weaker or stronger servo, same time constant)."""
     latency_s: float | Range | None = None
-    """How late the hip targets reach the servos, s >= 0, rounded to whole physics steps."""
+    """How late the hip targets reach the servos, s >= 0, rounded to whole physics steps (the
+    servos hold the stand's targets until the first arrive; ``info["hip_targets"]`` stays the
+    commanded ones, and ``info["body"]["latency_s"]`` is the rounded delay)."""
     observation_noise: float | dict[str, float] | None = None
     """Gaussian noise on the observation, drawn each step: one std for every sensed part (rows of
     :data:`DIRECT_OBSERVATION_PARTS`), or a std per part name of :data:`OBSERVATION_PARTS`."""
