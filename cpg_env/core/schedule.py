@@ -1,4 +1,5 @@
-"""A reset's options: the gait, the frequency, and a schedule of switches at given times of the episode."""
+"""A reset's options: the gait, the frequency, a schedule of switches at given times of the episode,
+and the episode's perturbations (``pushes``, ``body``: :mod:`cpg_env.core.perturbations` checks them)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from cpg_env.core.checks import real_number
 from cpg_env.core.env_config import check_frequency
 from cpg_env.core.gaits import Gait, resolve_gait
 
-RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
+RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule", "pushes", "body")
 
 
 def check_reset_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
