@@ -15,9 +15,10 @@ from typing import Protocol
 import numpy as np
 
 from cpg_env.core.cpg import CPG, SINE_ALIGNED_PHASE_RAD, ZeroLagMode
+from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback
 from cpg_env.core.gaits import Gait, GaitSpec, resolve_gait
 
-GENERATORS: tuple[str, ...] = ("cpg", "sine", "cpg_reset")
+GENERATORS: tuple[str, ...] = ("cpg", "sine", "cpg_reset", "cpg_feedback")
 
 
 class RhythmGenerator(Protocol):
@@ -300,6 +301,69 @@ class PhaseResetCPGGenerator(CPGGenerator):
         self.network.shift_phase(PHASE_RESET_GAIN * math.remainder(self._reset_phase - phase, 2.0 * math.pi))
 
 
+class FeedbackCPGGenerator(CPGGenerator):
+    """The seed's CPG with touchdown phase feedback on every foot (:mod:`cpg_env.core.feedback`).
+
+    Between touchdowns, and at every touchdown within the dead band of where the undisturbed gait
+    put that foot, it is the seed's open-loop network: no state is touched, so an undisturbed
+    episode gives the open loop's hip targets bit for bit. A touchdown off its phase (after a
+    kick) moves the whole network along its limit cycle (:meth:`cpg_env.core.cpg.CPG.shift_phase`)
+    towards where the body is, so the rhythm waits for the body instead of driving it on; the
+    chains keep every leg's lag behind LF. Unlike ``cpg_reset`` it learns where each foot lands
+    from the settled cycles, not from the first touchdown out of standing, and listens to all four.
+    """
+
+    name = "cpg_feedback"
+    takes_feedback = True
+
+    def __init__(
+        self,
+        gait: GaitSpec | Gait,
+        frequency_hz: float,
+        g: float,
+        r0: float,
+        zero_lag: ZeroLagMode = "exact",
+        start: str = "settled",
+        switch_ramp_cycles: float = 0.0,
+        feedback: TouchdownFeedbackSettings | None = None,
+    ) -> None:
+        super().__init__(gait, frequency_hz, g, r0, zero_lag, start, switch_ramp_cycles)
+        self.feedback = TouchdownPhaseFeedback()
+        self.set_feedback(feedback)
+        self._cycles = 0.0
+
+    def set_feedback(self, settings: TouchdownFeedbackSettings | None) -> None:
+        """Use these gains (None: the defaults) from the next reset on."""
+        if settings is not None and not isinstance(settings, TouchdownFeedbackSettings):
+            raise ValueError(f"feedback must be a TouchdownFeedbackSettings or None, got {settings!r}")
+        self.feedback.settings = settings if settings is not None else TouchdownFeedbackSettings()
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Settle the network; forget the expected touchdown phases (the settled cycles set them)."""
+        super().reset(gait, frequency_hz)
+        self.feedback.reset()
+        self._cycles = 0.0
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """The open-loop network's outputs; counts the cycles since reset."""
+        self._cycles += duration_s * self.frequency_hz
+        return super().advance(duration_s, n_substeps)
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """As the open loop; a new gait puts its feet elsewhere, so the expected phases are learnt
+        again from the cycles after the switch."""
+        super().switch(gait, frequency_hz)
+        if gait is not None:
+            self.feedback.reset()
+            self._cycles = 0.0
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Move the phase if a foot has just landed off its expected phase."""
+        shift = self.feedback.update(foot_contacts, self.oscillator_phase, self._cycles)
+        if shift != 0.0:
+            self.network.shift_phase(shift)
+
+
 def make_generator(
     kind: str,
     gait: GaitSpec | Gait,
@@ -310,10 +374,14 @@ def make_generator(
     cpg_start: str = "settled",
     switch_ramp_cycles: float = 0.0,
 ) -> CPGGenerator | SineGenerator:
-    """Build the generator named ``kind`` ("cpg", "sine" or "cpg_reset"); ``cpg_start`` and
+    """Build the generator named ``kind`` (one of :data:`GENERATORS`); ``cpg_start`` and
     ``switch_ramp_cycles`` are the CPG's (see :class:`CPGGenerator`)."""
-    if kind in ("cpg", "cpg_reset"):
-        cls = CPGGenerator if kind == "cpg" else PhaseResetCPGGenerator
+    if kind in ("cpg", "cpg_reset", "cpg_feedback"):
+        cls = {
+            "cpg": CPGGenerator,
+            "cpg_reset": PhaseResetCPGGenerator,
+            "cpg_feedback": FeedbackCPGGenerator,
+        }[kind]
         return cls(gait, frequency_hz, g, r0, zero_lag, cpg_start, switch_ramp_cycles)
     if cpg_start != "settled":
         raise ValueError(f"cpg_start={cpg_start!r} needs generator='cpg'; the sine gait has no transient")

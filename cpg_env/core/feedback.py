@@ -1,0 +1,155 @@
+"""Touchdown phase feedback: how far a CPG's phase should move when the feet land off their phase.
+
+Plain arithmetic on the oscillator phase and four foot contacts (nothing here knows about MuJoCo),
+so a recorded or synthetic contact trace drives it as the env does. The law, per control step:
+
+* a *touchdown* of leg i is a contact after a sample without one, at least ``refractory_cycles``
+  after that leg's previous touchdown (sooner is a bounce, not a footfall);
+* the first touchdowns, from cycle ``calibration_start_cycles`` for ``calibration_cycles`` cycles,
+  set each leg's *expected phase* e_i: the circular mean of the oscillator phase at its touchdowns
+  (where the undisturbed body puts that foot down: the mapping's hind delay and the body's own
+  dynamics are in it, so no table has to predict it). Only a leg whose touchdowns were locked
+  then (phase locking R >= ``min_locking``) listens afterwards: on the tuned gaits the hind feet
+  often land twice or drift by 0.2-0.5 cycle with no disturbance at all, and a phase pulled by
+  them would be pulled by noise;
+* after that, a touchdown at phase p has the error d_i = wrap(p - e_i) in [-1/2, 1/2) cycle, and
+  only its part outside the dead band, d_i - clip(d_i, -deadband, deadband), counts: the steady
+  jitter of an undisturbed gait moves nothing, so there the CPG is the open loop, bit for bit;
+* the phase moves by ``-gain / n * 2 pi * (that part)``, n the legs that listen: a foot that
+  lands late (the body behind the oscillator) holds the oscillator back, one that lands early
+  moves it on. Each touchdown corrects its share, so a cycle in which every listening foot is off
+  by d corrects ``gain * d`` in all (a loop gain <= 1 per cycle cannot overshoot), and feet that
+  disagree (a sideways kick rolls the body, so one side lands early and the other late) cancel.
+
+It is phase resetting (Aoi and Tsuchiya 2005; Righetti and Ijspeert 2008) on every foot, with the
+reset phase learnt from the body rather than set at the first touchdown, and a dead band so that
+it is zero when every foot lands where it should, as Tegotae's feedback is (Owaki et al. 2013).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from cpg_env.core.checks import is_real_number
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class TouchdownFeedbackSettings:
+    """The law's gains and windows (see the module docstring); every value is checked here."""
+
+    gain: float = 0.3
+    """Fraction of a touchdown's phase error (beyond the dead band) corrected at once, in (0, 1]."""
+    deadband_cycles: float = 0.08
+    """Touchdown phase errors up to this many cycles are the gait's own jitter, in [0, 0.5)."""
+    calibration_start_cycles: float = 1.0
+    """Cycles after reset before the expected phases are learnt (the start from standing), >= 0."""
+    calibration_cycles: float = 3.0
+    """Cycles over which the expected phases are learnt, > 0."""
+    refractory_cycles: float = 0.5
+    """A leg's touchdown this soon after its last one is a bounce, in [0, 1)."""
+    min_locking: float = 0.95
+    """Least phase locking R of a leg's calibration touchdowns for it to listen, in [0, 1]."""
+
+    def __post_init__(self) -> None:
+        _check("gain", self.gain, 0.0, 1.0, low_open=True, meaning="a fraction of the error corrected")
+        _check("deadband_cycles", self.deadband_cycles, 0.0, 0.5, high_open=True, meaning="a phase in cycles")
+        _check("calibration_start_cycles", self.calibration_start_cycles, 0.0, math.inf, meaning="cycles")
+        _check("calibration_cycles", self.calibration_cycles, 0.0, math.inf, low_open=True, meaning="cycles")
+        _check("refractory_cycles", self.refractory_cycles, 0.0, 1.0, high_open=True, meaning="cycles")
+        _check("min_locking", self.min_locking, 0.0, 1.0, meaning="a phase locking R")
+
+
+def _check(
+    name: str,
+    value: object,
+    low: float,
+    high: float,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+    meaning: str,
+) -> None:
+    """Refuse a setting outside its range, naming it, the value and the range."""
+    interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open or math.isinf(high) else ']'}"
+    ok = is_real_number(value) and math.isfinite(float(value))  # type: ignore[arg-type]
+    if ok:
+        v = float(value)  # type: ignore[arg-type]
+        ok = (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
+    if not ok:
+        raise ValueError(f"feedback {name} must be a finite number in {interval} ({meaning}), got {value!r}")
+
+
+def wrap_cycles(phase: float) -> float:
+    """A phase difference in cycles, wrapped to [-0.5, 0.5)."""
+    return (phase + 0.5) % 1.0 - 0.5
+
+
+class TouchdownPhaseFeedback:
+    """The law's state through an episode: each leg's last contact, last touchdown and expected phase."""
+
+    def __init__(self, settings: TouchdownFeedbackSettings | None = None) -> None:
+        self.settings = settings if settings is not None else TouchdownFeedbackSettings()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode: the feet start down (a touchdown needs a lift-off first), nothing learnt."""
+        self._down = [True] * 4
+        self._learnt = False
+        self._listening = 0
+        self._last_touchdown = [-math.inf] * 4
+        self._calibration: list[list[complex]] = [[], [], [], []]
+        self.expected_phase: list[float | None] = [None] * 4
+        """Each leg's expected touchdown phase in cycles, [0, 1); None until learnt, and for a leg
+        that does not listen (it never landed while learning, or not at a steady phase)."""
+        self.last_error_cycles: list[float] = [math.nan] * 4
+        """Each leg's latest touchdown error after calibration (before the dead band), cycles."""
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the expected phases are learnt."""
+        return self._learnt
+
+    def update(self, contacts: Sequence[bool], phase_rad: float, cycle: float) -> float:
+        """Take a control step's contacts, the oscillator phase then and the cycles since reset;
+        return the phase shift (rad) to apply to the network now (0.0 when nothing is off)."""
+        s = self.settings
+        shift_cycles = 0.0
+        phase = (phase_rad / _TWO_PI) % 1.0
+        calibration_end = s.calibration_start_cycles + s.calibration_cycles
+        if not self._learnt and cycle >= calibration_end:
+            self._finish_calibration()
+        for leg in range(4):
+            down = bool(contacts[leg])
+            landed = down and not self._down[leg]
+            self._down[leg] = down
+            if not landed or cycle - self._last_touchdown[leg] < s.refractory_cycles:
+                continue
+            self._last_touchdown[leg] = cycle
+            if not self._learnt:
+                if cycle >= s.calibration_start_cycles:
+                    self._calibration[leg].append(
+                        complex(math.cos(_TWO_PI * phase), math.sin(_TWO_PI * phase))
+                    )
+                continue
+            expected = self.expected_phase[leg]
+            if expected is None:
+                continue
+            error = wrap_cycles(phase - expected)
+            self.last_error_cycles[leg] = error
+            beyond = error - min(s.deadband_cycles, max(-s.deadband_cycles, error))
+            shift_cycles -= s.gain * beyond / self._listening
+        return _TWO_PI * shift_cycles
+
+    def _finish_calibration(self) -> None:
+        for leg, units in enumerate(self._calibration):
+            # two touchdowns at least: a single one is locked by definition
+            if len(units) >= 2:
+                mean = sum(units) / len(units)
+                if abs(mean) >= self.settings.min_locking:
+                    self.expected_phase[leg] = (math.atan2(mean.imag, mean.real) / _TWO_PI) % 1.0
+        self._listening = sum(e is not None for e in self.expected_phase)
+        self._learnt = True
