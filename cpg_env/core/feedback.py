@@ -41,9 +41,9 @@ _TWO_PI = 2.0 * math.pi
 class TouchdownFeedbackSettings:
     """The law's gains and windows (see the module docstring); every value is checked here."""
 
-    gain: float = 0.3
+    gain: float = 0.25
     """Fraction of a touchdown's phase error (beyond the dead band) corrected at once, in (0, 1]."""
-    deadband_cycles: float = 0.08
+    deadband_cycles: float = 0.1
     """Touchdown phase errors up to this many cycles are the gait's own jitter, in [0, 0.5)."""
     calibration_start_cycles: float = 1.0
     """Cycles after reset before the expected phases are learnt (the start from standing), >= 0."""

@@ -18,13 +18,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from cpg_env.batch.tables import MISSING, Column, cell, column, from_row, markdown_table, values
 from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S, debounce_samples
 from cpg_env.core.feedback import TouchdownFeedbackSettings
-from cpg_env.core.gaits import LEGS
+from cpg_env.core.gaits import LEGS, resolve_gait
 from cpg_env.core.generators import FeedbackCPGGenerator
 from cpg_env.lab.baselines import ZeroResidual
 from cpg_env.lab.footfalls import cycles_until_entrained, footfall_fidelity
-from cpg_env.lab.rollout import Agent, make_env, rollout
+from cpg_env.lab.rollout import DEFAULT_WARMUP_S, Agent, make_env, rollout
 from cpg_env.lab.trace import EpisodeTrace
 
 KICK_DIRECTIONS: tuple[str, ...] = ("sideways", "random")
@@ -123,6 +124,9 @@ class RecoveryResult:
     speed_m_s: float
     """Mean forward speed over the episode (x travelled / time)."""
     trace: EpisodeTrace
+    hip_targets_rad: np.ndarray
+    """(N, 4) the hip targets at each sample (:class:`cpg_env.lab.rollout.RolloutExtras`)."""
+    control_dt_s: float
 
 
 def recovery_episode(
@@ -182,7 +186,9 @@ def recovery_episode(
         )
     fell_at = end_s if trace.fell else math.nan
     speed = float((trace.x_m[-1] - trace.x_m[0]) / max(end_s, 1e-9))
-    return RecoveryResult(rows, trace.fell, fell_at, speed, trace)
+    return RecoveryResult(
+        rows, trace.fell, fell_at, speed, trace, extras.hip_targets_rad, extras.control_dt_s
+    )
 
 
 def _entrained_before(
@@ -266,3 +272,80 @@ def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2
             }
         )
     return summary
+
+
+def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> str:
+    """:func:`recovery_summary`'s rows as a markdown table."""
+    columns = [
+        column("kick m/s", "kick_m_s", 2),
+        column("kicks", "kicks"),
+        column("median cycles", "median_cycles", 1),
+        column(f"within {within_cycles:g}", "share_within", 2),
+        column("entrained before", "entrained_before", 2),
+        Column("falls", from_row(lambda r: f"{r['falls']}/{r['episodes']}")),
+        column("speed m/s", "speed_m_s", 3),
+    ]
+    return markdown_table(summary, columns, ("gait", "generator"))
+
+
+def flat_fidelity_rows(
+    gaits: Sequence[str],
+    generators: Sequence[str],
+    seeds: Sequence[int],
+    duration_s: float = 20.0,
+    warmup_s: float = DEFAULT_WARMUP_S,
+    contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
+) -> list[dict[str, Any]]:
+    """One row per (gait, generator, seed) of an undisturbed episode: its footfall fidelity from
+    ``warmup_s`` on (``entrained`` 0 for an episode that fell before it), and how far its hip
+    targets ever were from the first generator's on the same seed, over the steps both ran (0.0:
+    bit-identical)."""
+    rows = []
+    for gait in gaits:
+        for seed in seeds:
+            reference = None
+            for generator in generators:
+                result = recovery_episode(gait, generator, (), seed, duration_s)
+                trace = result.trace
+                table = [resolve_gait(gait).as_dict()[leg] for leg in LEGS]
+                k = debounce_samples(result.control_dt_s, contact_debounce_s)
+                try:
+                    fidelity = footfall_fidelity(
+                        trace.t_s, trace.contacts, trace.oscillator_phase_rad, table,
+                        warmup_s=warmup_s, debounce_samples=k,
+                    )  # fmt: skip
+                    row = fidelity.as_row()
+                except ValueError:  # fell before the warm-up was over: nothing to score
+                    row = {"entrained": 0.0}
+                hips = result.hip_targets_rad
+                if reference is None:
+                    reference = hips
+                n = min(len(hips), len(reference))  # over the steps both ran (one may have fallen)
+                gap = float(np.max(np.abs(hips[:n] - reference[:n])))
+                rows.append(
+                    {"gait": gait, "generator": generator, "seed": seed, "fell": result.fell,
+                     "max_hip_gap_rad": gap} | row
+                )  # fmt: skip
+    return rows
+
+
+def flat_fidelity_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
+    """:func:`flat_fidelity_rows` as one line per gait and generator: episodes entrained, falls,
+    the largest lag error and the largest hip-target gap to the reference generator."""
+    columns = [
+        Column("entrained", from_row_group(lambda g: f"{sum(r['entrained'] == 1.0 for r in g)}/{len(g)}")),
+        Column("falls", from_row_group(lambda g: f"{sum(bool(r['fell']) for r in g)}/{len(g)}")),
+        Column("max lag error", from_row_group(lambda g: cell(_nanmax(g, "max_abs_lag_error_cycles"), 3))),
+        Column("max hip gap rad", from_row_group(lambda g: cell(_nanmax(g, "max_hip_gap_rad"), 3))),
+    ]
+    return markdown_table(rows, columns, ("gait", "generator"))
+
+
+def from_row_group(fmt):
+    """A cell built from the whole group of rows (not only its first)."""
+    return lambda rows: fmt(rows) if rows else MISSING
+
+
+def _nanmax(rows: Sequence[Mapping[str, Any]], key: str) -> float:
+    v = values(rows, key)
+    return float(np.nanmax(v)) if np.any(np.isfinite(v)) else math.nan

@@ -1,0 +1,194 @@
+"""The feedback CPG (generator="cpg_feedback"): it re-locks to kicked feet, is the open loop when the
+feet land where they should, keeps the gaits on flat ground, and refuses bad gains."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cpg_env
+from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S, debounce_samples
+from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback, wrap_cycles
+from cpg_env.core.gaits import LEGS
+from cpg_env.core.generators import GENERATORS, FeedbackCPGGenerator, make_generator
+from cpg_env.lab.footfalls import footfall_fidelity
+from cpg_env.lab.recovery import Kick, kick_schedule, recovery_episode
+
+CONTROL_DT_S, SUBSTEPS, FREQUENCY_HZ = 0.02, 10, 2.0
+EXPECTED = (0.30, 0.80, 0.30, 0.80)
+"""Where the synthetic body's feet land on its own clock, cycles (a trot, say)."""
+DUTY = 0.4
+
+
+def synthetic_feet(body_cycle: float) -> np.ndarray:
+    """Contacts of a body whose leg i is down for DUTY of a cycle from its clock's EXPECTED[i]."""
+    return np.array([((body_cycle - e) % 1.0) < DUTY for e in EXPECTED])
+
+
+def run_against_body(
+    generator, n_steps: int, kick_at_step: int | None = None, kick_cycles: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Step the generator beside a synthetic body on the generator's own rhythm, whose clock jumps
+    by ``kick_cycles`` at ``kick_at_step``; return the oscillator-minus-body phase error (cycles,
+    per step) and the leg outputs (n_steps * SUBSTEPS, 4)."""
+    generator.reset("trot", FREQUENCY_HZ)
+    body = generator.oscillator_phase / (2 * math.pi)  # the body starts in step with the rhythm
+    errors, legs = [], []
+    for step in range(n_steps):
+        legs.append(generator.advance(CONTROL_DT_S, SUBSTEPS))
+        body += FREQUENCY_HZ * CONTROL_DT_S
+        if step == kick_at_step:
+            body += kick_cycles
+        generator.sense(synthetic_feet(body))
+        errors.append(wrap_cycles(generator.oscillator_phase / (2 * math.pi) - body))
+    return np.array(errors), np.concatenate(legs)
+
+
+def test_feedback_cpg_relocks_to_feet_kicked_a_fifth_of_a_cycle():
+    generator = make_generator("cpg_feedback", "trot", FREQUENCY_HZ, 5.0, 1.0)
+    steps_per_cycle = round(1 / (FREQUENCY_HZ * CONTROL_DT_S))
+    kick_step = 8 * steps_per_cycle  # after the calibration (cycles 1 to 4)
+    errors, _ = run_against_body(generator, 20 * steps_per_cycle, kick_step, kick_cycles=0.2)
+    assert generator.feedback.calibrated
+    assert abs(errors[kick_step - 1]) < 1e-9  # in step before the kick
+    assert abs(errors[kick_step]) == pytest.approx(0.2, abs=1e-9)
+    # the default gain (0.25 a cycle) takes the error beyond the dead band (0.1 here) down by a
+    # factor of 0.75 a cycle: 0.1 * 0.75**6 = 0.018 after 6 cycles, 0.003 after 12
+    deadband = generator.feedback.settings.deadband_cycles
+    assert abs(errors[kick_step + 6 * steps_per_cycle]) < deadband + 0.025
+    assert deadband < abs(errors[-1]) < deadband + 0.005
+
+
+def test_open_loop_stays_off_by_the_kick():
+    """The oracle the feedback is measured against: the open loop never re-locks."""
+    generator = make_generator("cpg", "trot", FREQUENCY_HZ, 5.0, 1.0)
+    steps_per_cycle = round(1 / (FREQUENCY_HZ * CONTROL_DT_S))
+    errors, _ = run_against_body(generator, 20 * steps_per_cycle, 8 * steps_per_cycle, kick_cycles=0.2)
+    assert abs(errors[-1]) == pytest.approx(0.2, abs=1e-9)
+
+
+def test_feedback_cpg_on_feet_that_land_on_time_gives_the_open_loops_outputs_bit_for_bit():
+    steps = 400
+    _, open_loop = run_against_body(make_generator("cpg", "trot", FREQUENCY_HZ, 5.0, 1.0), steps)
+    feedback = make_generator("cpg_feedback", "trot", FREQUENCY_HZ, 5.0, 1.0)
+    _, closed_loop = run_against_body(feedback, steps)
+    assert feedback.feedback.calibrated and feedback.feedback.expected_phase[0] is not None
+    np.testing.assert_array_equal(closed_loop, open_loop)
+
+
+def test_a_touchdown_beyond_the_dead_band_moves_the_phase_by_the_gain_times_its_excess():
+    settings = TouchdownFeedbackSettings(gain=0.5, deadband_cycles=0.1, calibration_start_cycles=0.0,
+                                         calibration_cycles=2.0)  # fmt: skip
+    law = TouchdownPhaseFeedback(settings)
+    up, lf = [False] * 4, [True, False, False, False]
+    for cycle in (0.25, 1.25):  # LF lands at phase 0.25 twice: its expected phase
+        law.update(up, 2 * math.pi * 0.2, cycle - 0.05)
+        assert law.update(lf, 2 * math.pi * 0.25, cycle) == 0.0
+    law.update(up, 0.0, 2.2)
+    assert law.calibrated and law.expected_phase[0] == pytest.approx(0.25)
+    assert law.expected_phase[1:] == [None, None, None]  # never landed: they do not listen
+    # 0.4 cycle late: 0.3 beyond the dead band, half of it corrected, by the one listening leg
+    assert law.update(lf, 2 * math.pi * 0.65, 2.65) == pytest.approx(-2 * math.pi * 0.5 * 0.3)
+    law.update(up, 0.0, 3.0)
+    # within the dead band (0.05 early): nothing
+    assert law.update(lf, 2 * math.pi * 0.20, 3.5) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("gain", 0.0),
+        ("gain", 1.5),
+        ("gain", math.nan),
+        ("deadband_cycles", 0.5),
+        ("deadband_cycles", -0.1),
+        ("calibration_cycles", 0.0),
+        ("calibration_start_cycles", math.inf),
+        ("refractory_cycles", 1.0),
+        ("min_locking", 1.2),
+        ("gain", "0.3"),
+    ],
+)
+def test_bad_feedback_settings_are_refused_naming_the_setting_and_its_range(field, value):
+    with pytest.raises(ValueError, match=rf"feedback {field} must be a finite number in [\[(]"):
+        TouchdownFeedbackSettings(**{field: value})
+
+
+def test_a_generator_refuses_feedback_that_is_not_its_settings():
+    with pytest.raises(ValueError, match="feedback must be a TouchdownFeedbackSettings or None, got"):
+        FeedbackCPGGenerator("trot", 1.0, 5.0, 1.0, feedback={"gain": 0.3})  # type: ignore[arg-type]
+
+
+def test_feedback_settings_for_an_open_loop_generator_are_refused():
+    with pytest.raises(
+        ValueError, match="feedback settings need generator='cpg_feedback', got generator='cpg'"
+    ):
+        recovery_episode("trot", "cpg", (), 0, 1.0, feedback=TouchdownFeedbackSettings())
+
+
+def test_env_lists_cpg_feedback_and_refuses_unknown_generators():
+    assert "cpg_feedback" in GENERATORS
+    with pytest.raises(ValueError, match=r"generator must be one of \(.*'cpg_feedback'\), got 'tegotae'"):
+        cpg_env.make(generator="tegotae")
+
+
+def _flat_fidelity(gait: str, generator: str, seed: int, duration_s: float):
+    result = recovery_episode(gait, generator, (), seed, duration_s)
+    trace, table = result.trace, [cpg_env.core.gaits.resolve_gait(gait).as_dict()[leg] for leg in LEGS]
+    k = debounce_samples(0.02, DEFAULT_CONTACT_DEBOUNCE_S)
+    return result, footfall_fidelity(trace.t_s, trace.contacts, trace.oscillator_phase_rad, table,
+                                     warmup_s=2.0, debounce_samples=k)  # fmt: skip
+
+
+@pytest.mark.parametrize("gait", ["trot", "bound"])
+def test_feedback_cpg_keeps_the_open_loops_footfalls_on_flat_ground(gait):
+    _, open_loop = _flat_fidelity(gait, "cpg", 0, 8.0)
+    result, closed_loop = _flat_fidelity(gait, "cpg_feedback", 0, 8.0)
+    assert open_loop.entrained and closed_loop.entrained
+    assert not result.fell
+
+
+def test_vector_env_runs_cpg_feedback_as_the_single_env_does():
+    kwargs = {"gait": "trot", "generator": "cpg_feedback"}
+    single = cpg_env.make(disable_env_checker=True, **kwargs)
+    vector = gym.make_vec("CPGQuad-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    obs, _ = single.reset(seed=3)
+    vobs, _ = vector.reset(seed=[3, 4])
+    np.testing.assert_array_equal(vobs[0], obs)
+    for _ in range(200):  # 4 s: past the calibration, so the feedback is live
+        obs, *_ = single.step(np.zeros(8))
+        vobs, *_ = vector.step(np.zeros((2, 8)))
+    np.testing.assert_allclose(vobs[0], obs, rtol=0, atol=1e-9)
+    single.close()
+    vector.close()
+
+
+def test_kicks_change_the_torso_velocity_by_the_asked_amount():
+    kicks = (Kick(0.5, (0.0, 0.8)),)
+    result = recovery_episode("trot", "cpg", kicks, 0, 1.0)
+    y = result.trace.y_m
+    # the sideways velocity jumps by about the kick over the step it is applied at (0.5 s)
+    k = round(0.5 / 0.02)
+    before, after = (y[k] - y[k - 1]) / 0.02, (y[k + 2] - y[k + 1]) / 0.02
+    assert after - before == pytest.approx(0.8, abs=0.25)
+    assert len(result.kicks) == 1 and result.kicks[0]["time_s"] == pytest.approx(0.5)
+
+
+def test_kick_schedule_alternates_sideways_and_draws_random_directions_from_the_generator():
+    sideways = kick_schedule(1.0, 20.0)
+    assert [k.time_s for k in sideways] == pytest.approx([4.0, 7.0, 10.0, 13.0, 16.0])
+    assert [k.dv_m_s[1] for k in sideways] == pytest.approx([1.0, -1.0, 1.0, -1.0, 1.0])
+    a = kick_schedule(0.5, 20.0, "random", np.random.default_rng(1))
+    b = kick_schedule(0.5, 20.0, "random", np.random.default_rng(1))
+    c = kick_schedule(0.5, 20.0, "random", np.random.default_rng(2))
+    assert a == b and a != c
+    assert all(math.hypot(*k.dv_m_s) == pytest.approx(0.5) for k in a)
+    with pytest.raises(ValueError, match="direction='random' needs rng"):
+        kick_schedule(0.5, 20.0, "random")
+    with pytest.raises(ValueError, match=r"direction must be one of \('sideways', 'random'\), got 'up'"):
+        kick_schedule(0.5, 20.0, "up")
+    with pytest.raises(ValueError, match="size_m_s must be a finite speed >= 0"):
+        kick_schedule(-1.0, 20.0)
