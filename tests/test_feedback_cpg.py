@@ -50,13 +50,13 @@ def run_against_body(
 def test_feedback_cpg_relocks_to_feet_kicked_a_fifth_of_a_cycle():
     generator = make_generator("cpg_feedback", "trot", FREQUENCY_HZ, 5.0, 1.0)
     steps_per_cycle = round(1 / (FREQUENCY_HZ * CONTROL_DT_S))
-    kick_step = 8 * steps_per_cycle  # after the calibration (cycles 1 to 4)
-    errors, _ = run_against_body(generator, 20 * steps_per_cycle, kick_step, kick_cycles=0.2)
+    kick_step = 10 * steps_per_cycle  # after the calibration (cycles 4 to 7)
+    errors, _ = run_against_body(generator, 24 * steps_per_cycle, kick_step, kick_cycles=0.2)
     assert generator.feedback.calibrated
     assert abs(errors[kick_step - 1]) < 1e-9  # in step before the kick
     assert abs(errors[kick_step]) == pytest.approx(0.2, abs=1e-9)
     # the default gain (0.25 a cycle) takes the error beyond the dead band (0.1 here) down by a
-    # factor of 0.75 a cycle: 0.1 * 0.75**6 = 0.018 after 6 cycles, 0.003 after 12
+    # factor of 0.75 a cycle: 0.1 * 0.75**6 = 0.018 after 6 cycles, 0.002 after 14
     deadband = generator.feedback.settings.deadband_cycles
     assert abs(errors[kick_step + 6 * steps_per_cycle]) < deadband + 0.025
     assert deadband < abs(errors[-1]) < deadband + 0.005
@@ -90,11 +90,15 @@ def test_a_touchdown_beyond_the_dead_band_moves_the_phase_by_the_gain_times_its_
     law.update(up, 0.0, 2.2)
     assert law.calibrated and law.expected_phase[0] == pytest.approx(0.25)
     assert law.expected_phase[1:] == [None, None, None]  # never landed: they do not listen
-    # 0.4 cycle late: 0.3 beyond the dead band, half of it corrected, by the one listening leg
-    assert law.update(lf, 2 * math.pi * 0.65, 2.65) == pytest.approx(-2 * math.pi * 0.5 * 0.3)
+    # 0.25 cycle late: 0.15 beyond the dead band, half of it corrected, by the one listening leg
+    assert law.update(lf, 2 * math.pi * 0.50, 2.5) == pytest.approx(-2 * math.pi * 0.5 * 0.15)
     law.update(up, 0.0, 3.0)
     # within the dead band (0.05 early): nothing
     assert law.update(lf, 2 * math.pi * 0.20, 3.5) == 0.0
+    law.update(up, 0.0, 3.9)
+    # 0.4 cycle off, beyond max_error_cycles (0.3): a stray step, nothing
+    assert law.update(lf, 2 * math.pi * 0.65, 4.65) == 0.0
+    assert law.last_error_cycles[0] == pytest.approx(0.4)
 
 
 @pytest.mark.parametrize(
@@ -109,6 +113,7 @@ def test_a_touchdown_beyond_the_dead_band_moves_the_phase_by_the_gain_times_its_
         ("calibration_start_cycles", math.inf),
         ("refractory_cycles", 1.0),
         ("min_locking", 1.2),
+        ("max_error_cycles", 0.05),
         ("gain", "0.3"),
     ],
 )

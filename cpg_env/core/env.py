@@ -131,7 +131,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     gait="pace", r0=0.8)``), or both (the keywords change the config's fields): among them ``gait``
     (name or leg -> phase table), ``frequency_hz`` (None: the gait's tuned one in
     cpg_env/configs/mapping.yaml), ``mapping`` (None: that file's, read once, when the env is made),
-    ``generator`` ("cpg" | "sine" | "cpg_reset"), ``action_mode`` ("residual" | "direct"),
+    ``generator`` ("cpg" | "sine" | "cpg_reset" | "cpg_feedback"), ``action_mode`` ("residual" | "direct"),
     ``control_dt`` and ``reward_weights``. ``env.config`` holds them, checked: each setting has
     this one name.
 
@@ -232,7 +232,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     @property
     def generator_kind(self) -> str | None:
-        """The rhythm generator's kind ("cpg", "sine", "cpg_reset"); None in direct mode."""
+        """The rhythm generator's kind (one of GENERATORS in cpg_env/core/generators.py); None in direct mode."""
         return self.drive.generator_kind
 
     @property

@@ -12,8 +12,9 @@ so a recorded or synthetic contact trace drives it as the env does. The law, per
   then (phase locking R >= ``min_locking``) listens afterwards: on the tuned gaits the hind feet
   often land twice or drift by 0.2-0.5 cycle with no disturbance at all, and a phase pulled by
   them would be pulled by noise;
-* after that, a touchdown at phase p has the error d_i = wrap(p - e_i) in [-1/2, 1/2) cycle, and
-  only its part outside the dead band, d_i - clip(d_i, -deadband, deadband), counts: the steady
+* after that, a touchdown at phase p has the error d_i = wrap(p - e_i) in [-1/2, 1/2) cycle; one
+  beyond ``max_error_cycles`` is a stray step and is ignored, and of the others only the part
+  outside the dead band, d_i - clip(d_i, -deadband, deadband), counts: the steady
   jitter of an undisturbed gait moves nothing, so there the CPG is the open loop, bit for bit;
 * the phase moves by ``-gain / n * 2 pi * (that part)``, n the legs that listen: a foot that
   lands late (the body behind the oscillator) holds the oscillator back, one that lands early
@@ -45,14 +46,18 @@ class TouchdownFeedbackSettings:
     """Fraction of a touchdown's phase error (beyond the dead band) corrected at once, in (0, 1]."""
     deadband_cycles: float = 0.1
     """Touchdown phase errors up to this many cycles are the gait's own jitter, in [0, 0.5)."""
-    calibration_start_cycles: float = 1.0
-    """Cycles after reset before the expected phases are learnt (the start from standing), >= 0."""
+    calibration_start_cycles: float = 4.0
+    """Cycles after reset before the expected phases are learnt, >= 0: out of standing, the hind
+    feet of the tuned bound still drift 0.1-0.2 cycle over the first ones."""
     calibration_cycles: float = 3.0
     """Cycles over which the expected phases are learnt, > 0."""
     refractory_cycles: float = 0.5
     """A leg's touchdown this soon after its last one is a bounce, in [0, 1)."""
     min_locking: float = 0.95
     """Least phase locking R of a leg's calibration touchdowns for it to listen, in [0, 1]."""
+    max_error_cycles: float = 0.3
+    """A touchdown further than this from its expected phase is a stray step (a double step lands
+    half a cycle off), not the rhythm off: it moves nothing. In (deadband_cycles, 0.5]."""
 
     def __post_init__(self) -> None:
         _check("gain", self.gain, 0.0, 1.0, low_open=True, meaning="a fraction of the error corrected")
@@ -61,6 +66,8 @@ class TouchdownFeedbackSettings:
         _check("calibration_cycles", self.calibration_cycles, 0.0, math.inf, low_open=True, meaning="cycles")
         _check("refractory_cycles", self.refractory_cycles, 0.0, 1.0, high_open=True, meaning="cycles")
         _check("min_locking", self.min_locking, 0.0, 1.0, meaning="a phase locking R")
+        _check("max_error_cycles", self.max_error_cycles, self.deadband_cycles, 0.5, low_open=True,
+               meaning="a phase in cycles, beyond deadband_cycles")  # fmt: skip
 
 
 def _check(
@@ -140,6 +147,8 @@ class TouchdownPhaseFeedback:
                 continue
             error = wrap_cycles(phase - expected)
             self.last_error_cycles[leg] = error
+            if abs(error) > s.max_error_cycles:
+                continue
             beyond = error - min(s.deadband_cycles, max(-s.deadband_cycles, error))
             shift_cycles -= s.gain * beyond / self._listening
         return _TWO_PI * shift_cycles

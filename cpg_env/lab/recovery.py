@@ -277,7 +277,6 @@ def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2
 def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> str:
     """:func:`recovery_summary`'s rows as a markdown table."""
     columns = [
-        column("kick m/s", "kick_m_s", 2),
         column("kicks", "kicks"),
         column("median cycles", "median_cycles", 1),
         column(f"within {within_cycles:g}", "share_within", 2),
@@ -285,7 +284,7 @@ def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float
         Column("falls", from_row(lambda r: f"{r['falls']}/{r['episodes']}")),
         column("speed m/s", "speed_m_s", 3),
     ]
-    return markdown_table(summary, columns, ("gait", "generator"))
+    return markdown_table(summary, columns, ("gait", "kick_m_s", "generator"))
 
 
 def flat_fidelity_rows(
