@@ -197,3 +197,13 @@ def test_kick_schedule_alternates_sideways_and_draws_random_directions_from_the_
         kick_schedule(0.5, 20.0, "up")
     with pytest.raises(ValueError, match="size_m_s must be a finite speed >= 0"):
         kick_schedule(-1.0, 20.0)
+
+
+def test_a_small_kick_leaves_the_trot_entrained_and_a_large_one_throws_its_feet_out():
+    small = recovery_episode("trot", "sine", (Kick(4.0, (0.0, 0.3)),), 0, 8.0).kicks[0]
+    assert small["entrained_before"]
+    assert small["cycles_to_entrain"] == 0.0 and small["front_off"] == small["hind_off"] == 0.0
+    big = recovery_episode("trot", "sine", (Kick(4.0, (0.0, 1.0)),), 0, 8.0).kicks[0]
+    assert big["entrained_before"]
+    # not entrained again in the 4 s left, and both pairs of feet off for the 3 cycles after
+    assert math.isnan(big["cycles_to_entrain"]) and big["front_off"] == big["hind_off"] == 1.0

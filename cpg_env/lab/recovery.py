@@ -117,7 +117,9 @@ class RecoveryResult:
     kicks: list[dict[str, Any]]
     """One row per kick applied: ``time_s``, ``dv_x_m_s``, ``dv_y_m_s``, ``entrained_before``
     (the 3 cycles before the kick), ``cycles_to_entrain`` (nan: not entrained before the next
-    kick or the episode's end, or the robot fell first)."""
+    kick or the episode's end, or the robot fell first), ``front_off`` and ``hind_off`` (whether a
+    front or a hind foot misses a per-leg bound of the fidelity verdict over the 3 cycles after
+    the kick; nan if the episode ended before them): which feet the kick threw out."""
     fell: bool
     fell_at_s: float
     """nan if it did not fall."""
@@ -183,6 +185,7 @@ def recovery_episode(
                 "entrained_before": _entrained_before(trace, table, at_s, extras.frequency_hz, k),
                 "cycles_to_entrain": cycles,
             }
+            | _feet_off_after(trace, table, at_s, k)
         )
     fell_at = end_s if trace.fell else math.nan
     speed = float((trace.x_m[-1] - trace.x_m[0]) / max(end_s, 1e-9))
@@ -206,6 +209,28 @@ def _entrained_before(
         table,
         debounce_samples=k,
     ).entrained
+
+
+FRONT, HIND = (0, 3), (1, 2)
+"""LF, RF and LH, RH in LEGS order."""
+
+
+def _feet_off_after(trace: EpisodeTrace, table: list[float], at_s: float, k: int) -> dict[str, float]:
+    """Whether a front or a hind leg misses its per-leg bounds over the 3 oscillator cycles after
+    ``at_s`` (the first window :func:`cycles_until_entrained` scores)."""
+    cycle = np.unwrap(trace.oscillator_phase_rad) / (2.0 * np.pi)
+    start = int(np.searchsorted(trace.t_s, at_s - 1e-9))
+    if start >= cycle.size or cycle[-1] < cycle[start] + 3.0:
+        return {"front_off": math.nan, "hind_off": math.nan}
+    window = (trace.t_s >= at_s - 1e-9) & (cycle <= cycle[start] + 3.0)
+    legs = footfall_fidelity(
+        trace.t_s[window],
+        trace.contacts[window],
+        trace.oscillator_phase_rad[window],
+        table,
+        debounce_samples=k,
+    ).leg_entrained
+    return {"front_off": float(not legs[list(FRONT)].all()), "hind_off": float(not legs[list(HIND)].all())}
 
 
 def recovery_rows(
@@ -245,7 +270,8 @@ def recovery_rows(
 def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> list[dict[str, Any]]:
     """Per (gait, generator, kick size): the median cycles to re-entrain (an unrecovered kick counts
     as inf), the share recovered within ``within_cycles``, the share of kicks that came on an
-    entrained gait, falls out of episodes and the mean speed."""
+    entrained gait, the shares that threw a front or a hind foot out for the 3 cycles after,
+    falls out of episodes and the mean speed."""
     groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
     for row in rows:
         groups.setdefault((row["gait"], row["generator"], row["kick_m_s"]), []).append(row)
@@ -266,12 +292,19 @@ def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2
                 "entrained_before": float(np.mean([r["entrained_before"] for r in kicked]))
                 if kicked
                 else math.nan,
+                "front_off": _mean_finite(kicked, "front_off"),
+                "hind_off": _mean_finite(kicked, "hind_off"),
                 "falls": sum(bool(r["fell"]) for r in episodes.values()),
                 "episodes": len(episodes),
                 "speed_m_s": float(np.mean([r["speed_m_s"] for r in episodes.values()])),
             }
         )
     return summary
+
+
+def _mean_finite(rows: Sequence[Mapping[str, Any]], key: str) -> float:
+    v = values(rows, key)
+    return float(np.mean(v[np.isfinite(v)])) if np.any(np.isfinite(v)) else math.nan
 
 
 def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> str:
@@ -281,6 +314,8 @@ def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float
         column("median cycles", "median_cycles", 1),
         column(f"within {within_cycles:g}", "share_within", 2),
         column("entrained before", "entrained_before", 2),
+        column("front off after", "front_off", 2),
+        column("hind off after", "hind_off", 2),
         Column("falls", from_row(lambda r: f"{r['falls']}/{r['episodes']}")),
         column("speed m/s", "speed_m_s", 3),
     ]
