@@ -20,7 +20,7 @@ import numpy as np
 
 from cpg_env.batch.tables import MISSING, Column, cell, column, from_row, markdown_table, values
 from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S, debounce_samples
-from cpg_env.core.feedback import TouchdownFeedbackSettings
+from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback
 from cpg_env.core.gaits import LEGS, resolve_gait
 from cpg_env.core.generators import FeedbackCPGGenerator
 from cpg_env.lab.baselines import ZeroResidual
@@ -119,7 +119,10 @@ class RecoveryResult:
     (the 3 cycles before the kick), ``cycles_to_entrain`` (nan: not entrained before the next
     kick or the episode's end, or the robot fell first), ``front_off`` and ``hind_off`` (whether a
     front or a hind foot misses a per-leg bound of the fidelity verdict over the 3 cycles after
-    the kick; nan if the episode ended before them): which feet the kick threw out."""
+    the kick; nan if the episode ended before them): which feet the kick threw out; and
+    ``touchdown_error_cycles``, the largest |touchdown phase error| of the legs the feedback law
+    listens to, over their first touchdowns in the cycle after the kick (what
+    ``generator="cpg_feedback"`` would see and correct beyond its dead band; nan if none landed)."""
     fell: bool
     fell_at_s: float
     """nan if it did not fall."""
@@ -162,6 +165,7 @@ def recovery_episode(
     table = [extras.gait_table[leg] for leg in LEGS]
     k = debounce_samples(extras.control_dt_s, contact_debounce_s)
     end_s = float(trace.t_s[-1])
+    errors = touchdown_errors(trace, extras.frequency_hz)
     rows = []
     for i, (kick, at_s) in enumerate(zip(recorder.kicks, recorder.applied_s, strict=False)):
         until_s = recorder.kicks[i + 1].time_s if i + 1 < len(recorder.kicks) else end_s
@@ -186,6 +190,7 @@ def recovery_episode(
                 "cycles_to_entrain": cycles,
             }
             | _feet_off_after(trace, table, at_s, k)
+            | {"touchdown_error_cycles": _first_errors_after(errors, at_s, extras.frequency_hz)}
         )
     fell_at = end_s if trace.fell else math.nan
     speed = float((trace.x_m[-1] - trace.x_m[0]) / max(end_s, 1e-9))
@@ -209,6 +214,32 @@ def _entrained_before(
         table,
         debounce_samples=k,
     ).entrained
+
+
+def touchdown_errors(
+    trace: EpisodeTrace, frequency_hz: float, settings: TouchdownFeedbackSettings | None = None
+) -> list[tuple[float, int, float]]:
+    """(time_s, leg, error in cycles) of every touchdown the feedback law scores over a recorded
+    episode, the law run offline on its contacts and phase (so an open-loop episode shows what
+    ``cpg_feedback`` would have seen)."""
+    law = TouchdownPhaseFeedback(settings)
+    out = []
+    for t_s, contacts, phase in zip(
+        trace.t_s[1:], trace.contacts[1:], trace.oscillator_phase_rad[1:], strict=True
+    ):
+        law.last_error_cycles = [math.nan] * 4
+        law.update(contacts, float(phase), float(t_s) * frequency_hz)
+        out.extend((float(t_s), leg, e) for leg, e in enumerate(law.last_error_cycles) if math.isfinite(e))
+    return out
+
+
+def _first_errors_after(errors: list[tuple[float, int, float]], at_s: float, frequency_hz: float) -> float:
+    """The largest |error| of each leg's first scored touchdown in the cycle after ``at_s``."""
+    first: dict[int, float] = {}
+    for t_s, leg, error in errors:
+        if at_s < t_s <= at_s + 1.0 / frequency_hz and leg not in first:
+            first[leg] = abs(error)
+    return max(first.values()) if first else math.nan
 
 
 FRONT, HIND = (0, 3), (1, 2)
@@ -270,8 +301,8 @@ def recovery_rows(
 def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> list[dict[str, Any]]:
     """Per (gait, generator, kick size): the median cycles to re-entrain (an unrecovered kick counts
     as inf), the share recovered within ``within_cycles``, the share of kicks that came on an
-    entrained gait, the shares that threw a front or a hind foot out for the 3 cycles after,
-    falls out of episodes and the mean speed."""
+    entrained gait, the shares that threw a front or a hind foot out for the 3 cycles after, the
+    median touchdown phase error just after the kicks, falls out of episodes and the mean speed."""
     groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
     for row in rows:
         groups.setdefault((row["gait"], row["generator"], row["kick_m_s"]), []).append(row)
@@ -294,6 +325,7 @@ def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2
                 else math.nan,
                 "front_off": _mean_finite(kicked, "front_off"),
                 "hind_off": _mean_finite(kicked, "hind_off"),
+                "median_touchdown_error_cycles": _median_finite(kicked, "touchdown_error_cycles"),
                 "falls": sum(bool(r["fell"]) for r in episodes.values()),
                 "episodes": len(episodes),
                 "speed_m_s": float(np.mean([r["speed_m_s"] for r in episodes.values()])),
@@ -307,6 +339,11 @@ def _mean_finite(rows: Sequence[Mapping[str, Any]], key: str) -> float:
     return float(np.mean(v[np.isfinite(v)])) if np.any(np.isfinite(v)) else math.nan
 
 
+def _median_finite(rows: Sequence[Mapping[str, Any]], key: str) -> float:
+    v = values(rows, key)
+    return float(np.median(v[np.isfinite(v)])) if np.any(np.isfinite(v)) else math.nan
+
+
 def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> str:
     """:func:`recovery_summary`'s rows as a markdown table."""
     columns = [
@@ -316,6 +353,7 @@ def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float
         column("entrained before", "entrained_before", 2),
         column("front off after", "front_off", 2),
         column("hind off after", "hind_off", 2),
+        column("touchdown error", "median_touchdown_error_cycles", 2),
         Column("falls", from_row(lambda r: f"{r['falls']}/{r['episodes']}")),
         column("speed m/s", "speed_m_s", 3),
     ]
