@@ -15,7 +15,8 @@ from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedb
 from cpg_env.core.gaits import LEGS
 from cpg_env.core.generators import GENERATORS, FeedbackCPGGenerator, make_generator
 from cpg_env.lab.footfalls import footfall_fidelity
-from cpg_env.lab.recovery import Kick, kick_schedule, recovery_episode
+from cpg_env.lab.recovery import Kick, kick_schedule, recovery_episode, touchdown_errors
+from cpg_env.lab.trace import EpisodeTrace
 
 CONTROL_DT_S, SUBSTEPS, FREQUENCY_HZ = 0.02, 10, 2.0
 EXPECTED = (0.30, 0.80, 0.30, 0.80)
@@ -207,3 +208,18 @@ def test_a_small_kick_leaves_the_trot_entrained_and_a_large_one_throws_its_feet_
     assert big["entrained_before"]
     # not entrained again in the 4 s left, and both pairs of feet off for the 3 cycles after
     assert math.isnan(big["cycles_to_entrain"]) and big["front_off"] == big["hind_off"] == 1.0
+
+
+def test_touchdown_errors_of_a_recorded_trace_show_a_known_shift_of_the_feet():
+    t = CONTROL_DT_S * np.arange(500)  # 10 s at 2 Hz
+    body = FREQUENCY_HZ * t + np.where(t >= 5.0, 0.2, 0.0)  # the feet land 0.2 cycle early from 5 s
+    zeros = np.zeros_like(t)
+    trace = EpisodeTrace(
+        t_s=t, x_m=zeros, y_m=zeros, power_w=zeros, roll_rad=zeros, pitch_rad=zeros, fell=False,
+        contacts=np.array([synthetic_feet(c) for c in body]), oscillator_phase_rad=2 * np.pi * FREQUENCY_HZ * t,
+    )  # fmt: skip
+    errors = touchdown_errors(trace, FREQUENCY_HZ)
+    before = [e for t_s, _, e in errors if t_s < 5.0]
+    after = [e for t_s, _, e in errors if t_s >= 5.0]
+    assert before and max(abs(e) for e in before) < 0.05  # one control step is 0.04 cycle
+    assert after and all(e == pytest.approx(-0.2, abs=0.05) for e in after)

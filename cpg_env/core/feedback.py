@@ -25,6 +25,26 @@ so a recorded or synthetic contact trace drives it as the env does. The law, per
 It is phase resetting (Aoi and Tsuchiya 2005; Righetti and Ijspeert 2008) on every foot, with the
 reset phase learnt from the body rather than set at the first touchdown, and a dead band so that
 it is zero when every foot lands where it should, as Tegotae's feedback is (Owaki et al. 2013).
+
+What the measurements chose (``python scripts/measure_recovery.py``: trot, pace, bound, pronk,
+sideways kicks of 0.5 and 1.0 m/s every 3 s from t = 4 s; and ``--flat`` on all nine gaits):
+
+* on flat ground the law keeps every gait as the open loop does (10 seeds), and leaves the hip
+  targets bit-identical on trot, bound and walk_diagonal. A first version (expected phases from
+  cycles 1-4, each touchdown corrected by 0.3 of its error, dead band 0.08, every leg listening)
+  lost trot, canter and walk_lateral: in those cycles the bound's hind feet, and the canter's RF,
+  still drift, and the hind feet of most gaits step twice now and then;
+* after kicks no setting tried recovered in fewer cycles than the open loop on all four gaits:
+  gains 0.25, 0.5 and 1.0, dead bands 0.05, 0.1 and 0.15 cycle, and a variant (not kept) that
+  shifted only the landing leg's chain instead of the whole network, which fell more. The
+  smallest gain moved the flat-ground hip targets least and is the default;
+* why: just after a 1.0 m/s kick the feet the law listens to still land within 0.01-0.04 cycle
+  of their phase on the bound and the pace (the recovery table's ``touchdown error``), while the
+  hind feet lose their one clean step a cycle (``hind off after`` 0.7-1.0). The rhythm and the
+  body are not out of phase; the footfall pattern is broken, and a phase shift of the one
+  oscillator the seed's network has cannot mend a pattern. On the trot the errors are larger
+  (median 0.24 cycle with the open loop, 0.20 with the feedback) and the law corrects them, but
+  the footfalls come back no sooner.
 """
 
 from __future__ import annotations

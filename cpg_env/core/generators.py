@@ -310,7 +310,10 @@ class FeedbackCPGGenerator(CPGGenerator):
     kick) moves the whole network along its limit cycle (:meth:`cpg_env.core.cpg.CPG.shift_phase`)
     towards where the body is, so the rhythm waits for the body instead of driving it on; the
     chains keep every leg's lag behind LF. Unlike ``cpg_reset`` it learns where each foot lands
-    from the settled cycles, not from the first touchdown out of standing, and listens to all four.
+    from the settled cycles, not from the first touchdown out of standing, and listens to every
+    foot that landed steadily then: it keeps all nine gaits on flat ground, where ``cpg_reset``
+    loses walk_diagonal, pace and pronk. It does not recover from kicks faster than the open loop
+    (the measurements, and why, are in :mod:`cpg_env.core.feedback`).
     """
 
     name = "cpg_feedback"
