@@ -223,3 +223,13 @@ def test_touchdown_errors_of_a_recorded_trace_show_a_known_shift_of_the_feet():
     after = [e for t_s, _, e in errors if t_s >= 5.0]
     assert before and max(abs(e) for e in before) < 0.05  # one control step is 0.04 cycle
     assert after and all(e == pytest.approx(-0.2, abs=0.05) for e in after)
+
+
+def test_measure_recovery_script_writes_the_table_and_one_csv_row_per_kick(tmp_path, load_script):
+    main = load_script("measure_recovery").main
+    argv = ["--gaits", "trot", "--generators", "sine", "cpg_feedback", "--kicks", "0.5", "--seeds", "1"]
+    assert main([*argv, "--duration", "10", "--out", str(tmp_path)]) == 0
+    rows = (tmp_path / "recovery.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 2  # header, then kicks at 4 s and 7 s for each generator
+    table = (tmp_path / "recovery.md").read_text()
+    assert "| trot | 0.5 | sine | 2 |" in table and "| trot | 0.5 | cpg_feedback | 2 |" in table

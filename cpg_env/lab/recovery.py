@@ -11,14 +11,14 @@ the measure gait switches are scored with), up to the next kick.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from cpg_env.batch.tables import MISSING, Column, cell, column, from_row, markdown_table, values
+from cpg_env.batch.tables import MISSING, CellFormat, Column, cell, column, from_row, markdown_table, values
 from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S, debounce_samples
 from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback
 from cpg_env.core.gaits import LEGS, resolve_gait
@@ -132,6 +132,7 @@ class RecoveryResult:
     hip_targets_rad: np.ndarray
     """(N, 4) the hip targets at each sample (:class:`cpg_env.lab.rollout.RolloutExtras`)."""
     control_dt_s: float
+    """Time between samples."""
 
 
 def recovery_episode(
@@ -405,15 +406,15 @@ def flat_fidelity_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """:func:`flat_fidelity_rows` as one line per gait and generator: episodes entrained, falls,
     the largest lag error and the largest hip-target gap to the reference generator."""
     columns = [
-        Column("entrained", from_row_group(lambda g: f"{sum(r['entrained'] == 1.0 for r in g)}/{len(g)}")),
-        Column("falls", from_row_group(lambda g: f"{sum(bool(r['fell']) for r in g)}/{len(g)}")),
-        Column("max lag error", from_row_group(lambda g: cell(_nanmax(g, "max_abs_lag_error_cycles"), 3))),
-        Column("max hip gap rad", from_row_group(lambda g: cell(_nanmax(g, "max_hip_gap_rad"), 3))),
+        Column("entrained", _from_group(lambda g: f"{sum(r['entrained'] == 1.0 for r in g)}/{len(g)}")),
+        Column("falls", _from_group(lambda g: f"{sum(bool(r['fell']) for r in g)}/{len(g)}")),
+        Column("max lag error", _from_group(lambda g: cell(_nanmax(g, "max_abs_lag_error_cycles"), 3))),
+        Column("max hip gap rad", _from_group(lambda g: cell(_nanmax(g, "max_hip_gap_rad"), 3))),
     ]
     return markdown_table(rows, columns, ("gait", "generator"))
 
 
-def from_row_group(fmt):
+def _from_group(fmt: Callable[[Sequence[Mapping[str, Any]]], str]) -> CellFormat:
     """A cell built from the whole group of rows (not only its first)."""
     return lambda rows: fmt(rows) if rows else MISSING
 
