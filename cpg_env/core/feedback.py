@@ -35,8 +35,9 @@ sideways kicks of 0.5 and 1.0 m/s every 3 s from t = 4 s; and ``--flat`` on all 
   lost trot, canter and walk_lateral: in those cycles the bound's hind feet, and the canter's RF,
   still drift, and the hind feet of most gaits step twice now and then;
 * after kicks no setting tried recovered in fewer cycles than the open loop on all four gaits:
-  gains 0.25, 0.5 and 1.0, dead bands 0.05, 0.1 and 0.15 cycle, and a variant (not kept) that
-  shifted only the landing leg's chain instead of the whole network, which fell more. The
+  gains 0.25, 0.5 and 1.0, dead bands 0.05, 0.1 and 0.15 cycle, the opposite sign (the rhythm
+  pushing the body back instead of following it: as often better as worse), and a variant (not
+  kept) that shifted only the landing leg's chain instead of the whole network, which fell more. The
   smallest gain moved the flat-ground hip targets least and is the default;
 * why: just after a 1.0 m/s kick the feet the law listens to still land within 0.01-0.04 cycle
   of their phase on the bound and the pace (the recovery table's ``touchdown error``), while the
