@@ -38,6 +38,7 @@ from cpg_env.core.observation import (
 from cpg_env.core.rewards import REWARD_NAMES, Reward
 from cpg_env.core.robot import GhostDog, load_model
 from cpg_env.core.schedule import RESET_OPTIONS, ScheduleEntry, check_reset_options, parse_schedule
+from cpg_env.core.terrain import Terrain, build_terrain_model
 
 
 class CPGQuadEnv(MujocoConventions, gym.Env):
@@ -190,7 +191,14 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
                 "keywords, e.g. CPGQuadEnv(gait='trot')"
             )
         config = CPGQuadConfig.from_kwargs(config, **settings) if settings else config or CPGQuadConfig()
-        self.model = load_model(config.xml_file)
+        self.terrain: Terrain | None = None
+        """The heightfield floor and the episode's ground on it (:mod:`cpg_env.core.terrain`);
+        None with ``terrain=None``, where the MJCF's own floor is used untouched."""
+        if config.terrain is None:
+            self.model = load_model(config.xml_file)
+        else:
+            self.model = build_terrain_model(config.xml_file, config.terrain.cell_m)
+            self.terrain = Terrain(self.model, config.terrain)
         if frame_skip is not None:
             dt = frame_skip_control_dt(frame_skip, self.model.opt.timestep, settings.get("control_dt"))
             config = CPGQuadConfig.from_kwargs(config, control_dt=dt)
@@ -253,16 +261,24 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         # until this reset is through: one that raises leaves no episode to step on
         self._step_refusal = "the last reset() raised an error; call reset() again before stepping"
         options = check_reset_options(options)
+        terrain = self._check_terrain_option(options.get("terrain"))
         gait = resolve_gait(options["gait"]) if options.get("gait") is not None else self._default_gait
         self._gait, self._target_table = gait, gait.as_dict()
         self.drive.reset(gait, options)
+        if terrain is not None:  # drawn before the reset noise, so it stays paired across kinds
+            self.terrain.begin_episode(terrain, int(self.np_random.integers(2**63 - 1)))
+            self._show_terrain()
         self.robot.reset_to_stand()
+        if terrain is not None:
+            self.terrain.place_robot(self.data, self.robot.root_qpos, self.robot.foot_positions())
         self._add_reset_noise()
         self._divergence.mark()
         self.t = 0.0
         self._prev_action = np.zeros(self.action_space.shape[0])
         self._last_hip_targets = self.drive.hip_targets_now()
-        _, _, height, _, heading = self.robot.torso_pose()
+        x, y, height, _, heading = self.robot.torso_pose()
+        if self.terrain is not None:
+            height -= self.terrain.ground_height(x, y)
         contacts, phase = self.robot.foot_contacts(), self.drive.phase
         self.reward.reset(gait, phase, contacts)
         self._observe(contacts, height, heading, phase)
@@ -282,6 +298,13 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         energy_j = self.robot.step_hip_targets(hip_targets)
         self.t += self.dt
         x_after, y_after, height, upright, heading = self.robot.torso_pose()
+        if self.terrain is not None:
+            # the torso's height above the ground under it, not world z: on a 10 degree slope
+            # the ground is 0.18 m higher a metre uphill, so a world-z height would call a robot
+            # that walks downhill fallen and one lying on its belly uphill standing. It is the
+            # vertical distance (what a range sensor looking down reads), and with terrain=None
+            # (z = 0 everywhere) this line is skipped, so the flat floor's numbers stay bit for bit
+            height -= self.terrain.ground_height(x_after, y_after)
         if self._diverged():
             return self._end_on_divergence(x_after, y_after)
 
@@ -345,6 +368,26 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             return "body_contact"
         return None
 
+    def _check_terrain_option(self, value: object):
+        """The episode's terrain settings (None: the env has none), or a ValueError for a
+        ``terrain`` reset option this env's model cannot give."""
+        if self.terrain is None:
+            if value is not None:
+                raise ValueError(
+                    f"reset option 'terrain'={value!r} needs an env made with terrain (this one has "
+                    "terrain=None: the MJCF's own flat floor); make it with terrain={'kind': 'flat'} "
+                    "or any TerrainSettings, then set each episode's ground here"
+                )
+            return None
+        return self.terrain.check_episode(value)
+
+    def _show_terrain(self) -> None:
+        """Send the episode's heights to the renderer and viewer that draw them (their GL copies
+        are made from the model once, and a tilt needs no upload: it is a geom pose)."""
+        self._frames.upload_heightfield(self.terrain.hfield)
+        if self._viewer is not None:
+            self._viewer.update_hfield(self.terrain.hfield)
+
     def _add_reset_noise(self) -> None:
         s = self.config.reset_noise_scale
         if s != 0.0:
@@ -370,6 +413,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             "foot_contacts": contacts,
             "hip_targets": self._last_hip_targets.copy(),
         }
+        if self.terrain is not None:
+            info |= self.terrain.info()
         return info | self.drive.info(phase)
 
 

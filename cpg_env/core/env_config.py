@@ -29,6 +29,7 @@ from cpg_env.core.gaits import GaitSpec, resolve_gait
 from cpg_env.core.generators import CPG_STARTS, GENERATORS
 from cpg_env.core.mapping import HipMapping
 from cpg_env.core.robot import DEFAULT_XML, HIP_RANGE_RAD, SPINE_RANGE_RAD
+from cpg_env.core.terrain import TerrainSettings
 
 ACTION_MODES: tuple[str, ...] = ("residual", "direct")
 DEFAULT_CONTROL_DT_S = 0.02
@@ -157,6 +158,10 @@ class CPGQuadConfig:
     """Simulated seconds per episode before the env truncates it."""
     xml_file: str | os.PathLike = DEFAULT_XML
     """The MJCF: a path, or a file name in cpg_env/assets/."""
+    terrain: TerrainSettings | None = None
+    """None: the MJCF's own flat floor, untouched. Settings (or a mapping of their fields): the
+    floor becomes a heightfield on which each episode's slope, rough ground or steps are drawn
+    (:mod:`cpg_env.core.terrain`; ``reset(options={"terrain": ...})`` changes them per episode)."""
 
     def __post_init__(self) -> None:
         resolve_gait(self.gait)  # an unknown name or a bad table is an error now, not at reset
@@ -226,6 +231,8 @@ class CPGQuadConfig:
             raise ValueError(
                 f"xml_file must be a path or a file name in cpg_env/assets/, got {self.xml_file!r}"
             )
+        if self.terrain is not None:
+            self._set("terrain", TerrainSettings.from_value(self.terrain))
         if self.reward_weights.gait != 0.0 and self.action_mode == "direct":
             raise ValueError(
                 f"reward_weights.gait={self.reward_weights.gait!r} needs the CPG's cycle, which "

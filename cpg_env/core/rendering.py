@@ -174,6 +174,16 @@ class OffscreenFrames:
             return renderer.render(), self._depth(renderer)
         raise ValueError(f"render mode must be one of {OFFSCREEN_MODES}, got {mode!r}")
 
+    def upload_heightfield(self, hfield_id: int) -> None:
+        """Send heightfield ``hfield_id``'s data, changed in the model, to the renderer's GL copy
+        (a renderer not made yet copies the model as it is when it is made)."""
+        if self._renderer is None or self._pid != os.getpid():
+            return
+        # mujoco.Renderer has no public hook for this: its context is the one it renders with
+        if self._renderer._gl_context is not None:
+            self._renderer._gl_context.make_current()
+        mujoco.mjr_uploadHField(self.model, self._renderer._mjr_context, hfield_id)
+
     @staticmethod
     def _depth(renderer: mujoco.Renderer) -> np.ndarray:
         # depth is a second pass: MuJoCo's depth render colours geoms by id, so RGB and depth

@@ -185,6 +185,11 @@ class GhostDog:
         return self._root_dof
 
     @property
+    def root_qpos(self) -> int:
+        """Address of the torso free joint in qpos: position (world) then quaternion, 7."""
+        return self._root_qpos
+
+    @property
     def joint_qpos_ids(self) -> np.ndarray:
         """qpos addresses of the hips then the knees, as :meth:`joint_angles` reads them."""
         return self._joint_qpos.copy()

@@ -11,7 +11,7 @@ from cpg_env.core.checks import real_number
 from cpg_env.core.env_config import check_frequency
 from cpg_env.core.gaits import Gait, resolve_gait
 
-RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule")
+RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule", "terrain")
 
 
 def check_reset_options(options: Mapping[str, Any] | None) -> dict[str, Any]:

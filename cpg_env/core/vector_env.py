@@ -141,6 +141,13 @@ class CPGQuadVectorEnv(VectorEnv):
         first = bases[0]
         for i, base in enumerate(bases):
             conventions.check_same_step(i, base, first)
+        with_terrain = [i for i, base in enumerate(bases) if base.terrain is not None]
+        if with_terrain:
+            raise ValueError(
+                f"CPGQuadVectorEnv does not run terrain (envs {with_terrain} were made with terrain="
+                f"{bases[with_terrain[0]].config.terrain!r}): its batched step has no heightfield "
+                "ground heights; use gym.make_vec(..., vectorization_mode='sync') for terrain"
+            )
         n = len(bases)
         self.autoreset_mode, num_threads = conventions.check_vector_settings(
             autoreset_mode, max_episode_steps, num_threads, n
@@ -198,6 +205,11 @@ class CPGQuadVectorEnv(VectorEnv):
             raise ValueError(f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}")
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
+        if options.get("terrain") is not None:
+            raise ValueError(
+                "CPGQuadVectorEnv does not run the reset option 'terrain' (its envs have the MJCF's flat "
+                "floor); use gym.make_vec(..., vectorization_mode='sync') for terrain"
+            )
         if options.get("schedule") is not None:
             raise ValueError(
                 "CPGQuadVectorEnv does not run the reset option 'schedule' (a mid-episode switch changes "

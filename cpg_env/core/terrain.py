@@ -1,0 +1,365 @@
+"""The ground an episode is walked on: a heightfield floor that is flat, tilted (a slope), rough or
+stepped, built into the model when an env asks for terrain, and drawn afresh at each reset.
+
+An env made with ``terrain=None`` (the default) keeps the packaged MJCF's plane, untouched, and
+draws nothing for it. An env made with a :class:`TerrainSettings` gets the same MJCF with its
+``floor`` geom turned into a heightfield (``mujoco.MjSpec``, at construction); every episode then
+sets that field's heights and tilt from its own settings and a seed drawn from the env's
+``np_random``:
+
+- ``flat``: heights 0 (a heightfield, so not the plane's bits);
+- ``slope``: the flat field rotated about the world y axis through the origin by ``slope_deg``
+  (uphill along +x, the walking direction): the floor itself is tilted, gravity stays vertical;
+- ``rough``: every grid vertex an independent uniform height in [-roughness_m, roughness_m];
+- ``steps``: a staircase along +x from :data:`STEPS_START_M`, each tread ``step_length_m`` long,
+  each riser ``step_height_m`` high (negative: down), levelling off at :data:`FIELD_HALF_RANGE_M`.
+
+What the model fixes, and so needs a new env: the grid (``cell_m``) and the field's extent. Kind,
+slope, roughness and steps change per episode (``reset(options={"terrain": ...})``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Literal
+
+import mujoco
+import numpy as np
+
+from cpg_env.core.checks import real_number
+from cpg_env.core.ghostdog_model import FLOOR_GEOM, FOOT_RADIUS_M, resolve_xml
+
+TerrainKind = Literal["flat", "slope", "rough", "steps"]
+TERRAIN_KINDS: tuple[str, ...] = ("flat", "slope", "rough", "steps")
+MAX_SLOPE_DEG = 20.0
+"""Steepest slope taken, either way; the gaits lose their footing well before it."""
+MAX_ROUGHNESS_M = 0.1
+"""Largest roughness amplitude: 2.5 foot radii, past any gait's foot clearance."""
+CELL_RANGE_M: tuple[float, float] = (0.02, 0.5)
+"""Grid spacings taken: a foot (0.04 m radius) spans a few cells at the fine end."""
+MAX_STEP_HEIGHT_M = 0.1
+"""Highest riser, up or down."""
+STEP_LENGTH_RANGE_M: tuple[float, float] = (0.1, 5.0)
+"""Tread lengths taken (each must also span at least two cells)."""
+
+FIELD_X_M: tuple[float, float] = (-5.0, 20.0)
+"""The field's reach along x (it ends at the first whole cell past the far end): the robot
+starts at x = 0 and the fastest open-loop gait covers well under 20 m in a 20 s episode."""
+FIELD_HALF_WIDTH_M = 5.0
+"""The field reaches this far either side of y = 0."""
+FIELD_HALF_RANGE_M = 1.0
+"""Heights lie in [-this, +this]: the heightfield's elevation range, fixed in the model."""
+FIELD_BASE_M = 0.1
+"""Thickness of the field's solid base below its lowest level."""
+STEPS_START_M = 0.5
+"""Where the staircase's first riser ends: ahead of the standing robot's front feet."""
+HFIELD_NAME = "terrain"
+"""The heightfield asset the floor geom uses."""
+SPAWN_CLEARANCE_M = 1e-4
+"""Gap left under the foot that stands highest, so that no contact starts penetrated."""
+_FOOTPRINT_STEPS = 9
+"""Points across a foot's diameter where the spawn height checks the ground."""
+
+
+@dataclass(frozen=True)
+class TerrainSettings:
+    """One episode's ground; each field is used by the kinds its docstring names, and a value
+    other than the default in a field the kind does not use is refused (it would do nothing)."""
+
+    kind: TerrainKind = "flat"
+    """``flat``, ``slope``, ``rough`` or ``steps``."""
+    slope_deg: float = 0.0
+    """``slope``: the floor's tilt about y in degrees, + uphill along +x, in [-MAX_SLOPE_DEG, MAX_SLOPE_DEG]."""
+    roughness_m: float = 0.02
+    """``rough``: heights uniform in [-roughness_m, roughness_m], in [0, MAX_ROUGHNESS_M] m."""
+    cell_m: float = 0.05
+    """Every kind: the heightfield's grid spacing in m, in CELL_RANGE_M; compiled into the model,
+    so an episode's must be the env's."""
+    step_height_m: float = 0.03
+    """``steps``: each riser's height in m (negative: a staircase down), |h| <= MAX_STEP_HEIGHT_M."""
+    step_length_m: float = 0.4
+    """``steps``: each tread's length along x in m, in STEP_LENGTH_RANGE_M and >= 2 cells."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in TERRAIN_KINDS:
+            raise ValueError(f"terrain kind must be one of {TERRAIN_KINDS}, got {self.kind!r}")
+        self._set("slope_deg", _in_range("slope_deg", self.slope_deg, -MAX_SLOPE_DEG, MAX_SLOPE_DEG, "deg"))
+        self._set("roughness_m", _in_range("roughness_m", self.roughness_m, 0.0, MAX_ROUGHNESS_M, "m"))
+        self._set("cell_m", _in_range("cell_m", self.cell_m, *CELL_RANGE_M, "m"))
+        self._set(
+            "step_height_m",
+            _in_range("step_height_m", self.step_height_m, -MAX_STEP_HEIGHT_M, MAX_STEP_HEIGHT_M, "m"),
+        )
+        self._set("step_length_m", _in_range("step_length_m", self.step_length_m, *STEP_LENGTH_RANGE_M, "m"))
+        if self.kind == "steps" and self.step_length_m < 2.0 * self.cell_m:
+            raise ValueError(
+                f"terrain step_length_m={self.step_length_m!r} must span at least two cells of "
+                f"cell_m={self.cell_m!r} m (>= {2.0 * self.cell_m:g} m): a heightfield's riser is one cell wide"
+            )
+        used = _USED_FIELDS[self.kind]
+        defaults = TerrainSettings.__dataclass_fields__
+        unused = [
+            f"{f.name}={getattr(self, f.name)!r}"
+            for f in fields(self)
+            if f.name not in used and getattr(self, f.name) != defaults[f.name].default
+        ]
+        if unused:
+            raise ValueError(
+                f"terrain kind {self.kind!r} does not use {', '.join(unused)}; it uses {sorted(used - {'kind'})}"
+                " (leave the others at their defaults, or pick the kind that uses them)"
+            )
+
+    def _set(self, name: str, value: Any) -> None:
+        object.__setattr__(self, name, value)  # frozen: normalise a checked value in place
+
+    @classmethod
+    def from_value(cls, value: object, name: str = "terrain", cell_m: float | None = None) -> TerrainSettings:
+        """``value`` as settings: a TerrainSettings, or a mapping of its fields (``cell_m``, when
+        left out, is ``cell_m`` if given: the env's grid); anything else is a ValueError."""
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            valid = [f.name for f in fields(cls)]
+            unknown = sorted(set(value) - set(valid))
+            if unknown:
+                raise ValueError(f"{name}: unknown keys {unknown}; valid keys are {valid}")
+            given = dict(value)
+            if cell_m is not None:
+                given.setdefault("cell_m", cell_m)
+            return cls(**given)
+        raise ValueError(
+            f"{name} must be a TerrainSettings, a mapping of its fields such as {{'kind': 'slope', "
+            f"'slope_deg': 5}}, or None, got {value!r}"
+        )
+
+
+_USED_FIELDS: dict[str, frozenset[str]] = {
+    "flat": frozenset({"kind", "cell_m"}),
+    "slope": frozenset({"kind", "cell_m", "slope_deg"}),
+    "rough": frozenset({"kind", "cell_m", "roughness_m"}),
+    "steps": frozenset({"kind", "cell_m", "step_height_m", "step_length_m"}),
+}
+
+
+def _in_range(name: str, value: object, low: float, high: float, unit: str) -> float:
+    number = real_number(f"terrain {name}", value, f"a finite number in [{low:g}, {high:g}] {unit}")
+    if not (math.isfinite(number) and low <= number <= high):
+        raise ValueError(f"terrain {name} must lie in [{low:g}, {high:g}] {unit}, got {value!r}")
+    return number
+
+
+def build_terrain_model(xml_file: str | Path, cell_m: float) -> mujoco.MjModel:
+    """The MJCF (found by :func:`resolve_xml`) with its floor geom made a heightfield of ``cell_m``
+    cells over :data:`FIELD_X_M` x +-:data:`FIELD_HALF_WIDTH_M`, flat at z = 0."""
+    spec = mujoco.MjSpec.from_file(str(resolve_xml(xml_file)))
+    ncol = math.ceil((FIELD_X_M[1] - FIELD_X_M[0]) / cell_m - 1e-9) + 1
+    nrow = 2 * math.ceil(FIELD_HALF_WIDTH_M / cell_m - 1e-9) + 1
+    half_x, half_y = (ncol - 1) * cell_m / 2.0, (nrow - 1) * cell_m / 2.0
+    # the surface is pos_z + data * elevation with data in [0, 1]: data 0.5 is z = 0
+    spec.add_hfield(
+        name=HFIELD_NAME,
+        nrow=nrow,
+        ncol=ncol,
+        size=[half_x, half_y, 2.0 * FIELD_HALF_RANGE_M, FIELD_BASE_M],
+        userdata=[0.5] * (nrow * ncol),
+    )
+    floor = spec.geom(FLOOR_GEOM)
+    if floor is None:
+        raise ValueError(f"the MJCF {xml_file!s} has no geom named {FLOOR_GEOM!r} to make the terrain of")
+    floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
+    floor.hfieldname = HFIELD_NAME
+    floor.pos = [FIELD_X_M[0] + half_x, 0.0, -FIELD_HALF_RANGE_M]
+    return spec.compile()
+
+
+class Terrain:
+    """The terrain model's floor heightfield and the episode's ground on it: its heights, tilt,
+    the ground height under a point, where the robot stands at reset, and what ``info`` reports."""
+
+    def __init__(self, model: mujoco.MjModel, settings: TerrainSettings) -> None:
+        self.model, self.settings = model, settings
+        self.geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+        self.hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, HFIELD_NAME)
+        if self.geom < 0 or self.hfield < 0 or model.geom_dataid[self.geom] != self.hfield:
+            raise ValueError(f"the model's {FLOOR_GEOM!r} geom is not the {HFIELD_NAME!r} heightfield")
+        self.nrow, self.ncol = int(model.hfield_nrow[self.hfield]), int(model.hfield_ncol[self.hfield])
+        half_x, half_y, self._elevation, _ = model.hfield_size[self.hfield].tolist()
+        self._level_pos = model.geom_pos[self.geom].copy()
+        """The untilted field's origin: its centre, at the bottom of its elevation range."""
+        self.x0, self.y0 = float(self._level_pos[0]) - half_x, -half_y
+        self.cell_m = 2.0 * half_x / (self.ncol - 1)
+        self.xs = self.x0 + self.cell_m * np.arange(self.ncol)
+        """x of each grid column, m."""
+        self.ys = self.y0 + self.cell_m * np.arange(self.nrow)
+        """y of each grid row, m."""
+        self._data = model.hfield_data[
+            model.hfield_adr[self.hfield] : model.hfield_adr[self.hfield] + self.nrow * self.ncol
+        ].reshape(self.nrow, self.ncol)
+        self.heights = np.zeros((self.nrow, self.ncol))
+        """The episode's height at each grid vertex (rows along y, columns along x), m: the
+        model's float32 data turned back into metres, as MuJoCo reads it."""
+        self.seed: int | None = None
+        self._tan_slope = 0.0
+        # the compiler marks a geom whose rotation is its body's so that its pose is copied from the
+        # body's, which would leave a tilt written into geom_quat unseen: the floor's is computed
+        model.geom_sameframe[self.geom] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+
+    def check_episode(self, value: object) -> TerrainSettings:
+        """An episode's terrain from ``reset``'s option (None: the env's), or a ValueError for one
+        this model cannot give (another grid needs a new env)."""
+        if value is None:
+            return self.settings
+        settings = TerrainSettings.from_value(value, "reset option 'terrain'", cell_m=self.settings.cell_m)
+        if not math.isclose(settings.cell_m, self.settings.cell_m, rel_tol=1e-12):
+            raise ValueError(
+                f"reset option 'terrain': cell_m={settings.cell_m!r} is not this env's heightfield grid "
+                f"(cell_m={self.settings.cell_m!r} m, compiled into its model); make a new env with "
+                f"terrain={{'cell_m': {settings.cell_m!r}, ...}} for that grid"
+            )
+        return settings
+
+    def begin_episode(self, settings: TerrainSettings, seed: int) -> None:
+        """Write the episode's heights and tilt into the model (the renderer needs the new heights
+        uploaded: :meth:`OffscreenFrames.upload_heightfield`)."""
+        self.episode, self.seed = settings, seed
+        heights = generate_heights(settings, self.xs, self.ys, np.random.default_rng(seed))
+        self._data[...] = (heights + FIELD_HALF_RANGE_M) / self._elevation
+        self.heights = self._data.astype(np.float64) * self._elevation - FIELD_HALF_RANGE_M
+        angle = math.radians(settings.slope_deg) if settings.kind == "slope" else 0.0
+        self._tan_slope = math.tan(angle)
+        # uphill along +x is a rotation about y by -angle (+angle would take +x down); about the
+        # world origin, so the field's surface still passes through it
+        quat = np.array([math.cos(-angle / 2.0), 0.0, math.sin(-angle / 2.0), 0.0])
+        rotated = np.zeros(3)
+        mujoco.mju_rotVecQuat(rotated, self._level_pos, quat)
+        self.model.geom_quat[self.geom], self.model.geom_pos[self.geom] = quat, rotated
+
+    def ground_height(self, x: float | np.ndarray, y: float | np.ndarray) -> float | np.ndarray:
+        """World z of the ground straight below (x, y): on a slope x tan(angle), elsewhere the
+        field's surface as MuJoCo triangulates it (each cell split from its (r, c) corner to its
+        (r + 1, c + 1) one); past the field's edge, its edge's height."""
+        if self._tan_slope != 0.0:
+            return np.asarray(x) * self._tan_slope if np.ndim(x) else float(x) * self._tan_slope
+        u = np.clip((np.asarray(x, dtype=float) - self.x0) / self.cell_m, 0.0, self.ncol - 1.0)
+        v = np.clip((np.asarray(y, dtype=float) - self.y0) / self.cell_m, 0.0, self.nrow - 1.0)
+        c = np.minimum(u.astype(np.intp), self.ncol - 2)
+        r = np.minimum(v.astype(np.intp), self.nrow - 2)
+        du, dv = u - c, v - r
+        h = self.heights
+        h00, h01, h10, h11 = h[r, c], h[r, c + 1], h[r + 1, c], h[r + 1, c + 1]
+        # below the diagonal (du >= dv) the triangle (r, c), (r, c + 1), (r + 1, c + 1), else
+        # (r, c), (r + 1, c), (r + 1, c + 1)
+        lower = h00 + du * (h01 - h00) + dv * (h11 - h01)
+        upper = h00 + dv * (h10 - h00) + du * (h11 - h10)
+        z = np.where(du >= dv, lower, upper)
+        return z if np.ndim(x) else float(z)
+
+    def place_robot(self, data: mujoco.MjData, root_qpos: int, foot_positions: np.ndarray) -> None:
+        """Stand the robot, posed at the stand keyframe on z = 0, on this episode's ground: on a
+        slope the whole pose is rotated with the floor about the origin, so the feet stay on it;
+        elsewhere it is raised until its highest-standing foot just clears the ground."""
+        root = slice(root_qpos, root_qpos + 7)
+        pos, quat = data.qpos[root][:3].copy(), data.qpos[root][3:].copy()
+        if self._tan_slope != 0.0:
+            tilt = self.model.geom_quat[self.geom]
+            mujoco.mju_rotVecQuat(pos, pos.copy(), tilt)
+            mujoco.mju_mulQuat(quat, tilt, quat.copy())
+        else:
+            pos[2] += self._spawn_lift(foot_positions)
+        data.qpos[root] = np.concatenate([pos, quat])
+
+    def _spawn_lift(self, foot_positions: np.ndarray) -> float:
+        """How far to raise feet that rest on z = 0 so that none touches the ground: the largest
+        ground-plus-sphere height over points across each foot's disc."""
+        r = FOOT_RADIUS_M
+        offsets = np.linspace(-r, r, _FOOTPRINT_STEPS)
+        dx, dy = (a.ravel() for a in np.meshgrid(offsets, offsets))
+        inside = dx**2 + dy**2 <= r**2
+        dx, dy = dx[inside], dy[inside]
+        cap = np.sqrt(r**2 - dx**2 - dy**2)  # the sphere's bottom over each point, from its centre
+        x = foot_positions[:, :1] + dx
+        y = foot_positions[:, 1:2] + dy
+        # the foot centres sit at z = r: a point touches when the ground reaches r - cap
+        needed = self.ground_height(x, y) + cap - r
+        return max(float(needed.max()), 0.0) + SPAWN_CLEARANCE_M
+
+    def info(self) -> dict[str, Any]:
+        """What ``info`` reports of the episode's ground."""
+        settings = self.episode
+        return {
+            "terrain": settings.kind,
+            "terrain_slope_deg": settings.slope_deg if settings.kind == "slope" else 0.0,
+            "terrain_roughness_m": settings.roughness_m if settings.kind == "rough" else 0.0,
+            "terrain_step_height_m": settings.step_height_m if settings.kind == "steps" else 0.0,
+            "terrain_seed": self.seed,
+        }
+
+
+def generate_heights(
+    settings: TerrainSettings, xs: np.ndarray, ys: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """The ground's height at each vertex of the grid ``ys`` x ``xs`` (rows along y), m, before
+    any tilt; ``rng`` is drawn from only for rough ground."""
+    shape = (len(ys), len(xs))
+    if settings.kind == "rough":
+        return rng.uniform(-settings.roughness_m, settings.roughness_m, shape)
+    if settings.kind == "steps":
+        treads = np.maximum(np.ceil((xs - STEPS_START_M) / settings.step_length_m), 0.0)
+        staircase = np.clip(treads * settings.step_height_m, -FIELD_HALF_RANGE_M, FIELD_HALF_RANGE_M)
+        return np.broadcast_to(staircase, shape).copy()
+    return np.zeros(shape)
+
+
+def floor_mesh(
+    model: mujoco.MjModel, data: mujoco.MjData, x_range: tuple[float, float], y_range: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The floor heightfield's surface within ``x_range`` x ``y_range`` (of the untilted field),
+    in world coordinates: vertices (n, 3) and triangles (m, 3) split as MuJoCo splits each cell;
+    None if the floor is no heightfield."""
+    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+    if geom < 0 or model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_HFIELD:
+        return None
+    field = int(model.geom_dataid[geom])
+    nrow, ncol = int(model.hfield_nrow[field]), int(model.hfield_ncol[field])
+    half_x, half_y, elevation, _ = model.hfield_size[field].tolist()
+    adr = int(model.hfield_adr[field])
+    heights = model.hfield_data[adr : adr + nrow * ncol].reshape(nrow, ncol).astype(np.float64) * elevation
+    local_x = np.linspace(-half_x, half_x, ncol)
+    local_y = np.linspace(-half_y, half_y, nrow)
+    rotation, origin = data.geom_xmat[geom].reshape(3, 3), data.geom_xpos[geom]
+    # the ranges are along the level field: its centre's x there (a tilt rotates it about the origin)
+    centre_x = float((rotation.T @ origin)[0])
+    cols = np.flatnonzero((local_x + centre_x >= x_range[0]) & (local_x + centre_x <= x_range[1]))
+    rows = np.flatnonzero((local_y >= y_range[0]) & (local_y <= y_range[1]))
+    if len(cols) < 2 or len(rows) < 2:
+        return None
+    gx, gy = np.meshgrid(local_x[cols], local_y[rows])
+    local = np.stack([gx, gy, heights[np.ix_(rows, cols)]], axis=-1).reshape(-1, 3)
+    vertices = local @ rotation.T + origin
+    n = len(cols)
+    corner = (np.arange(len(rows) - 1)[:, None] * n + np.arange(n - 1)[None, :]).ravel()
+    first = np.stack([corner, corner + 1, corner + n + 1], axis=1)
+    second = np.stack([corner, corner + n + 1, corner + n], axis=1)
+    return vertices, np.concatenate([first, second]).astype(np.uint32)
+
+
+__all__ = [
+    "CELL_RANGE_M",
+    "FIELD_HALF_RANGE_M",
+    "FIELD_HALF_WIDTH_M",
+    "FIELD_X_M",
+    "MAX_ROUGHNESS_M",
+    "MAX_SLOPE_DEG",
+    "MAX_STEP_HEIGHT_M",
+    "STEPS_START_M",
+    "STEP_LENGTH_RANGE_M",
+    "TERRAIN_KINDS",
+    "Terrain",
+    "TerrainSettings",
+    "build_terrain_model",
+    "floor_mesh",
+    "generate_heights",
+]
