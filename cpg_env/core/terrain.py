@@ -1,18 +1,20 @@
-"""The ground an episode is walked on: a heightfield floor that is flat, tilted (a slope), rough or
-stepped, built into the model when an env asks for terrain, and drawn afresh at each reset.
+"""The ground an episode is walked on: flat, a slope, rough or steps, built into the model when an
+env asks for terrain, and drawn afresh at each reset.
 
-An env made with ``terrain=None`` (the default) keeps the packaged MJCF's plane, untouched, and
-draws nothing for it. An env made with a :class:`TerrainSettings` gets the same MJCF with its
-``floor`` geom turned into a heightfield (``mujoco.MjSpec``, at construction); every episode then
-sets that field's heights and tilt from its own settings and a seed drawn from the env's
-``np_random``:
+An env made with ``terrain=None`` (the default) keeps the packaged MJCF untouched, and draws
+nothing for it. An env made with a :class:`TerrainSettings` gets the same MJCF with a heightfield
+geom beside its floor plane (``mujoco.MjSpec``, at construction); every episode then makes one of
+the two the ground, from its own settings and a seed drawn from the env's ``np_random``:
 
-- ``flat``: heights 0 (a heightfield, so not the plane's bits);
-- ``slope``: the flat field rotated about the world y axis through the origin by ``slope_deg``
+- ``flat``: the floor plane, level;
+- ``slope``: the floor plane rotated about the world y axis through the origin by ``slope_deg``
   (uphill along +x, the walking direction): the floor itself is tilted, gravity stays vertical;
-- ``rough``: every grid vertex an independent uniform height in [-roughness_m, roughness_m];
-- ``steps``: a staircase along +x from :data:`STEPS_START_M`, each tread ``step_length_m`` long,
-  each riser ``step_height_m`` high (negative: down), levelling off at :data:`FIELD_HALF_RANGE_M`.
+- ``rough``: the heightfield, every grid vertex an independent uniform height in
+  [-roughness_m, roughness_m];
+- ``steps``: the heightfield, a staircase along +x from :data:`STEPS_START_M`, each tread
+  ``step_length_m`` long, each riser ``step_height_m`` high (negative: down), levelling off at
+  :data:`FIELD_HALF_RANGE_M`. A heightfield has no vertical faces: each riser is a ramp one cell
+  (``cell_m``) long.
 
 What the model fixes, and so needs a new env: the grid (``cell_m``) and the field's extent. Kind,
 slope, roughness and steps change per episode (``reset(options={"terrain": ...})``).
@@ -56,12 +58,18 @@ FIELD_BASE_M = 0.1
 """Thickness of the field's solid base below its lowest level."""
 STEPS_START_M = 0.5
 """Where the staircase's first riser ends: ahead of the standing robot's front feet."""
-HFIELD_NAME = "terrain"
-"""The heightfield asset the floor geom uses."""
+TERRAIN_GEOM = "terrain"
+"""The heightfield geom and its asset, beside the MJCF's floor plane."""
+HEIGHTFIELD_KINDS: tuple[str, ...] = ("rough", "steps")
+"""The kinds whose ground is the heightfield; flat and slope are the floor plane."""
+HIDDEN_GROUP = 3
+"""The geom group of the ground not in use: not drawn by MuJoCo's default visual options."""
 SPAWN_CLEARANCE_M = 1e-4
 """Gap left under the foot that stands highest, so that no contact starts penetrated."""
-_FOOTPRINT_STEPS = 9
+_FOOTPRINT_STEPS = 17
 """Points across a foot's diameter where the spawn height checks the ground."""
+_SPAWN_TRIES = 10
+"""Lifts out of contacts MuJoCo still finds after the sampled spawn height, at most."""
 
 
 @dataclass(frozen=True)
@@ -152,44 +160,67 @@ def _in_range(name: str, value: object, low: float, high: float, unit: str) -> f
 
 
 def build_terrain_model(xml_file: str | Path, cell_m: float) -> mujoco.MjModel:
-    """The MJCF (found by :func:`resolve_xml`) with its floor geom made a heightfield of ``cell_m``
-    cells over :data:`FIELD_X_M` x +-:data:`FIELD_HALF_WIDTH_M`, flat at z = 0."""
+    """The MJCF (found by :func:`resolve_xml`) with a heightfield geom :data:`TERRAIN_GEOM` of
+    ``cell_m`` cells over :data:`FIELD_X_M` x +-:data:`FIELD_HALF_WIDTH_M` beside its floor plane,
+    a copy of the plane's contact and look; :class:`Terrain` makes one of the two the ground."""
     spec = mujoco.MjSpec.from_file(str(resolve_xml(xml_file)))
+    floor = spec.geom(FLOOR_GEOM)
+    if floor is None:
+        raise ValueError(f"the MJCF {xml_file!s} has no geom named {FLOOR_GEOM!r} to lay the terrain by")
     ncol = math.ceil((FIELD_X_M[1] - FIELD_X_M[0]) / cell_m - 1e-9) + 1
     nrow = 2 * math.ceil(FIELD_HALF_WIDTH_M / cell_m - 1e-9) + 1
     half_x, half_y = (ncol - 1) * cell_m / 2.0, (nrow - 1) * cell_m / 2.0
     # the surface is pos_z + data * elevation with data in [0, 1]: data 0.5 is z = 0
     spec.add_hfield(
-        name=HFIELD_NAME,
+        name=TERRAIN_GEOM,
         nrow=nrow,
         ncol=ncol,
         size=[half_x, half_y, 2.0 * FIELD_HALF_RANGE_M, FIELD_BASE_M],
         userdata=[0.5] * (nrow * ncol),
     )
-    floor = spec.geom(FLOOR_GEOM)
-    if floor is None:
-        raise ValueError(f"the MJCF {xml_file!s} has no geom named {FLOOR_GEOM!r} to make the terrain of")
-    floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
-    floor.hfieldname = HFIELD_NAME
-    floor.pos = [FIELD_X_M[0] + half_x, 0.0, -FIELD_HALF_RANGE_M]
+    spec.worldbody.add_geom(
+        name=TERRAIN_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_HFIELD,
+        hfieldname=TERRAIN_GEOM,
+        pos=[FIELD_X_M[0] + half_x, 0.0, -FIELD_HALF_RANGE_M],
+        material=floor.material,
+        contype=floor.contype,
+        conaffinity=floor.conaffinity,
+        friction=floor.friction,
+        solref=floor.solref,
+        solimp=floor.solimp,
+        condim=floor.condim,
+    )
     return spec.compile()
 
 
 class Terrain:
-    """The terrain model's floor heightfield and the episode's ground on it: its heights, tilt,
-    the ground height under a point, where the robot stands at reset, and what ``info`` reports."""
+    """The terrain model's two grounds, the floor plane (flat or tilted) and the heightfield (rough
+    or stepped), and the episode's on one of them: its heights or tilt, the ground height under a
+    point, where the robot stands at reset, and what ``info`` reports.
+
+    Why two: a heightfield's contacts come from its cells' prisms, and a foot near a cell's edge
+    gets the edge's normal (a tilted flat field gave normals up to 17 degrees off its surface), so
+    a slope is the plane itself, tilted, with exact normals; rough ground and steps, which have
+    edges anyway, are the heightfield. The one not in use neither collides nor is drawn.
+    """
 
     def __init__(self, model: mujoco.MjModel, settings: TerrainSettings) -> None:
         self.model, self.settings = model, settings
-        self.geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
-        self.hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, HFIELD_NAME)
-        if self.geom < 0 or self.hfield < 0 or model.geom_dataid[self.geom] != self.hfield:
-            raise ValueError(f"the model's {FLOOR_GEOM!r} geom is not the {HFIELD_NAME!r} heightfield")
+        self.floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+        """The floor plane's geom id."""
+        self.geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TERRAIN_GEOM)
+        """The heightfield's geom id."""
+        self.hfield = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, TERRAIN_GEOM)
+        """The heightfield's id (``mjr_uploadHField``'s)."""
+        if self.floor < 0 or self.geom < 0 or model.geom_dataid[self.geom] != self.hfield:
+            raise ValueError(
+                f"the model needs a {FLOOR_GEOM!r} plane and a {TERRAIN_GEOM!r} heightfield geom "
+                "(build_terrain_model makes them)"
+            )
         self.nrow, self.ncol = int(model.hfield_nrow[self.hfield]), int(model.hfield_ncol[self.hfield])
         half_x, half_y, self._elevation, _ = model.hfield_size[self.hfield].tolist()
-        self._level_pos = model.geom_pos[self.geom].copy()
-        """The untilted field's origin: its centre, at the bottom of its elevation range."""
-        self.x0, self.y0 = float(self._level_pos[0]) - half_x, -half_y
+        self.x0, self.y0 = float(model.geom_pos[self.geom][0]) - half_x, -half_y
         self.cell_m = 2.0 * half_x / (self.ncol - 1)
         self.xs = self.x0 + self.cell_m * np.arange(self.ncol)
         """x of each grid column, m."""
@@ -201,11 +232,29 @@ class Terrain:
         self.heights = np.zeros((self.nrow, self.ncol))
         """The episode's height at each grid vertex (rows along y, columns along x), m: the
         model's float32 data turned back into metres, as MuJoCo reads it."""
-        self.seed: int | None = None
+        self.episode, self.seed = settings, None
         self._tan_slope = 0.0
-        # the compiler marks a geom whose rotation is its body's so that its pose is copied from the
-        # body's, which would leave a tilt written into geom_quat unseen: the floor's is computed
-        model.geom_sameframe[self.geom] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+        self._collides = (int(model.geom_contype[self.floor]), int(model.geom_conaffinity[self.floor]))
+        self._group = int(model.geom_group[self.floor])
+        # the compiler marks a geom whose frame is its body's so that its pose is copied from the
+        # body's, which would leave a tilt written into geom_quat unseen: the plane's is computed
+        model.geom_sameframe[self.floor] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+        self._use(self.floor)
+
+    @property
+    def ground_geom(self) -> int:
+        """The geom that is the ground this episode: the plane or the heightfield."""
+        return self._ground
+
+    def _use(self, ground: int) -> None:
+        """Make ``ground`` the one that collides and is drawn; the other neither."""
+        model = self.model
+        for geom in (self.floor, self.geom):
+            on = geom == ground
+            model.geom_contype[geom], model.geom_conaffinity[geom] = self._collides if on else (0, 0)
+            # renderers and viewers draw groups 0-2 by default
+            model.geom_group[geom] = self._group if on else HIDDEN_GROUP
+        self._ground = ground
 
     def check_episode(self, value: object) -> TerrainSettings:
         """An episode's terrain from ``reset``'s option (None: the env's), or a ValueError for one
@@ -222,26 +271,24 @@ class Terrain:
         return settings
 
     def begin_episode(self, settings: TerrainSettings, seed: int) -> None:
-        """Write the episode's heights and tilt into the model (the renderer needs the new heights
-        uploaded: :meth:`OffscreenFrames.upload_heightfield`)."""
+        """Write the episode's ground into the model (the renderer needs new heights uploaded:
+        :meth:`OffscreenFrames.upload_heightfield`; a tilt is a geom pose and needs none)."""
         self.episode, self.seed = settings, seed
         heights = generate_heights(settings, self.xs, self.ys, np.random.default_rng(seed))
         self._data[...] = (heights + FIELD_HALF_RANGE_M) / self._elevation
         self.heights = self._data.astype(np.float64) * self._elevation - FIELD_HALF_RANGE_M
+        self._use(self.geom if settings.kind in HEIGHTFIELD_KINDS else self.floor)
         angle = math.radians(settings.slope_deg) if settings.kind == "slope" else 0.0
         self._tan_slope = math.tan(angle)
-        # uphill along +x is a rotation about y by -angle (+angle would take +x down); about the
-        # world origin, so the field's surface still passes through it
-        quat = np.array([math.cos(-angle / 2.0), 0.0, math.sin(-angle / 2.0), 0.0])
-        rotated = np.zeros(3)
-        mujoco.mju_rotVecQuat(rotated, self._level_pos, quat)
-        self.model.geom_quat[self.geom], self.model.geom_pos[self.geom] = quat, rotated
+        # uphill along +x is a rotation about y by -angle (+angle would take +x down); the plane
+        # sits at the origin, so it turns about it
+        self.model.geom_quat[self.floor] = [math.cos(-angle / 2.0), 0.0, math.sin(-angle / 2.0), 0.0]
 
     def ground_height(self, x: float | np.ndarray, y: float | np.ndarray) -> float | np.ndarray:
         """World z of the ground straight below (x, y): on a slope x tan(angle), elsewhere the
         field's surface as MuJoCo triangulates it (each cell split from its (r, c) corner to its
         (r + 1, c + 1) one); past the field's edge, its edge's height."""
-        if self._tan_slope != 0.0:
+        if self._ground == self.floor:
             return np.asarray(x) * self._tan_slope if np.ndim(x) else float(x) * self._tan_slope
         u = np.clip((np.asarray(x, dtype=float) - self.x0) / self.cell_m, 0.0, self.ncol - 1.0)
         v = np.clip((np.asarray(y, dtype=float) - self.y0) / self.cell_m, 0.0, self.nrow - 1.0)
@@ -263,13 +310,22 @@ class Terrain:
         elsewhere it is raised until its highest-standing foot just clears the ground."""
         root = slice(root_qpos, root_qpos + 7)
         pos, quat = data.qpos[root][:3].copy(), data.qpos[root][3:].copy()
-        if self._tan_slope != 0.0:
-            tilt = self.model.geom_quat[self.geom]
+        if self._ground == self.floor:
+            tilt = self.model.geom_quat[self.floor]
             mujoco.mju_rotVecQuat(pos, pos.copy(), tilt)
             mujoco.mju_mulQuat(quat, tilt, quat.copy())
-        else:
-            pos[2] += self._spawn_lift(foot_positions)
-        data.qpos[root] = np.concatenate([pos, quat])
+            data.qpos[root] = np.concatenate([pos, quat])
+            return
+        data.qpos[root_qpos + 2] += self._spawn_lift(foot_positions)
+        # the lift is sampled across each foot; MuJoCo's own collision has the last word, so any
+        # contact it still finds (a peak between the samples) lifts the robot out of it
+        for _ in range(_SPAWN_TRIES):
+            mujoco.mj_forward(self.model, data)
+            depth = max((-float(data.contact.dist[i]) for i in range(data.ncon)), default=0.0)
+            if depth <= 0.0:
+                return
+            data.qpos[root_qpos + 2] += depth + SPAWN_CLEARANCE_M
+        raise RuntimeError(f"the robot could not be stood clear of the ground in {_SPAWN_TRIES} lifts")
 
     def _spawn_lift(self, foot_positions: np.ndarray) -> float:
         """How far to raise feet that rest on z = 0 so that none touches the ground: the largest
@@ -316,29 +372,33 @@ def generate_heights(
 def floor_mesh(
     model: mujoco.MjModel, data: mujoco.MjData, x_range: tuple[float, float], y_range: tuple[float, float]
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """The floor heightfield's surface within ``x_range`` x ``y_range`` (of the untilted field),
-    in world coordinates: vertices (n, 3) and triangles (m, 3) split as MuJoCo splits each cell;
-    None if the floor is no heightfield."""
-    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+    """The ground's surface over the heightfield's grid points within ``x_range`` x ``y_range``, in
+    world coordinates: vertices (n, 3) and triangles (m, 3, counter-clockwise from above), each
+    cell split as MuJoCo splits it. The ground is the heightfield, or the floor plane (perhaps
+    tilted) when that collides instead; None for a model without terrain (the MJCF's own plane)."""
+    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, TERRAIN_GEOM)
     if geom < 0 or model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_HFIELD:
         return None
     field = int(model.geom_dataid[geom])
     nrow, ncol = int(model.hfield_nrow[field]), int(model.hfield_ncol[field])
     half_x, half_y, elevation, _ = model.hfield_size[field].tolist()
-    adr = int(model.hfield_adr[field])
-    heights = model.hfield_data[adr : adr + nrow * ncol].reshape(nrow, ncol).astype(np.float64) * elevation
-    local_x = np.linspace(-half_x, half_x, ncol)
-    local_y = np.linspace(-half_y, half_y, nrow)
-    rotation, origin = data.geom_xmat[geom].reshape(3, 3), data.geom_xpos[geom]
-    # the ranges are along the level field: its centre's x there (a tilt rotates it about the origin)
-    centre_x = float((rotation.T @ origin)[0])
-    cols = np.flatnonzero((local_x + centre_x >= x_range[0]) & (local_x + centre_x <= x_range[1]))
-    rows = np.flatnonzero((local_y >= y_range[0]) & (local_y <= y_range[1]))
+    xs = np.linspace(-half_x, half_x, ncol) + float(model.geom_pos[geom][0])
+    ys = np.linspace(-half_y, half_y, nrow) + float(model.geom_pos[geom][1])
+    cols = np.flatnonzero((xs >= x_range[0]) & (xs <= x_range[1]))
+    rows = np.flatnonzero((ys >= y_range[0]) & (ys <= y_range[1]))
     if len(cols) < 2 or len(rows) < 2:
         return None
-    gx, gy = np.meshgrid(local_x[cols], local_y[rows])
-    local = np.stack([gx, gy, heights[np.ix_(rows, cols)]], axis=-1).reshape(-1, 3)
-    vertices = local @ rotation.T + origin
+    gx, gy = np.meshgrid(xs[cols], ys[rows])
+    if model.geom_contype[geom] or model.geom_conaffinity[geom]:
+        adr = int(model.hfield_adr[field])
+        data_grid = model.hfield_data[adr : adr + nrow * ncol].reshape(nrow, ncol)
+        z = data_grid[np.ix_(rows, cols)].astype(np.float64) * elevation + float(data.geom_xpos[geom][2])
+        vertices = np.stack([gx, gy, z], axis=-1).reshape(-1, 3)
+    else:  # the plane: the grid's points on it, turned with it
+        floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FLOOR_GEOM)
+        rotation, origin = data.geom_xmat[floor].reshape(3, 3), data.geom_xpos[floor]
+        local = np.stack([gx, gy, np.zeros_like(gx)], axis=-1).reshape(-1, 3)
+        vertices = local @ rotation.T + origin
     n = len(cols)
     corner = (np.arange(len(rows) - 1)[:, None] * n + np.arange(n - 1)[None, :]).ravel()
     first = np.stack([corner, corner + 1, corner + n + 1], axis=1)
@@ -351,11 +411,13 @@ __all__ = [
     "FIELD_HALF_RANGE_M",
     "FIELD_HALF_WIDTH_M",
     "FIELD_X_M",
+    "HEIGHTFIELD_KINDS",
     "MAX_ROUGHNESS_M",
     "MAX_SLOPE_DEG",
     "MAX_STEP_HEIGHT_M",
     "STEPS_START_M",
     "STEP_LENGTH_RANGE_M",
+    "TERRAIN_GEOM",
     "TERRAIN_KINDS",
     "Terrain",
     "TerrainSettings",

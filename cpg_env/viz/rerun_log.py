@@ -6,7 +6,8 @@ timeline (the env's ``t_s``), so several episodes sit side by side in one file::
     <episode>/world/torso         Transform3D (torso pose), child box = the front body
     <episode>/world/torso/head    Capsules3D, the head and neck (one capsule on the front body)
     <episode>/world/pelvis        Transform3D (pelvis pose, behind the spine), child box
-    <episode>/world/floor         Boxes3D, the floor's top face at z = 0 under the episode's path
+    <episode>/world/floor         Boxes3D, the floor's top face at z = 0 under the episode's path;
+                                  on terrain (a heightfield floor) Mesh3D, its surface there
     <episode>/world/floor/grid    LineStrips3D, a 0.5 m grid on the floor (to see the motion)
     <episode>/world/legs          LineStrips3D, hip -> knee -> foot per leg
     <episode>/world/feet          Points3D, red while in contact
@@ -35,6 +36,7 @@ import numpy as np
 
 from cpg_env.core.extras import require
 from cpg_env.core.robot import FLOOR_GEOM, FOOT_RADIUS_M, PELVIS_BODY, TORSO_BODY
+from cpg_env.core.terrain import floor_mesh
 from cpg_env.lab.metrics import LEGS
 
 rr = require("rerun", extra="rerun", needed_by="cpg_env.viz.rerun_log (Rerun recordings)")
@@ -235,7 +237,7 @@ class RerunRecorder:
             action_time = [rr.TimeColumn(SIM_TIMELINE, duration=b["t_s"][1 : 1 + len(actions)])]
             self._send("policy/action", action_time, rr.Scalars.columns(scalars=np.asarray(actions)))
         if self._has_floor:
-            self._log_floor(b["torso_pos"])
+            self._log_floor(env, b["torso_pos"])
         self.episodes.append(self._label)
         self._label, self._buffer = None, {}
 
@@ -255,12 +257,21 @@ class RerunRecorder:
 
     # --- internals ------------------------------------------------------------------------
 
-    def _log_floor(self, torso_path: np.ndarray) -> None:
-        """The floor (z = 0) under the episode's path, with a grid, as static entities."""
+    def _log_floor(self, env: Any, torso_path: np.ndarray) -> None:
+        """The floor under the episode's path, as static entities: a heightfield's surface (the
+        episode's terrain), or the plane z = 0 with a grid."""
         finite = torso_path[np.all(np.isfinite(torso_path), axis=1)]
         if not len(finite):
             return
         low, high = finite[:, :2].min(axis=0) - FLOOR_MARGIN_M, finite[:, :2].max(axis=0) + FLOOR_MARGIN_M
+        mesh = floor_mesh(env.model, env.data, (low[0], high[0]), (low[1], high[1]))
+        if mesh is not None:
+            vertices, triangles = mesh
+            self._static(
+                "world/floor",
+                rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, albedo_factor=FLOOR_RGBA),
+            )
+            return
         centre = [*((low + high) / 2), -FLOOR_THICKNESS_M / 2]
         half = [*((high - low) / 2), FLOOR_THICKNESS_M / 2]
         self._static(
