@@ -5,6 +5,7 @@ flat floor untouched when terrain is off."""
 from __future__ import annotations
 
 import math
+import pickle
 
 import mujoco
 import numpy as np
@@ -162,6 +163,30 @@ def test_torso_height_is_taken_above_the_ground_under_it():
     assert x > 0.5 and z - obs[9] > 0.08  # not world z: the robot has climbed
 
 
+def test_a_fall_on_rough_ground_is_the_body_touching_the_heightfield():
+    env = CPGQuadEnv(terrain={"kind": "rough", "roughness_m": 0.04}, gait="bound")
+    for seed in range(5):
+        env.reset(seed=seed)
+        for _ in range(1000):
+            _, _, terminated, truncated, info = env.step(np.full(8, -1.0))
+            if info["fallen"] and env.robot.body_touches_floor():
+                # the touch sensors and the contact list agree on what touched the heightfield
+                assert env.robot.body_touches_floor_by_contacts()
+                return
+            if terminated or truncated:
+                break
+    pytest.fail("no episode ended with the body on the ground")
+
+
+def test_a_pickled_terrain_env_steps_on_the_same_ground():
+    env = CPGQuadEnv(terrain={"kind": "rough", "roughness_m": 0.03})
+    env.reset(seed=5)
+    copy = pickle.loads(pickle.dumps(env))
+    assert copy.terrain.model is copy.model
+    for _ in range(20):
+        np.testing.assert_array_equal(env.step(np.zeros(8))[0], copy.step(np.zeros(8))[0])
+
+
 # --- per episode, seeds and the info ----------------------------------------------------
 
 
@@ -269,12 +294,13 @@ def test_terrain_option_on_an_env_without_terrain_is_refused():
 
 
 def test_another_grid_per_episode_is_refused_as_needing_a_new_env():
-    env = CPGQuadEnv(terrain={"kind": "rough", "cell_m": 0.1})
-    env.reset(seed=0, options={"terrain": {"kind": "flat"}})  # the env's grid is kept when left out
+    env = CPGQuadEnv(terrain={"kind": "rough", "cell_m": 0.2})
+    env.reset(seed=0, options={"terrain": {"kind": "rough"}})  # the env's grid is kept when left out
+    assert env.terrain.episode.cell_m == 0.2
     with pytest.raises(
-        ValueError, match=r"cell_m=0.05 is not this env's heightfield grid \(cell_m=0.1 m.*make a new env"
+        ValueError, match=r"cell_m=0.1 is not this env's heightfield grid \(cell_m=0.2 m.*make a new env"
     ):
-        env.reset(seed=0, options={"terrain": {"kind": "rough", "cell_m": 0.05}})
+        env.reset(seed=0, options={"terrain": TerrainSettings("rough")})
     with pytest.raises(ValueError, match=r"reset option 'terrain': unknown keys \['height'\]"):
         env.reset(seed=0, options={"terrain": {"kind": "steps", "height": 0.1}})
 

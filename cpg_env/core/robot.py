@@ -129,6 +129,8 @@ class GhostDog:
         self._foot_geoms = np.array([_id(model, geom, f"{leg}_foot") for leg in LEGS])
 
         self._floor = _id(model, geom, FLOOR_GEOM)
+        # the ground is the world body's geoms: the floor, and on terrain the heightfield beside it
+        self._is_ground_geom = model.geom_bodyid == 0
         # Geoms whose contact with the floor means the body is down: every robot geom but the feet.
         robot_bodies = np.zeros(model.nbody, dtype=bool)
         robot_bodies[self._torso] = True
@@ -395,8 +397,9 @@ class GhostDog:
         if ncon == 0:
             return False
         pairs = self.data.contact.geom[:ncon]
-        first_floor = (pairs[:, 0] == self._floor) & self._is_body_geom[pairs[:, 1]]
-        second_floor = (pairs[:, 1] == self._floor) & self._is_body_geom[pairs[:, 0]]
+        ground = self._is_ground_geom
+        first_floor = ground[pairs[:, 0]] & self._is_body_geom[pairs[:, 1]]
+        second_floor = ground[pairs[:, 1]] & self._is_body_geom[pairs[:, 0]]
         return bool(np.any(first_floor | second_floor))
 
     def foot_positions(self) -> np.ndarray:

@@ -83,9 +83,12 @@ class TerrainSettings:
     """``slope``: the floor's tilt about y in degrees, + uphill along +x, in [-MAX_SLOPE_DEG, MAX_SLOPE_DEG]."""
     roughness_m: float = 0.02
     """``rough``: heights uniform in [-roughness_m, roughness_m], in [0, MAX_ROUGHNESS_M] m."""
-    cell_m: float = 0.05
+    cell_m: float = 0.1
     """Every kind: the heightfield's grid spacing in m, in CELL_RANGE_M; compiled into the model,
-    so an episode's must be the env's."""
+    so an episode's must be the env's. The default is legged_gym's (its ``horizontal_scale``), and
+    wider than a foot (0.08 m): on 0.05 m cells a foot sits between the vertices' peaks, and the
+    open-loop trot, whose hind feet slide forward in swing, stalled on 1 cm roughness there while
+    it kept its flat speed on 0.1 m cells."""
     step_height_m: float = 0.03
     """``steps``: each riser's height in m (negative: a staircase down), |h| <= MAX_STEP_HEIGHT_M."""
     step_length_m: float = 0.4
