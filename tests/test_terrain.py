@@ -102,7 +102,7 @@ def test_heightfield_surface_is_what_the_generator_made():
     # between them, the height the env subtracts from the torso's is MuJoCo's triangulated surface
     xs, ys = rng.uniform(-2.0, 8.0, 200), rng.uniform(-2.0, 2.0, 200)
     rays = [ray_ground_height(env, x, y) for x, y in zip(xs, ys, strict=True)]
-    np.testing.assert_allclose(terrain.ground_height(xs, ys), rays, atol=1e-9)
+    np.testing.assert_allclose(terrain.ground_heights(xs, ys), rays, atol=1e-9)
 
 
 def test_steps_rise_by_the_step_height_each_tread():
@@ -339,7 +339,7 @@ def test_floor_mesh_is_the_fields_surface_in_the_world():
     vertices, triangles = floor_mesh(env.model, env.data, (-1.0, 1.0), (-0.5, 0.5))
     assert triangles.max() < len(vertices)
     np.testing.assert_allclose(
-        vertices[:, 2], env.terrain.ground_height(vertices[:, 0], vertices[:, 1]), atol=1e-12
+        vertices[:, 2], env.terrain.ground_heights(vertices[:, 0], vertices[:, 1]), atol=1e-12
     )
     env.reset(seed=2, options={"terrain": {"kind": "slope", "slope_deg": 8}})
     vertices, _ = floor_mesh(env.model, env.data, (-1.0, 1.0), (-0.5, 0.5))
@@ -362,7 +362,7 @@ def test_rerun_logs_the_terrain_as_a_mesh(tmp_path):
     floor = read_rrd(path)["/cpg/trot/seed0/world/floor"]
     vertices = np.array(floor["Mesh3D:vertex_positions"][0])
     assert len(vertices) > 100 and floor["Mesh3D:triangle_indices"]
-    ground = env.unwrapped.terrain.ground_height(vertices[:, 0], vertices[:, 1])
+    ground = env.unwrapped.terrain.ground_heights(vertices[:, 0], vertices[:, 1])
     np.testing.assert_allclose(vertices[:, 2], ground, atol=1e-6)  # stored as float32
     assert np.ptp(vertices[:, 2]) > 0.03
 
@@ -377,4 +377,4 @@ def test_terrain_model_is_the_packaged_one_plus_the_heightfield():
     assert names(terrain, geom, "ngeom") == ["floor", TERRAIN_GEOM, *names(packaged, geom, "ngeom")[1:]]
     assert names(terrain, body, "nbody") == names(packaged, body, "nbody")
     assert (terrain.nq, terrain.nu, terrain.nsensor) == (packaged.nq, packaged.nu, packaged.nsensor)
-    assert terrain.nhfield == 1 and terrain.hfield_ncol[0] == 251 and terrain.hfield_nrow[0] == 101
+    assert terrain.nhfield == 1 and terrain.hfield_ncol[0] == 401 and terrain.hfield_nrow[0] == 401

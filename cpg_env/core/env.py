@@ -74,7 +74,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     | 0-2    | gravity direction in the torso frame                  | unit vector |
     | 3-5    | torso linear velocity in the torso frame               | m/s         |
     | 6-8    | torso angular velocity in the torso frame              | rad/s       |
-    | 9      | torso height                                          | m           |
+    | 9      | torso height (with terrain: above the ground under it) | m           |
     | 10-11  | cos, sin of the torso heading (yaw away from +x)      |             |
     | 12-15  | hip angles LF, LH, RH, RF                             | rad         |
     | 16-19  | knee angles                                           | rad         |
@@ -144,10 +144,21 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     earlier (see :class:`HipMapping`), so that the footfalls, which ``info["gait_table"]`` holds,
     follow the table; with a zero delay they are the table.
 
-    ``reset(options=...)`` accepts ``gait``, ``frequency_hz`` and ``schedule`` (a list of
-    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode). An episode whose
+    ``reset(options=...)`` accepts ``gait``, ``frequency_hz``, ``schedule`` (a list of
+    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode) and ``terrain``. An episode whose
     schedule switches gait uses the shared mapping of cpg_env/configs/mapping.yaml (and its frequency
     until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
+
+    ## Terrain
+    ``terrain=None`` (the default) is the MJCF's flat floor, untouched. A
+    :class:`cpg_env.core.terrain.TerrainSettings` (or a mapping of its fields) builds the model
+    with a heightfield beside the floor, and each episode stands on its own ground: flat, a slope
+    (the floor tilted about y, uphill along +x), rough (a heightfield drawn from a seed that
+    ``reset`` draws from ``np_random``) or steps, which ``reset(options={"terrain": ...})`` can
+    change (another grid, ``cell_m``, needs a new env). The robot starts standing on the ground;
+    the torso height (observation row 9, the ``body_height`` fall check) is taken above the ground
+    under the torso; ``info`` holds ``terrain``, ``terrain_slope_deg``, ``terrain_roughness_m``,
+    ``terrain_step_height_m`` and ``terrain_seed``.
 
     ## Gymnasium's MuJoCo conventions
     ``dt``, ``frame_skip``, ``init_qpos``/``init_qvel``, ``state_vector()``, ``set_state()``, the

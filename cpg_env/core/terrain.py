@@ -47,11 +47,13 @@ MAX_STEP_HEIGHT_M = 0.1
 STEP_LENGTH_RANGE_M: tuple[float, float] = (0.1, 5.0)
 """Tread lengths taken (each must also span at least two cells)."""
 
-FIELD_X_M: tuple[float, float] = (-5.0, 20.0)
-"""The field's reach along x (it ends at the first whole cell past the far end): the robot
-starts at x = 0 and the fastest open-loop gait covers well under 20 m in a 20 s episode."""
-FIELD_HALF_WIDTH_M = 5.0
-"""The field reaches this far either side of y = 0."""
+FIELD_X_M: tuple[float, float] = (-20.0, 20.0)
+"""The heightfield's reach along x (it ends at the first whole cell past the far end). The robot
+starts at the origin, and the fastest open-loop gait (0.8 m/s) covers 16 m in a 20 s episode, in
+whatever direction it drifts: a robot that leaves the field falls off its edge (on 5 m the
+gaits that turned or walked backwards did, within 9 to 15 s)."""
+FIELD_HALF_WIDTH_M = 20.0
+"""The heightfield reaches this far either side of y = 0."""
 FIELD_HALF_RANGE_M = 1.0
 """Heights lie in [-this, +this]: the heightfield's elevation range, fixed in the model."""
 FIELD_BASE_M = 0.1
@@ -287,25 +289,28 @@ class Terrain:
         # sits at the origin, so it turns about it
         self.model.geom_quat[self.floor] = [math.cos(-angle / 2.0), 0.0, math.sin(-angle / 2.0), 0.0]
 
-    def ground_height(self, x: float | np.ndarray, y: float | np.ndarray) -> float | np.ndarray:
-        """World z of the ground straight below (x, y): on a slope x tan(angle), elsewhere the
-        field's surface as MuJoCo triangulates it (each cell split from its (r, c) corner to its
-        (r + 1, c + 1) one); past the field's edge, its edge's height."""
+    def ground_height(self, x: float, y: float) -> float:
+        """World z of the ground straight below (x, y): on the plane x tan(slope), on the
+        heightfield its surface as MuJoCo triangulates it (each cell split from its (r, c) corner
+        to its (r + 1, c + 1) one); past the field's edge, its edge's height.
+
+        On Python floats: the env asks once a step, and numpy's per-call overhead on one point
+        was ten times the arithmetic (:meth:`ground_heights` maps it over arrays)."""
         if self._ground == self.floor:
-            return np.asarray(x) * self._tan_slope if np.ndim(x) else float(x) * self._tan_slope
-        u = np.clip((np.asarray(x, dtype=float) - self.x0) / self.cell_m, 0.0, self.ncol - 1.0)
-        v = np.clip((np.asarray(y, dtype=float) - self.y0) / self.cell_m, 0.0, self.nrow - 1.0)
-        c = np.minimum(u.astype(np.intp), self.ncol - 2)
-        r = np.minimum(v.astype(np.intp), self.nrow - 2)
+            return x * self._tan_slope
+        u = min(max((x - self.x0) / self.cell_m, 0.0), self.ncol - 1.0)
+        v = min(max((y - self.y0) / self.cell_m, 0.0), self.nrow - 1.0)
+        c, r = min(int(u), self.ncol - 2), min(int(v), self.nrow - 2)
         du, dv = u - c, v - r
-        h = self.heights
-        h00, h01, h10, h11 = h[r, c], h[r, c + 1], h[r + 1, c], h[r + 1, c + 1]
-        # below the diagonal (du >= dv) the triangle (r, c), (r, c + 1), (r + 1, c + 1), else
-        # (r, c), (r + 1, c), (r + 1, c + 1)
-        lower = h00 + du * (h01 - h00) + dv * (h11 - h01)
-        upper = h00 + dv * (h10 - h00) + du * (h11 - h10)
-        z = np.where(du >= dv, lower, upper)
-        return z if np.ndim(x) else float(z)
+        h = self.heights.item
+        h00, h01, h10, h11 = h(r, c), h(r, c + 1), h(r + 1, c), h(r + 1, c + 1)
+        if du >= dv:  # the triangle (r, c), (r, c + 1), (r + 1, c + 1)
+            return h00 + du * (h01 - h00) + dv * (h11 - h01)
+        return h00 + dv * (h10 - h00) + du * (h11 - h10)  # (r, c), (r + 1, c), (r + 1, c + 1)
+
+    def ground_heights(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """:meth:`ground_height` at each of the points (x, y), broadcast."""
+        return np.vectorize(self.ground_height, otypes=[float])(x, y)
 
     def place_robot(self, data: mujoco.MjData, root_qpos: int, foot_positions: np.ndarray) -> None:
         """Stand the robot, posed at the stand keyframe on z = 0, on this episode's ground: on a
@@ -342,7 +347,7 @@ class Terrain:
         x = foot_positions[:, :1] + dx
         y = foot_positions[:, 1:2] + dy
         # the foot centres sit at z = r: a point touches when the ground reaches r - cap
-        needed = self.ground_height(x, y) + cap - r
+        needed = self.ground_heights(x, y) + cap - r
         return max(float(needed.max()), 0.0) + SPAWN_CLEARANCE_M
 
     def info(self) -> dict[str, Any]:
