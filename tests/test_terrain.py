@@ -249,6 +249,19 @@ def test_terrain_off_rolls_out_bit_identically_to_an_env_without_the_setting():
     np.testing.assert_array_equal(rollouts[0][1], rollouts[1][1])
 
 
+def test_flat_terrain_is_the_mjcf_floor_bit_for_bit_but_for_the_draws():
+    rollouts = []
+    # the terrain env draws its seed before the reset noise, so without noise the draws cannot differ
+    for terrain in (None, {"kind": "flat"}, {"kind": "slope", "slope_deg": 0.0}):
+        env = CPGQuadEnv(terrain=terrain, reset_noise_scale=0.0)
+        observations = [env.reset(seed=3)[0]]
+        for k in range(100):
+            observations.append(env.step(np.full(8, 0.2 * math.sin(k)))[0])
+        rollouts.append(np.array(observations))
+    np.testing.assert_array_equal(rollouts[0], rollouts[1])
+    np.testing.assert_array_equal(rollouts[0], rollouts[2])
+
+
 # --- what is refused --------------------------------------------------------------------
 
 
