@@ -163,19 +163,14 @@ def test_torso_height_is_taken_above_the_ground_under_it():
     assert x > 0.5 and z - obs[9] > 0.08  # not world z: the robot has climbed
 
 
-def test_a_fall_on_rough_ground_is_the_body_touching_the_heightfield():
-    env = CPGQuadEnv(terrain={"kind": "rough", "roughness_m": 0.04}, gait="bound")
-    for seed in range(5):
-        env.reset(seed=seed)
-        for _ in range(1000):
-            _, _, terminated, truncated, info = env.step(np.full(8, -1.0))
-            if info["fallen"] and env.robot.body_touches_floor():
-                # the touch sensors and the contact list agree on what touched the heightfield
-                assert env.robot.body_touches_floor_by_contacts()
-                return
-            if terminated or truncated:
-                break
-    pytest.fail("no episode ended with the body on the ground")
+def test_a_body_on_rough_ground_is_seen_by_the_sensors_and_the_contact_list():
+    env = CPGQuadEnv(terrain={"kind": "rough", "roughness_m": 0.04})
+    env.reset(seed=0)
+    assert not env.robot.body_touches_floor() and not env.robot.body_touches_floor_by_contacts()
+    env.data.qpos[2] -= 0.26  # the belly into the heightfield (the stand's is 0.25 m up)
+    mujoco.mj_forward(env.model, env.data)
+    assert env.robot.body_touches_floor() and env.robot.body_touches_floor_by_contacts()
+    assert {env.data.contact[i].geom[0] for i in range(env.data.ncon)} == {env.terrain.geom}
 
 
 def test_a_pickled_terrain_env_steps_on_the_same_ground():
