@@ -13,7 +13,7 @@ import pytest
 from gymnasium.utils import seeding
 
 from cpg_env.core.env import CPGQuadEnv
-from cpg_env.core.robot import FLOOR_GEOM, load_model
+from cpg_env.core.robot import ASSETS_DIR, FLOOR_GEOM, load_model
 from cpg_env.core.terrain import (
     FIELD_HALF_RANGE_M,
     STEPS_START_M,
@@ -386,3 +386,14 @@ def test_terrain_model_is_the_packaged_one_plus_the_heightfield():
     assert names(terrain, body, "nbody") == names(packaged, body, "nbody")
     assert (terrain.nq, terrain.nu, terrain.nsensor) == (packaged.nq, packaged.nu, packaged.nsensor)
     assert terrain.nhfield == 1 and terrain.hfield_ncol[0] == 401 and terrain.hfield_nrow[0] == 401
+
+
+def test_a_floor_plane_off_the_origin_is_refused(tmp_path):
+    packaged = (ASSETS_DIR / "ghostdog.xml").read_text()
+    moved = packaged.replace(
+        '<geom name="floor" type="plane"', '<geom name="floor" type="plane" pos="0 0 0.1"'
+    )
+    assert moved != packaged
+    (tmp_path / "moved.xml").write_text(moved)
+    with pytest.raises(ValueError, match=r"the 'floor' geom must be a level plane through the origin"):
+        CPGQuadEnv(xml_file=tmp_path / "moved.xml", terrain={"kind": "slope", "slope_deg": 5})

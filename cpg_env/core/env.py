@@ -38,7 +38,7 @@ from cpg_env.core.observation import (
 from cpg_env.core.rewards import REWARD_NAMES, Reward
 from cpg_env.core.robot import GhostDog, load_model
 from cpg_env.core.schedule import RESET_OPTIONS, ScheduleEntry, check_reset_options, parse_schedule
-from cpg_env.core.terrain import Terrain, build_terrain_model
+from cpg_env.core.terrain import Terrain, TerrainSettings, build_terrain_model
 
 
 class CPGQuadEnv(MujocoConventions, gym.Env):
@@ -145,9 +145,10 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     follow the table; with a zero delay they are the table.
 
     ``reset(options=...)`` accepts ``gait``, ``frequency_hz``, ``schedule`` (a list of
-    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode) and ``terrain``. An episode whose
-    schedule switches gait uses the shared mapping of cpg_env/configs/mapping.yaml (and its frequency
-    until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
+    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode) and ``terrain``
+    (below). An episode whose schedule switches gait uses the shared mapping of
+    cpg_env/configs/mapping.yaml (and its frequency until the first switch, unless
+    ``frequency_hz`` is given), not the first gait's own.
 
     ## Terrain
     ``terrain=None`` (the default) is the MJCF's flat floor, untouched. A
@@ -379,7 +380,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             return "body_contact"
         return None
 
-    def _check_terrain_option(self, value: object):
+    def _check_terrain_option(self, value: object) -> TerrainSettings | None:
         """The episode's terrain settings (None: the env has none), or a ValueError for a
         ``terrain`` reset option this env's model cannot give."""
         if self.terrain is None:

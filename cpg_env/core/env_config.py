@@ -160,8 +160,9 @@ class CPGQuadConfig:
     """The MJCF: a path, or a file name in cpg_env/assets/."""
     terrain: TerrainSettings | None = None
     """None: the MJCF's own flat floor, untouched. Settings (or a mapping of their fields): the
-    floor becomes a heightfield on which each episode's slope, rough ground or steps are drawn
-    (:mod:`cpg_env.core.terrain`; ``reset(options={"terrain": ...})`` changes them per episode)."""
+    model gets a heightfield beside its floor, and each episode stands on flat ground, a slope (the
+    floor tilted), rough ground or steps (:mod:`cpg_env.core.terrain`; ``reset(options={"terrain":
+    ...})`` changes them per episode)."""
 
     def __post_init__(self) -> None:
         resolve_gait(self.gait)  # an unknown name or a bad table is an error now, not at reset

@@ -205,8 +205,8 @@ class Terrain:
     point, where the robot stands at reset, and what ``info`` reports.
 
     Why two: a heightfield's contacts come from its cells' prisms, and a foot near a cell's edge
-    gets the edge's normal (a tilted flat field gave normals up to 17 degrees off its surface), so
-    a slope is the plane itself, tilted, with exact normals; rough ground and steps, which have
+    gets the edge's normal (on a flat field tilted by 7 degrees, some contacts' normals were
+    degrees off its surface's), so a slope is the plane itself, tilted, with exact normals; rough ground and steps, which have
     edges anyway, are the heightfield. The one not in use neither collides nor is drawn.
     """
 
@@ -222,6 +222,17 @@ class Terrain:
             raise ValueError(
                 f"the model needs a {FLOOR_GEOM!r} plane and a {TERRAIN_GEOM!r} heightfield geom "
                 "(build_terrain_model makes them)"
+            )
+        level = np.array_equal(model.geom_quat[self.floor], [1.0, 0.0, 0.0, 0.0])
+        if (
+            model.geom_type[self.floor] != mujoco.mjtGeom.mjGEOM_PLANE
+            or np.any(model.geom_pos[self.floor])
+            or not level
+        ):
+            raise ValueError(
+                f"the {FLOOR_GEOM!r} geom must be a level plane through the origin (a slope turns it "
+                f"about the origin), got type {model.geom_type[self.floor]}, pos {model.geom_pos[self.floor]}, "
+                f"quat {model.geom_quat[self.floor]}"
             )
         self.nrow, self.ncol = int(model.hfield_nrow[self.hfield]), int(model.hfield_ncol[self.hfield])
         half_x, half_y, self._elevation, _ = model.hfield_size[self.hfield].tolist()

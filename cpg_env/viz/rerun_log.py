@@ -7,7 +7,8 @@ timeline (the env's ``t_s``), so several episodes sit side by side in one file::
     <episode>/world/torso/head    Capsules3D, the head and neck (one capsule on the front body)
     <episode>/world/pelvis        Transform3D (pelvis pose, behind the spine), child box
     <episode>/world/floor         Boxes3D, the floor's top face at z = 0 under the episode's path;
-                                  on terrain (a heightfield floor) Mesh3D, its surface there
+                                  in an env with terrain, Mesh3D: the episode's ground there
+                                  (the heightfield, or the floor plane, perhaps tilted)
     <episode>/world/floor/grid    LineStrips3D, a 0.5 m grid on the floor (to see the motion)
     <episode>/world/legs          LineStrips3D, hip -> knee -> foot per leg
     <episode>/world/feet          Points3D, red while in contact
