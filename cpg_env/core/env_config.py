@@ -30,6 +30,7 @@ from cpg_env.core.generators import CPG_STARTS, GENERATORS
 from cpg_env.core.mapping import HipMapping
 from cpg_env.core.perturbations import BodySettings, PushSettings, settings_from
 from cpg_env.core.robot import DEFAULT_XML, HIP_RANGE_RAD, SPINE_RANGE_RAD
+from cpg_env.core.terrain import TerrainSettings
 
 ACTION_MODES: tuple[str, ...] = ("residual", "direct")
 DEFAULT_CONTROL_DT_S = 0.02
@@ -163,6 +164,11 @@ class CPGQuadConfig:
     """Kicks on the torso (:class:`cpg_env.core.perturbations.PushSettings`); None: none."""
     body: BodySettings | None = None
     """The wrong body, drawn at each reset (:class:`cpg_env.core.perturbations.BodySettings`); None: the model's own."""
+    terrain: TerrainSettings | None = None
+    """None: the MJCF's own flat floor, untouched. Settings (or a mapping of their fields): the
+    model gets a heightfield beside its floor, and each episode stands on flat ground, a slope (the
+    floor tilted), rough ground or steps (:mod:`cpg_env.core.terrain`; ``reset(options={"terrain":
+    ...})`` changes them per episode)."""
 
     def __post_init__(self) -> None:
         resolve_gait(self.gait)  # an unknown name or a bad table is an error now, not at reset
@@ -234,6 +240,8 @@ class CPGQuadConfig:
             )
         self._set("pushes", settings_from("pushes", self.pushes, PushSettings))
         self._set("body", settings_from("body", self.body, BodySettings))
+        if self.terrain is not None:
+            self._set("terrain", TerrainSettings.from_value(self.terrain))
         if self.reward_weights.gait != 0.0 and self.action_mode == "direct":
             raise ValueError(
                 f"reward_weights.gait={self.reward_weights.gait!r} needs the CPG's cycle, which "

@@ -12,7 +12,7 @@ from cpg_env.core.checks import real_number
 from cpg_env.core.env_config import check_frequency
 from cpg_env.core.gaits import Gait, resolve_gait
 
-RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule", "pushes", "body")
+RESET_OPTIONS: tuple[str, ...] = ("gait", "frequency_hz", "schedule", "pushes", "body", "terrain")
 
 
 def check_reset_options(options: Mapping[str, Any] | None) -> dict[str, Any]:
