@@ -37,9 +37,9 @@ from cpg_env.core.observation import (
 )
 from cpg_env.core.perturbations import BodySettings, Perturbations, PushSettings, settings_from
 from cpg_env.core.rewards import REWARD_NAMES, Reward
-from cpg_env.core.robot import GhostDog, load_model
+from cpg_env.core.robot import GhostDog
 from cpg_env.core.schedule import RESET_OPTIONS, ScheduleEntry, check_reset_options, parse_schedule
-from cpg_env.core.terrain import Terrain, TerrainSettings, build_terrain_model
+from cpg_env.core.terrain import Ground
 
 
 class CPGQuadEnv(MujocoConventions, gym.Env):
@@ -151,26 +151,14 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     cpg_env/configs/mapping.yaml (and its frequency until the first switch, unless
     ``frequency_hz`` is given), not the first gait's own.
 
-    ## Terrain
-    ``terrain=None`` (the default) is the MJCF's flat floor, untouched. A
-    :class:`cpg_env.core.terrain.TerrainSettings` (or a mapping of its fields) builds the model
-    with a heightfield beside the floor, and each episode stands on its own ground: flat, a slope
-    (the floor tilted about y, uphill along +x), rough (a heightfield drawn from a seed that
-    ``reset`` draws from ``np_random``) or steps, which ``reset(options={"terrain": ...})`` can
-    change (another grid, ``cell_m``, needs a new env). The robot starts standing on the ground;
-    the torso height (observation row 9, the ``body_height`` fall check) is taken above the ground
-    under the torso; ``info`` holds ``terrain``, ``terrain_slope_deg``, ``terrain_roughness_m``,
-    ``terrain_step_height_m`` and ``terrain_seed``.
-
-    ## Perturbations
-    ``pushes`` (kicks on the torso's world xy velocity, scheduled or random) and ``body`` (the
-    wrong body, drawn at each reset: masses, the torso's centre of mass, foot friction, knee
-    springs, hip servo gains, a hip servo latency in physics steps, observation noise) are
-    settings and ``reset`` options (an option replaces the setting for that episode; None keeps
-    it): see :mod:`cpg_env.core.perturbations`. Both are off by default, and then nothing is drawn
-    and nothing moves. With pushes on, ``info`` holds ``push_dv`` and ``push_impulse_ns`` (this
-    step's kick, zeros when none); with a body on, ``body`` (the episode's drawn values and total
-    mass). Each reset undoes the last episode's body first.
+    ## Perturbations and terrain
+    Off by default (then nothing is drawn and nothing moves), each a setting and a ``reset``
+    option: ``pushes`` (torso kicks, scheduled or random) and ``body`` (masses, centre of mass,
+    foot friction, knee springs, servo gains, latency, observation noise, drawn at each reset and
+    undone at the next; :mod:`cpg_env.core.perturbations`), and ``terrain`` (a slope, rough ground
+    or steps, each episode's drawn from ``np_random``; :mod:`cpg_env.core.terrain`; the torso height
+    is then taken above the ground under it). ``info`` reports them (``push_dv``, ``body``,
+    ``terrain_*``).
 
     ## Gymnasium's MuJoCo conventions
     ``dt``, ``frame_skip``, ``init_qpos``/``init_qvel``, ``state_vector()``, ``set_state()``, the
@@ -214,14 +202,9 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
                 "keywords, e.g. CPGQuadEnv(gait='trot')"
             )
         config = CPGQuadConfig.from_kwargs(config, **settings) if settings else config or CPGQuadConfig()
-        self.terrain: Terrain | None = None
-        """The heightfield floor and the episode's ground on it (:mod:`cpg_env.core.terrain`);
-        None with ``terrain=None``, where the MJCF's own floor is used untouched."""
-        if config.terrain is None:
-            self.model = load_model(config.xml_file)
-        else:
-            self.model = build_terrain_model(config.xml_file, config.terrain.cell_m)
-            self.terrain = Terrain(self.model, config.terrain)
+        self.ground = Ground(config.xml_file, config.terrain)
+        """The floor: the MJCF's own, or terrain (:mod:`cpg_env.core.terrain`)."""
+        self.model, self.terrain = self.ground.model, self.ground.terrain
         if frame_skip is not None:
             dt = frame_skip_control_dt(frame_skip, self.model.opt.timestep, settings.get("control_dt"))
             config = CPGQuadConfig.from_kwargs(config, control_dt=dt)
@@ -288,17 +271,15 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         options = check_reset_options(options)
         pushes = settings_from("pushes option", options.get("pushes"), PushSettings) or self.config.pushes
         body = settings_from("body option", options.get("body"), BodySettings) or self.config.body
-        terrain = self._check_terrain_option(options.get("terrain"))
         gait = resolve_gait(options["gait"]) if options.get("gait") is not None else self._default_gait
         self._gait, self._target_table = gait, gait.as_dict()
         self.drive.reset(gait, options)
         self.perturbations.restore()  # the last episode's body undone before the new ground is laid
-        if terrain is not None:  # drawn before the reset noise, so it stays paired across kinds
-            self.terrain.begin_episode(terrain, int(self.np_random.integers(2**63 - 1)))
+        # the ground's seed drawn before the reset noise, so that a seed's pose is the same on any ground
+        if self.ground.begin_episode(options.get("terrain"), self.np_random):
             self._show_terrain()
         self.robot.reset_to_stand()
-        if terrain is not None:
-            self.terrain.place_robot(self.data, self.robot.root_qpos, self.robot.foot_positions())
+        self.ground.place_robot(self.data, self.robot.root_qpos, self.robot.foot_positions())
         self._add_reset_noise()
         # drawn after the reset noise, so that a seed starts from the same pose with them or without
         if self.perturbations.start(pushes, body, self.np_random):
@@ -308,8 +289,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self._prev_action = np.zeros(self.action_space.shape[0])
         self._last_hip_targets = self.drive.hip_targets_now()
         x, y, height, _, heading = self.robot.torso_pose()
-        if self.terrain is not None:
-            height -= self.terrain.ground_height(x, y)
+        height = self.ground.height_above(x, y, height)
         contacts, phase = self.robot.foot_contacts(), self.drive.phase
         self.reward.reset(gait, phase, contacts)
         self._observe(contacts, height, heading, phase)
@@ -330,13 +310,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         energy_j = self.robot.step_hip_targets(self.perturbations.delayed(hip_targets))
         self.t += self.dt
         x_after, y_after, height, upright, heading = self.robot.torso_pose()
-        if self.terrain is not None:
-            # the torso's height above the ground under it, not world z: on a 10 degree slope
-            # the ground is 0.18 m higher a metre uphill, so a world-z height would call a robot
-            # that walks downhill fallen and one lying on its belly uphill standing. It is the
-            # vertical distance (what a range sensor looking down reads), and with terrain=None
-            # (z = 0 everywhere) this line is skipped, so the flat floor's numbers stay bit for bit
-            height -= self.terrain.ground_height(x_after, y_after)
+        height = self.ground.height_above(x_after, y_after, height)  # above the ground under it
         if self._diverged():
             return self._end_on_divergence(x_after, y_after)
 
@@ -400,19 +374,6 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             return "body_contact"
         return None
 
-    def _check_terrain_option(self, value: object) -> TerrainSettings | None:
-        """The episode's terrain settings (None: the env has none), or a ValueError for a
-        ``terrain`` reset option this env's model cannot give."""
-        if self.terrain is None:
-            if value is not None:
-                raise ValueError(
-                    f"reset option 'terrain'={value!r} needs an env made with terrain (this one has "
-                    "terrain=None: the MJCF's own flat floor); make it with terrain={'kind': 'flat'} "
-                    "or any TerrainSettings, then set each episode's ground here"
-                )
-            return None
-        return self.terrain.check_episode(value)
-
     def _show_terrain(self) -> None:
         """Send the episode's heights to the renderer and viewer that draw them (their GL copies
         are made from the model once, and a tilt needs no upload: it is a geom pose)."""
@@ -446,9 +407,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             "foot_contacts": contacts,
             "hip_targets": self._last_hip_targets.copy(),
         }
-        if self.terrain is not None:
-            info |= self.terrain.info()
-        info |= self.drive.info(phase)
+        info |= self.ground.info() | self.drive.info(phase)
         return info | self.perturbations.info() if self.perturbations.active else info
 
 

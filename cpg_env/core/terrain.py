@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from cpg_env.core.checks import real_number
-from cpg_env.core.ghostdog_model import FLOOR_GEOM, FOOT_RADIUS_M, resolve_xml
+from cpg_env.core.ghostdog_model import FLOOR_GEOM, FOOT_RADIUS_M, load_model, resolve_xml
 
 TerrainKind = Literal["flat", "slope", "rough", "steps"]
 TERRAIN_KINDS: tuple[str, ...] = ("flat", "slope", "rough", "steps")
@@ -438,9 +438,57 @@ __all__ = [
     "STEP_LENGTH_RANGE_M",
     "TERRAIN_GEOM",
     "TERRAIN_KINDS",
+    "Ground",
     "Terrain",
     "TerrainSettings",
     "build_terrain_model",
     "floor_mesh",
     "generate_heights",
 ]
+
+
+class Ground:
+    """What the env stands on: the MJCF's own floor, untouched (``settings`` None: nothing drawn,
+    nothing moved, heights are world z), or a :class:`Terrain` whose ground each episode lays."""
+
+    def __init__(self, xml_file: str | Path, settings: TerrainSettings | None) -> None:
+        self.terrain: Terrain | None = None
+        """The heightfield floor and the episode's ground on it; None on the MJCF's own floor."""
+        if settings is None:
+            self.model = load_model(xml_file)
+        else:
+            self.model = build_terrain_model(xml_file, settings.cell_m)
+            self.terrain = Terrain(self.model, settings)
+
+    def begin_episode(self, option: object, np_random: np.random.Generator) -> bool:
+        """Lay the episode's ground (``reset``'s ``terrain`` option, None: the env's), its seed drawn
+        from ``np_random``; whether there is terrain (whose heights a renderer must be sent)."""
+        if self.terrain is None:
+            if option is not None:
+                raise ValueError(
+                    f"reset option 'terrain'={option!r} needs an env made with terrain (this one has "
+                    "terrain=None: the MJCF's own flat floor); make it with terrain={'kind': 'flat'} "
+                    "or any TerrainSettings, then set each episode's ground here"
+                )
+            return False
+        settings = self.terrain.check_episode(option)
+        self.terrain.begin_episode(settings, int(np_random.integers(2**63 - 1)))
+        return True
+
+    def place_robot(self, data: mujoco.MjData, root_qpos: int, foot_positions: np.ndarray) -> None:
+        """Stand the robot on the episode's ground (:meth:`Terrain.place_robot`); on the MJCF's
+        floor the stand pose already does."""
+        if self.terrain is not None:
+            self.terrain.place_robot(data, root_qpos, foot_positions)
+
+    def height_above(self, x: float, y: float, z: float) -> float:
+        """The torso's height above the ground under it, not world z: on a 10 degree slope the
+        ground is 0.18 m higher a metre uphill, so a world-z height would call a robot that walks
+        downhill fallen and one lying on its belly uphill standing. The vertical distance (what a
+        range sensor looking down reads); on the MJCF's floor (z = 0 everywhere) z itself, so its
+        numbers stay bit for bit."""
+        return z if self.terrain is None else z - self.terrain.ground_height(x, y)
+
+    def info(self) -> dict[str, Any]:
+        """What ``info`` reports of the episode's ground (nothing on the MJCF's floor)."""
+        return {} if self.terrain is None else self.terrain.info()
