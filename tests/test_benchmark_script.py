@@ -121,14 +121,24 @@ def test_transitions_compare_sine_cpg_and_ramped_cpg_over_seeds(tmp_path, benchm
     assert benchmark_main(argv) == 0
     with (out / "transitions.csv").open() as f:
         rows = list(csv.DictReader(f))
-    # 3 generators x 2 seeds x 2 switches, each a row
-    assert sorted({(r["agent"], r["seed"]) for r in rows}) == [
-        (agent, seed) for agent in ("cpg", "cpg_ramp", "sine") for seed in ("0", "1")
+    # 2 plans x 3 generators x 2 seeds x 2 switches, each a row
+    assert sorted({(r["plan"], r["agent"], r["seed"]) for r in rows}) == [
+        (plan, agent, seed)
+        for plan in ("trot_pace_bound", "walk_trot_gallop")
+        for agent in ("cpg", "cpg_ramp", "sine")
+        for seed in ("0", "1")
     ]
-    assert len(rows) == 12
-    first = {r["agent"]: float(r["max_hip_step_at_switch_rad"]) for r in rows if r["switch"] == "1"}
-    assert first["sine"] > 3 * first["cpg_ramp"]  # walk -> trot: the table jumps, the ramp glides
-    assert {r["cycles_to_entrain"] for r in rows} <= {"nan"} | {f"{k:.1f}" for k in range(20)}
+    assert len(rows) == 24
+    first = {
+        r["agent"]: float(r["max_hip_step_at_switch_rad"])
+        for r in rows
+        if r["switch"] == "1" and r["plan"] == "walk_trot_gallop"
+    }
+    # walk -> trot: the table (and the seed's CPG) take trot's mapping at once, the ramp glides in
+    assert first["sine"] > 3 * first["cpg_ramp"] and first["cpg"] > 3 * first["cpg_ramp"]
+    assert {r["cycles_to_entrain"] for r in rows} <= {"nan"} | {f"{k:.1f}" for k in range(40)}
     report = (out / "benchmark.md").read_text()
     assert "## Gait transitions" in report and "| cpg_ramp | 2 |" in report
-    assert (out / "transitions.png").stat().st_size > 5_000
+    assert "### trot_pace_bound: trot 1.82 Hz → pace 2.07 Hz at 7 s → bound 2.83 Hz at 14 s, 21 s" in report
+    for plan in ("walk_trot_gallop", "trot_pace_bound"):
+        assert (out / f"transitions_{plan}.png").stat().st_size > 5_000

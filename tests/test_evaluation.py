@@ -178,22 +178,27 @@ TINY_PLAN = TransitionPlan(
 
 @pytest.fixture(scope="module")
 def tiny_transitions():
-    """Both baselines through one walk -> trot switch, where the sine table jumps."""
-    return transition_comparison([SineBaseline(), CPGBaseline()], TINY_PLAN)
+    """The sine table, the seed's CPG and the ramped CPG through one walk -> trot switch."""
+    ramped = NamedAgent(CPGBaseline(), "cpg_ramp", {"switch_ramp_cycles": 0.5})
+    return transition_comparison([SineBaseline(), CPGBaseline(), ramped], TINY_PLAN)
 
 
-def test_cpg_switches_gait_with_a_smaller_hip_target_jump_than_sine(tiny_transitions):
+def test_a_ramped_cpg_switches_gait_and_mapping_with_a_smaller_hip_target_jump_than_sine(tiny_transitions):
     by_agent = {row["agent"]: row for row in tiny_transitions.rows}
-    sine, cpg = by_agent["sine"], by_agent["cpg"]
-    # At t = 1.25 s the sine's LH and RH phases jump by a quarter cycle, so their targets by up to
-    # sqrt(2) hind amplitudes (0.42 rad with the shared mapping's 0.30), here 0.27.
-    assert sine["max_hip_step_at_switch_rad"] > 0.25
+    sine, cpg, ramped = by_agent["sine"], by_agent["cpg"], by_agent["cpg_ramp"]
+    # At t = 1.25 s the mapping goes from walk_lateral's tuned set to trot's (front offsets up by
+    # 0.44 rad, front scales from 0.56 to 0.86). The sine table and the unramped CPG take it at
+    # once; their largest step is a front hip's, whose phase the switch leaves alone (LF 0, RF 0.5
+    # in both tables), so it is the mapping's own jump and the same for both: 0.72 rad here.
+    assert sine["max_hip_step_at_switch_rad"] > 0.5
     assert sine["max_hip_step_at_switch_rad"] > 3 * sine["max_hip_step_ordinary_rad"]
-    assert cpg["max_hip_step_at_switch_rad"] < sine["max_hip_step_at_switch_rad"] / 2
-    assert cpg["max_hip_step_at_switch_rad"] <= 1.5 * cpg["max_hip_step_ordinary_rad"]
-    assert math.isfinite(cpg["speed_before_m_s"])
+    assert cpg["max_hip_step_at_switch_rad"] == pytest.approx(sine["max_hip_step_at_switch_rad"], rel=1e-9)
+    # ramped over half a cycle, lags, mapping and frequency together: no step beyond the gait's own
+    assert ramped["max_hip_step_at_switch_rad"] < sine["max_hip_step_at_switch_rad"] / 5
+    assert ramped["max_hip_step_at_switch_rad"] <= 1.5 * ramped["max_hip_step_ordinary_rad"]
+    assert math.isfinite(ramped["speed_before_m_s"]) and math.isfinite(ramped["segment_speed_after_m_s"])
     table = transitions_markdown(tiny_transitions.rows)
-    assert table.count("\n") == 1 + 2 and "walk_lateral 1 Hz" in table
+    assert table.count("\n") == 1 + 3 and "walk_lateral 1 Hz" in table
 
 
 def test_plots_write_pngs(tmp_path, trot_rows, tiny_transitions):
@@ -222,22 +227,26 @@ def test_record_video_writes_an_mp4(tmp_path):
 def test_transitions_summary_counts_a_fall_against_the_switch_before_it():
     nan = math.nan
 
-    def row(seed, switch, time_s, next_s, fell_at_s, after):
+    def row(seed, switch, time_s, next_s, fell_at_s, after, cycles):
         fell = not math.isnan(fell_at_s)
         return {
             "agent": "sine", "seed": seed, "switch": switch, "time_s": time_s, "next_time_s": next_s,
             "from": "a", "to": "b", "reached": not fell or fell_at_s >= time_s, "fell": fell,
             "fell_at_s": fell_at_s, "max_hip_step_at_switch_rad": 0.5 + seed, "max_hip_step_ordinary_rad": 0.1,
-            "speed_before_m_s": 0.4, "speed_after_m_s": after, "cycles_to_entrain": 3.0 if seed == 0 else nan,
+            "speed_before_m_s": 0.4, "speed_after_m_s": after, "cycles_to_entrain": cycles,
+            "segment_speed_before_m_s": 0.5, "segment_speed_after_m_s": after,
         }  # fmt: skip
 
     rows = [
-        row(0, 1, 5.0, 10.0, nan, 0.3), row(0, 2, 10.0, 15.0, nan, 0.2),
-        row(1, 1, 5.0, 10.0, 12.0, 0.1), row(1, 2, 10.0, 15.0, 12.0, nan),  # fell 2 s after switch 2
+        row(0, 1, 5.0, 10.0, nan, 0.3, 3.0), row(0, 2, 10.0, 15.0, nan, 0.2, 4.0),
+        row(1, 1, 5.0, 10.0, 12.0, 0.1, nan), row(1, 2, 10.0, 15.0, 12.0, nan, nan),  # fell 2 s after switch 2
     ]  # fmt: skip
     first, second = transitions_summary(rows)
     assert (first["fell_after"], first["reached"], second["fell_after"], second["reached"]) == (0, 2, 1, 2)
     assert first["entrained_after"] == 1 and first["cycles_to_entrain"] == pytest.approx((3.0, 0.0))
+    # 3 cycles is within the issue's bound, 4 is entrained before the next switch but not within it
+    assert (first["entrained_within"], second["entrained_after"], second["entrained_within"]) == (1, 1, 0)
+    assert first["segment_speed_after_m_s"] == pytest.approx((0.2, 0.1))
     assert first["max_hip_step_at_switch_rad"] == pytest.approx((1.0, 0.5))
     assert first["speed_after_m_s"] == pytest.approx((0.2, 0.1))
     assert second["speed_after_m_s"] == pytest.approx((0.2, 0.0))  # the nan one is left out

@@ -9,8 +9,9 @@ import pytest
 
 from cpg_env.core.cpg import CPG, SINE_ALIGNED_PHASE_RAD, settled_state
 from cpg_env.core.env import CPGQuadEnv
-from cpg_env.core.gaits import resolve_gait
+from cpg_env.core.gaits import Gait, resolve_gait
 from cpg_env.core.generators import PHASE_RESET_GAIN, CPGGenerator, make_generator
+from cpg_env.core.mapping import load_mapping_table
 
 CONTROL_DT_S, SUBSTEPS = 0.02, 10
 
@@ -56,10 +57,73 @@ def test_ramped_switch_keeps_legs_near_their_amplitude_unlike_the_seeds_step_swi
         run(generator, 50)
         generator.switch("trot")
         peaks[ramp] = np.abs(run(generator, 150)).max()
-    # the seed's chains overshoot while they settle on the new lags (RF to 4.75 r0 here);
-    # ramped over two cycles, the worst leg stays within 1.34 r0
+    # the seed's chains overshoot while they settle on the new lags (RF to 4.75 r0 here); the
+    # ramp carries the network across the limit cycles it passes, so no leg leaves its r0
     assert peaks[0.0] > 4.0
-    assert peaks[2.0] < 1.4
+    assert peaks[2.0] <= 1.0 + 1e-9
+
+
+def commanded(name: str) -> tuple[Gait, float]:
+    """A gait as the env commands it (less its tuned hind delay), and its tuned frequency."""
+    mapping, frequency = load_mapping_table().settings_for(resolve_gait(name))
+    return mapping.commanded(resolve_gait(name)), frequency
+
+
+def test_a_ramp_to_a_near_full_cycle_chain_lag_keeps_every_leg_on_its_cycle():
+    trot, trot_hz = commanded("trot")
+    pace, pace_hz = commanded("pace")
+    assert pace.chain_lags[2] > 0.93  # RF's chain: a gain of 1 / cos(phi / 4) = 10.6 per neuron
+    peaks = {}
+    for ramp in (0.0, 3.0):
+        generator = CPGGenerator(trot, trot_hz, g=5.0, r0=1.0, switch_ramp_cycles=ramp)
+        generator.reset(trot, trot_hz)
+        run(generator, 50)
+        generator.switch(pace, pace_hz)
+        peaks[ramp] = np.abs(run(generator, 350)).max()  # 7 s, a shipped plan's segment
+    # the seed's switch leaves RF's chain to settle on its own, far past the hip range (610 r0)
+    assert peaks[0.0] > 100.0
+    assert peaks[3.0] <= 1.0 + 1e-9
+    # after the ramp the network is on pace's limit cycle, at the phase it has reached
+    settled = settled_state(generator.network.params, generator.oscillator_phase)
+    np.testing.assert_allclose(generator.neurons, settled, atol=1e-9)
+
+
+def test_a_ramp_moves_the_frequency_with_the_lags_over_its_cycles():
+    generator = CPGGenerator("trot", 1.5, g=5.0, r0=1.0, switch_ramp_cycles=2.0)
+    generator.reset("trot", 1.5)
+    assert generator.switch_progress == 1.0
+    generator.switch("pace", 2.5)
+    # 2 cycles at a mean of 2 Hz: 1 s, 50 control steps
+    start = np.unwrap([generator.oscillator_phase])[0]
+    phases = [start]
+    for step in range(1, 51):
+        generator.advance(CONTROL_DT_S, SUBSTEPS)
+        phases.append(generator.oscillator_phase)
+        if step == 25:
+            assert generator.switch_progress == pytest.approx(0.5, abs=1e-12)
+            assert generator.frequency_hz == pytest.approx(2.0, abs=1e-12)
+    assert generator.switch_progress == 1.0 and generator.frequency_hz == 2.5
+    assert generator.gait == resolve_gait("pace")
+    # each step runs at the frequency at its end, so the ramp turns 2 cycles plus half a step's change
+    cycles = (np.unwrap(phases)[-1] - start) / (2.0 * math.pi)
+    assert cycles == pytest.approx(2.0 + 0.5 * CONTROL_DT_S * 1.0, abs=1e-6)
+
+
+def test_a_frequency_switch_during_a_ramp_is_taken_at_once_and_kept():
+    generator = CPGGenerator("trot", 1.0, g=5.0, r0=1.0, switch_ramp_cycles=1.0)
+    generator.reset("trot", 1.0)
+    generator.switch("pace", 2.0)
+    run(generator, 10)
+    generator.switch(None, 1.2)
+    assert generator.frequency_hz == 1.2
+    run(generator, 100)
+    assert generator.frequency_hz == 1.2 and generator.gait == resolve_gait("pace")
+
+
+def test_the_sine_table_takes_every_switch_whole():
+    generator = make_generator("sine", "trot", 1.0, 5.0, 1.0)
+    generator.switch("pace", 2.0)
+    assert generator.switch_progress == 1.0 and generator.frequency_hz == 2.0
 
 
 def test_ramp_restarts_from_where_an_unfinished_ramp_got_to():

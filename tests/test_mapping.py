@@ -1,11 +1,13 @@
 """The hip mapping's bounds and the mapping.yaml loader: every bad value or layout is an error
 naming the file, the key and the valid values."""
 
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 
 from cpg_env.core.gaits import LEGS, resolve_gait
-from cpg_env.core.mapping import MAPPING_FILE, HipMapping, load_mapping_table
+from cpg_env.core.mapping import MAPPING_FILE, HipMapping, interpolate_mappings, load_mapping_table
 from cpg_env.core.robot import HIP_RANGE_RAD
 
 ENTRY = "{front: {offset_rad: 0.1, scale_rad: 0.5}, hind: {offset_rad: -0.2, scale_rad: 0.8}}"
@@ -257,3 +259,64 @@ def test_a_named_gait_carries_its_min_duty_and_a_table_does_not():
     assert (resolve_gait("trot").min_duty, resolve_gait("trot").named) == (0.0, True)
     table = resolve_gait(resolve_gait("walk_diagonal").as_dict())
     assert (table.name, table.min_duty, table.named) == ("custom", 0.0, False)
+
+
+# --- interpolate_mappings --------------------------------------------------------------------
+
+
+def test_interpolate_mappings_moves_every_field_on_a_straight_line():
+    start = HipMapping(0.1, 0.5, -0.2, 0.8, 0.0)
+    end = HipMapping(0.3, 0.3, 0.2, 0.4, -0.2, left_right_offset_rad=0.1, diagonal_scale_frac=0.2)
+    quarter = interpolate_mappings(start, end, 0.25)
+    # by hand: 0.75 of start's field plus 0.25 of end's
+    by_hand = {
+        "front_offset_rad": 0.15,
+        "front_scale_rad": 0.45,
+        "hind_offset_rad": -0.1,
+        "hind_scale_rad": 0.7,
+        "hind_delay_cycles": -0.05,
+        "left_right_offset_rad": 0.025,
+        "left_right_scale_frac": 0.0,
+        "diagonal_offset_rad": 0.0,
+        "diagonal_scale_frac": 0.05,
+    }
+    assert asdict(quarter) == pytest.approx(by_hand, abs=1e-15)
+    # the offsets are linear in the fields: every leg's offset is on its straight line too
+    np.testing.assert_allclose(quarter.offsets(), 0.75 * start.offsets() + 0.25 * end.offsets(), atol=1e-15)
+    # LF's scale is the pair's times (1 + diagonal): 0.45 * 1.05
+    assert quarter.scales()[LEGS.index("LF")] == pytest.approx(0.45 * 1.05, abs=1e-15)
+    assert interpolate_mappings(start, end, 0.0) is start and interpolate_mappings(start, end, 1) is end
+
+
+def test_interpolating_two_sets_without_scale_trims_moves_the_scales_on_straight_lines():
+    table = load_mapping_table()
+    trot, pace = table.for_gait("trot").mapping, table.for_gait("pace").mapping
+    halfway = interpolate_mappings(trot, pace, 0.5)
+    np.testing.assert_allclose(halfway.offsets(), (trot.offsets() + pace.offsets()) / 2, atol=1e-15)
+    np.testing.assert_allclose(halfway.scales(), (trot.scales() + pace.scales()) / 2, atol=1e-15)
+    assert halfway.hind_delay_cycles == pytest.approx((-0.2427 - 0.0604) / 2, abs=1e-15)
+
+
+def test_interpolating_between_two_sets_at_a_bound_stays_within_it():
+    edge = HipMapping(front_offset_rad=HIP_RANGE_RAD[1], front_scale_rad=HIP_RANGE_RAD[1])
+    for fraction in np.linspace(0.0, 1.0, 101):
+        assert interpolate_mappings(edge, edge, fraction).front_offset_rad == HIP_RANGE_RAD[1]
+
+
+@pytest.mark.parametrize(
+    ("fraction", "message"),
+    [
+        (1.5, r"fraction must lie in \[0, 1\], got 1\.5"),
+        (-0.1, r"fraction must lie in \[0, 1\], got -0\.1"),
+        (float("nan"), r"fraction must lie in \[0, 1\], got nan"),
+        ("half", r"fraction must be a number in \[0, 1\], got str 'half'"),
+    ],
+)
+def test_a_bad_interpolation_fraction_is_refused_naming_it(fraction, message):
+    with pytest.raises(ValueError, match=message):
+        interpolate_mappings(HipMapping(), HipMapping(), fraction)
+
+
+def test_interpolating_what_is_not_a_mapping_is_refused_naming_the_type():
+    with pytest.raises(ValueError, match="needs two HipMappings, got HipMapping and dict"):
+        interpolate_mappings(HipMapping(), {"front_offset_rad": 0.1}, 0.5)

@@ -147,35 +147,38 @@ def test_transition_tables_keep_their_headers_and_cells():
         "agent": "sine", "switch": 1, "time_s": 5.0, "from": "walk_lateral 1.4 Hz", "to": "trot 1.85 Hz",
         "max_hip_step_at_switch_rad": 0.25, "max_hip_step_ordinary_rad": 0.05, "jump_ratio": 5.0,
         "fell": False, "fell_at_s": math.nan, "speed_before_m_s": 0.1, "speed_after_m_s": 0.2,
-        "cycles_to_entrain": math.nan,
+        "cycles_to_entrain": math.nan, "segment_speed_before_m_s": 0.3, "segment_speed_after_m_s": 0.4,
     }  # fmt: skip
     header, rule, line = transitions_markdown([row]).splitlines()
     assert header == (
         "| agent | switch | t (s) | from | to | max hip step at switch (rad) | max ordinary step (rad) | ratio | "
-        "fell | fell at (s) | speed 1 s before (m/s) | speed 1 s after (m/s) | cycles until entrained |"
+        "fell | fell at (s) | speed 1 s before (m/s) | speed 1 s after (m/s) | cycles until entrained | "
+        "speed, segment before (m/s) | speed, segment after (m/s) |"
     )
-    assert rule == "|" + "---|" * 13
+    assert rule == "|" + "---|" * 15
     assert line == (
         "| sine | 1 | 5.000 | walk_lateral 1.4 Hz | trot 1.85 Hz | 0.250 | 0.050 | 5.000 | no | – | 0.100 | "
-        "0.200 | – |"
+        "0.200 | – | 0.300 | 0.400 |"
     )
     summary = {
         "agent": "cpg", "switch": 2, "from": "trot 1.85 Hz", "to": "transverse_gallop 2.2 Hz", "time_s": 10.0,
-        "episodes": 2, "reached": 2, "fell_after": 1, "entrained_after": 0,
+        "episodes": 2, "reached": 2, "fell_after": 1, "entrained_after": 0, "entrained_within": 0,
         "max_hip_step_at_switch_rad": (0.1, 0.01), "max_hip_step_ordinary_rad": (0.05, 0.0),
         "speed_before_m_s": (0.4, 0.1), "speed_after_m_s": (math.nan, math.nan),
-        "cycles_to_entrain": (math.nan, math.nan),
+        "cycles_to_entrain": (math.nan, math.nan), "segment_speed_before_m_s": (0.5, 0.0),
+        "segment_speed_after_m_s": (math.nan, math.nan),
     }  # fmt: skip
     header, rule, line = transitions_summary_markdown([summary]).splitlines()
     assert header == (
         "| agent | switch | from → to | max hip step at switch (rad) | max ordinary step (rad) | "
         "falls after the switch | speed 1 s before (m/s) | speed 1 s after (m/s) | entrained before the next "
-        "switch | cycles until entrained |"
+        "switch | entrained within 3 cycles | cycles until entrained | speed, segment before (m/s) | "
+        "speed, segment after (m/s) |"
     )
-    assert rule == "|" + "---|" * 10
+    assert rule == "|" + "---|" * 13
     assert line == (
         "| cpg | 2 | trot 1.85 Hz → transverse_gallop 2.2 Hz at 10 s | 0.100 ± 0.010 | 0.050 ± 0.000 | 1/2 | "
-        "0.400 ± 0.100 | – | 0/2 | – |"
+        "0.400 ± 0.100 | – | 0/2 | 0/2 | – | 0.500 ± 0.000 | – |"
     )
 
 

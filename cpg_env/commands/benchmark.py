@@ -14,7 +14,8 @@ Writes into ``--out`` (default ``results/``): ``benchmark.csv`` (one row per epi
 the gaits entrained (every foot once per CPG cycle at the table's lag) on >= 80 % of their seeds,
 and which of those run at >= 0.3 m/s without a fall. ``--full`` runs seeds 2000-2004, which neither
 the tuner's search (0, 1, ...) nor its validation (1000, ...) has seen; with ``--transitions`` also
-``transitions.csv``, ``transitions.png`` and a section of ``benchmark.md``; with ``--video``
+``transitions.csv``, ``transitions_<plan>.png`` and a section of ``benchmark.md`` (the two
+schedules of :data:`cpg_env.lab.transitions.SHIPPED_PLANS`); with ``--video``
 ``video_<gait>.mp4`` (the hand-tuned CPG, first seed); with ``--rerun FILE.rrd`` a Rerun recording
 of every first-seed episode. ``--pretrained [GAIT ...]`` adds the residual policies shipped in
 agents/pretrained/ (all, or the gaits named) as the agent ``pretrained``, each on its own gait only.
@@ -50,7 +51,7 @@ from cpg_env.lab.benchmark import (
 from cpg_env.lab.episode_flags import EpisodeFlags
 from cpg_env.lab.rollout import Agent, NamedAgent, default_warmup_s
 from cpg_env.lab.transitions import (
-    TransitionPlan,
+    SHIPPED_PLANS,
     transitions_over_seeds,
     transitions_summary,
     transitions_summary_markdown,
@@ -64,8 +65,12 @@ AGENT_SOURCE_GROUP = "cpgquad.benchmark_agents"
 FEEDBACK_CPG = "cpg_reset"
 """The agent (and generator) name of the CPG with phase resetting at LF touchdown."""
 RAMPED_CPG = "cpg_ramp"
-RAMP_CYCLES = 2.0
-"""The transitions' ramped CPG: lags moved over two cycles (at 1.85 Hz, about 1.1 s)."""
+RAMP_CYCLES = 0.5
+"""The transitions' ramped CPG: lags, mapping and frequency moved over half a cycle. Picked on the
+two shipped plans, 4 switches each run: on seeds 100-119 at the plans' times, and on seeds 200-203
+with the switches moved by 0, 0.1, ..., 0.4 s. Of 0.5, 0.75, 1, 1.5 and 2 cycles only 0.5 never
+fell in either set; it was entrained within 3 cycles after 59 of the 80 switches at the plans'
+times (0.75: 58, the sine table: 51) and 45 of 80 with them moved (0.75: 47, the sine table: 34)."""
 # the mode fills in what the flags leave out, so the shared flags have no defaults of their own here
 FLAGS = EpisodeFlags(seeds=None, first_seed=None, episode_s=None, out=Path("results"))
 
@@ -285,33 +290,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]
 
     if args.transitions:
-        plan = TransitionPlan()
         baselines = [a for a in agents if isinstance(a, SineBaseline | CPGBaseline)]
-        # the seed's CPG switches its lags at once; the ramped one moves them over a few cycles
+        # the seed's CPG switches its lags at once; the ramped one moves them over part of a cycle
         baselines.append(
             NamedAgent(CPGBaseline(), RAMPED_CPG, {"generator": "cpg", "switch_ramp_cycles": RAMP_CYCLES})
         )
-        rows, first = transitions_over_seeds(baselines, plan, seeds, recorder=recorder, executor=executor)
-        write_csv(rows, out / "transitions.csv")
-        schedule = " → ".join(
-            [f"{plan.start_gait} {plan.start_frequency_hz:g} Hz"]
-            + [f"{s.gait.name} {s.frequency_hz:g} Hz at {s.time_s:g} s" for s in plan.switches]
-        )
+        rows = []
         report += [
             "",
             "## Gait transitions",
             "",
-            f"Schedule: {schedule}, {plan.duration_s:g} s, on seeds {seeds[0]}–{seeds[-1]} (the shared mapping). "
-            f"'{RAMPED_CPG}' is the CPG with its chain lags ramped over {RAMP_CYCLES:g} cycles at a switch "
-            "(switch_ramp_cycles). 'max hip step' is the largest change of any hip target between consecutive "
-            "control steps (rad per 20 ms), in the 0.2 s after a switch and elsewhere. Cells are mean ± std "
-            "over seeds; falls count episodes that fell after that switch and before the next, of those that "
-            "reached it.",
-            "",
-            transitions_summary_markdown(transitions_summary(rows)),
+            f"Each schedule names gaits only, so every gait runs with its own tuned mapping and frequency, "
+            f"which the env switches with the gait; on seeds {seeds[0]}–{seeds[-1]}. '{RAMPED_CPG}' is the "
+            f"CPG with its chain lags, mapping and frequency ramped over {RAMP_CYCLES:g} cycle at a switch "
+            "(switch_ramp_cycles); the sine table and the seed's CPG take them at once. 'max hip step' is the "
+            "largest change of any hip target between consecutive control steps (rad per 20 ms), in the 0.2 s "
+            "after a switch and elsewhere. Cells are mean ± std over seeds; falls count episodes that fell "
+            "after that switch and before the next, of those that reached it; the cycles until entrained "
+            "are CPG cycles after the switch until a 3-cycle window of footfalls is entrained on the new gait.",
         ]
-        if not args.no_plots:
-            save_figure(transition_figure(first), out / "transitions.png")
+        for name, plan in SHIPPED_PLANS.items():
+            plan_rows, first = transitions_over_seeds(
+                baselines, plan, seeds, recorder=recorder, executor=executor
+            )
+            rows += [{"plan": name} | row for row in plan_rows]
+            report += [
+                "",
+                f"### {name}: {plan.label()}, {plan.duration_s:g} s",
+                "",
+                transitions_summary_markdown(transitions_summary(plan_rows)),
+            ]
+            if not args.no_plots:
+                save_figure(transition_figure(first), out / f"transitions_{name}.png")
+        write_csv(rows, out / "transitions.csv")
     executor.close()
     if recorder is not None:
         recorder.close()

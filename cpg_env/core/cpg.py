@@ -316,6 +316,24 @@ class CPG:
         there = _split(settled_state(self.params, phase + delta), self.params.r0)
         self._x = there + (self._x - here)
 
+    def carry_to_gait(self, gait: GaitSpec | Gait) -> None:
+        """Switch to ``gait``'s chain lags, moving the network onto their limit cycle at the phase it is at.
+
+        As :meth:`shift_phase` moves the network along its limit cycle, this moves it across the
+        family of limit cycles: the settled part of the state goes from the old lags' to the new
+        lags' at the oscillator's phase, and the deviation from it is kept. :meth:`set_gait` leaves
+        the neurons where they are for the chains to settle on their own, which near a full-cycle
+        lag (gain 1 / cos(phi / 4) per neuron, 10.6 at pace's 0.94-cycle RF chain) takes far longer
+        than a gait lasts; a small step of the lags carried this way leaves every leg on its cycle.
+        """
+        if self.method != "exact":
+            raise ValueError("carry_to_gait needs method='exact' (the RK45 path keeps no split state)")
+        phase = self.oscillator_phase
+        here = _split(settled_state(self.params, phase), self.params.r0)
+        self.set_gait(gait)
+        there = _split(settled_state(self.params, phase), self.params.r0)
+        self._x = there + (self._x - here)
+
 
 # --- measurement ---------------------------------------------------------------------------
 

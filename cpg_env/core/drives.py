@@ -19,7 +19,7 @@ import numpy as np
 from cpg_env.core.env_config import CPGQuadConfig
 from cpg_env.core.gaits import Gait, resolve_gait
 from cpg_env.core.generators import RhythmGenerator, make_generator
-from cpg_env.core.mapping import HipMapping, TunedMappings
+from cpg_env.core.mapping import HipMapping, TunedMappings, interpolate_mappings
 from cpg_env.core.observation import (
     DIRECT_OBSERVATION_PARTS,
     OBSERVATION_PARTS,
@@ -137,39 +137,59 @@ class ResidualDrive:
         schedule = options.get("schedule")
         self.schedule = () if schedule is None else parse_schedule(schedule)
         self._next_switch = 0
-        # The mapping stays fixed through an episode, so one that switches gait gets the shared
-        # set, tuned to serve every gait; a per-gait set is only good for its own gait.
-        switches_gait = any(entry.gait is not None for entry in self.schedule)
         frequency = options.get("frequency_hz")
-        self.mapping, frequency = self._tuned.settings_for(
-            None if switches_gait else gait,
-            self.config.mapping,
-            self.config.frequency_hz if frequency is None else frequency,
+        mapping, frequency = self._tuned.settings_for(
+            gait, self.config.mapping, self.config.frequency_hz if frequency is None else frequency
         )
         # the feet should land on the table; the CPG runs it less the hind legs' measured delay
-        self.generator.reset(self.mapping.commanded(gait), frequency)
-        self._offsets, self._scales = self.mapping.offsets(), self.mapping.scales()
-        self.residual = FastResidual(self.mapping, self.config.max_offset_rad, self.config.max_scale_frac)
-        self._mapping_info = asdict(self.mapping)
+        self.generator.reset(mapping.commanded(gait), frequency)
+        self._set_mapping(mapping)
+        self._switch_from = self._switch_to = mapping
         self.legs_now = self.generator.leg_outputs
         self._encoded = None  # a new episode's observation: write the gait encoding afresh
 
+    def _set_mapping(self, mapping: HipMapping) -> None:
+        """Drive the hips through ``mapping`` from the next control step on."""
+        self.mapping = mapping
+        self._offsets, self._scales = mapping.offsets(), mapping.scales()
+        self.residual = FastResidual(mapping, self.config.max_offset_rad, self.config.max_scale_frac)
+        self._mapping_info = asdict(mapping)
+
     def switches(self, t: float) -> list[Gait]:
-        """Apply the schedule's switches due at ``t``; the gaits switched to, in order."""
+        """Apply the schedule's switches due at ``t``; the gaits switched to, in order.
+
+        A gait switch brings the new gait's own mapping and frequency (the rule of
+        :meth:`TunedMappings.settings_for`, as at reset: the entry's ``frequency_hz`` wins, then
+        the env's ``frequency_hz`` and ``mapping`` settings, then the gait's tuned set), so a switch
+        to trot walks as a trot episode does. The generator takes them over ``switch_ramp_cycles``
+        (the sine table and an unramped CPG at once), and the mapping moves with it: at each control
+        step it is :func:`interpolate_mappings` by the generator's ``switch_progress``.
+        """
         gaits = []
         while self._next_switch < len(self.schedule) and t >= self.schedule[self._next_switch].time_s - 1e-9:
             entry = self.schedule[self._next_switch]
-            if entry.gait is not None:
-                gaits.append(entry.gait)
-            commanded = None if entry.gait is None else self.mapping.commanded(entry.gait)
-            self.generator.switch(commanded, entry.frequency_hz)
             self._next_switch += 1
+            if entry.gait is None:
+                self.generator.switch(None, entry.frequency_hz)
+                continue
+            gaits.append(entry.gait)
+            mapping, frequency = self._tuned.settings_for(
+                entry.gait,
+                self.config.mapping,
+                self.config.frequency_hz if entry.frequency_hz is None else entry.frequency_hz,
+            )
+            # from where the hips are now, part-way from an earlier switch's mapping if need be
+            self._switch_from, self._switch_to = self.mapping, mapping
+            self.generator.switch(mapping.commanded(entry.gait), frequency)
         return gaits
 
     def hip_targets(self, action: np.ndarray, dt: float, n_substeps: int) -> np.ndarray:
         """The hip targets at each of the control step's substeps, (n_substeps, 4)."""
-        offsets, scales = self.residual(action)
         legs = self.generator.advance(dt, n_substeps)
+        if self.mapping is not self._switch_to:  # a gait switch's mapping on its way in
+            progress = self.generator.switch_progress
+            self._set_mapping(interpolate_mappings(self._switch_from, self._switch_to, progress))
+        offsets, scales = self.residual(action)
         # the legs at the step's end, for the observation (the generator's own leg_outputs to
         # rounding, without recomputing them)
         self.legs_now = legs[-1]

@@ -144,9 +144,11 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     follow the table; with a zero delay they are the table.
 
     ``reset(options=...)`` accepts ``gait``, ``frequency_hz`` and ``schedule`` (a list of
-    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode). An episode whose
-    schedule switches gait uses the shared mapping of cpg_env/configs/mapping.yaml (and its frequency
-    until the first switch, unless ``frequency_hz`` is given), not the first gait's own.
+    ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode). A schedule's gait
+    switch brings the new gait's own mapping and tuned frequency (an entry's ``frequency_hz``, or
+    the env's ``frequency_hz`` or ``mapping`` setting, wins), moved in over ``switch_ramp_cycles``
+    with the chain lags (the sine table and an unramped CPG take them at once); ``info["mapping"]``
+    and ``info["frequency_hz"]`` say where they are.
 
     ## Gymnasium's MuJoCo conventions
     ``dt``, ``frame_skip``, ``init_qpos``/``init_qvel``, ``state_vector()``, ``set_state()``, the

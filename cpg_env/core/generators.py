@@ -43,6 +43,11 @@ class RhythmGenerator(Protocol):
         ignore them."""
 
     @property
+    def switch_progress(self) -> float:
+        """How far the last gait switch has got, in [0, 1] (1: the new gait runs whole); the env
+        moves the hip mapping to the new gait's by the same fraction."""
+
+    @property
     def oscillator_phase(self) -> float:
         """The LF rhythm's phase, radians, in the CPG's convention (angle of (y0, y1))."""
 
@@ -77,30 +82,44 @@ class _RampGait(Gait):
 
 @dataclass
 class _LagRamp:
-    """Chain lags moving linearly from ``start`` to ``target``'s over ``duration_s``.
+    """Chain lags and frequency moving linearly from ``start`` and ``start_hz`` to ``target``'s
+    lags and ``target_hz`` over ``cycles`` cycles of the rhythm.
 
     Linear within [0, 1) cycle, never across the wrap: a lag going from 0.9 to 0.1 sweeps down
-    through 0.5 rather than through the singular full-cycle lag.
+    through 0.5 rather than through the singular full-cycle lag. The frequency moves linearly in
+    time, so the ramp's cycles are its duration times the mean of the two frequencies.
     """
 
     start: tuple[float, float, float]
     target: Gait
-    duration_s: float
+    cycles: float
+    start_hz: float
+    target_hz: float
     elapsed_s: float = 0.0
 
-    def advance(self, duration_s: float) -> Gait:
-        """The gait to run the next ``duration_s`` with: the lags at the end of that interval."""
+    def __post_init__(self) -> None:
+        self.duration_s = 2.0 * self.cycles / (self.start_hz + self.target_hz)
+
+    def advance(self, duration_s: float) -> tuple[Gait, float]:
+        """The gait and frequency to run the next ``duration_s`` with: those at the end of that interval."""
         self.elapsed_s += duration_s
-        s = min(self.elapsed_s / self.duration_s, 1.0)
+        s = self.progress
         if s >= 1.0:
-            return self.target
+            return self.target, self.target_hz
+        frequency_hz = (1.0 - s) * self.start_hz + s * self.target_hz
         lags = tuple((1.0 - s) * a + s * b for a, b in zip(self.start, self.target.chain_lags, strict=True))
         lh = lags[0]
         rh = (lh + lags[1]) % 1.0
         rf = (rh + lags[2]) % 1.0
         target = self.target
         phases = (0.0, lh, rh, rf)
-        return _RampGait(target.name, phases, target.min_duty, target.named, lags=lags)  # type: ignore[arg-type]
+        gait = _RampGait(target.name, phases, target.min_duty, target.named, lags=lags)  # type: ignore[arg-type]
+        return gait, frequency_hz
+
+    @property
+    def progress(self) -> float:
+        """How far the ramp has got, in [0, 1]."""
+        return min(self.elapsed_s / self.duration_s, 1.0)
 
     @property
     def done(self) -> bool:
@@ -115,9 +134,14 @@ class CPGGenerator:
     amplitude at the oscillator's rate g, which is the only way g shows in an open-loop episode.
 
     ``switch_ramp_cycles`` > 0 moves the chain lags to a new gait's linearly over that many cycles
-    (updated once per control step) instead of at once. The seed's network switches at once and
-    its chains then overshoot while they settle; a ramp keeps them near their limit cycle. It is
-    not in the seed, so the default is 0.
+    (updated once per control step) instead of at once, and the frequency with them when the
+    switch brings one (a new gait's tuned frequency). The seed's network switches at once and its
+    chains then overshoot while they settle; the ramp carries the network across the limit cycles
+    of the lags it passes (:meth:`CPG.carry_to_gait`), so every leg stays on its cycle. Left to
+    settle on their own, chains near a full-cycle lag did not within a gait's 7 s: after trot ->
+    pace, whose tuned RF chain lag is 0.94 cycle, RF still swung at 45 r0 in the last 2 s of the 7
+    with the lags ramped over 3 cycles. It is not in the seed, so the default is 0. A switch of frequency alone is taken at
+    once: the phase runs on continuously, and a chain's gain does not depend on the frequency.
     """
 
     name = "cpg"
@@ -157,25 +181,38 @@ class CPGGenerator:
     def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
         """Leg outputs at each substep (the CPG's exact discretisation)."""
         if self._ramp is not None:
-            self.network.set_gait(self._ramp.advance(duration_s))
+            gait, frequency_hz = self._ramp.advance(duration_s)
+            self.network.carry_to_gait(gait)
+            if frequency_hz != self.frequency_hz:  # set_params re-splits the state: only when it moves
+                self.network.set_params(frequency_hz=frequency_hz)
             if self._ramp.done:
                 self._ramp = None
         return self.network.advance(duration_s, n_substeps)
 
     def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
-        """New lags or frequency; the neurons carry on and move there on their own dynamics
-        (through a lag ramp, with ``switch_ramp_cycles`` > 0)."""
-        if frequency_hz is not None:
-            self.network.set_params(frequency_hz=frequency_hz)
-        if gait is None:
+        """New lags or frequency. At once, the seed's switch: the neurons carry on and move there on
+        their own dynamics; with ``switch_ramp_cycles`` > 0 a new gait's lags and frequency come
+        through a ramp that carries the network across its limit cycles."""
+        if gait is None or self.switch_ramp_cycles == 0.0:
+            if frequency_hz is not None:
+                self.network.set_params(frequency_hz=frequency_hz)
+                if self._ramp is not None:  # a ramp under way runs on at the frequency asked for
+                    self._ramp.start_hz = self._ramp.target_hz = self.frequency_hz
+            if gait is not None:
+                self.network.set_gait(resolve_gait(gait))
             return
         target = resolve_gait(gait)
-        if self.switch_ramp_cycles > 0.0:
-            # from where the lags are now, which is part-way along a ramp if one is running
-            start = self.network.gait.chain_lags
-            self._ramp = _LagRamp(start, target, self.switch_ramp_cycles / self.frequency_hz)
-        else:
-            self.network.set_gait(target)
+        # from where the lags and frequency are now, part-way along a ramp if one is running
+        start_hz = self.frequency_hz
+        target_hz = start_hz if frequency_hz is None else float(frequency_hz)
+        self._ramp = _LagRamp(
+            self.network.gait.chain_lags, target, self.switch_ramp_cycles, start_hz, target_hz
+        )
+
+    @property
+    def switch_progress(self) -> float:
+        """How far the last gait switch has got, in [0, 1]: 1 once the lags are the new gait's."""
+        return 1.0 if self._ramp is None else self._ramp.progress
 
     def sense(self, foot_contacts: np.ndarray) -> None:
         """Open loop: the seed's network takes no sensory input."""
@@ -235,6 +272,9 @@ class SineGenerator:
 
     def sense(self, foot_contacts: np.ndarray) -> None:
         """Open loop: a sine table takes no sensory input."""
+
+    switch_progress = 1.0
+    """A sine table takes a switch whole, at once."""
 
     @property
     def oscillator_phase(self) -> float:

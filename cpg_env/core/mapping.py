@@ -263,6 +263,37 @@ class HipMapping:
         return config
 
 
+def interpolate_mappings(start: HipMapping, end: HipMapping, fraction: float) -> HipMapping:
+    """The mapping ``fraction`` of the way from ``start`` (0) to ``end`` (1): every field on a straight line.
+
+    A gait switch moves the hips from one gait's tuned set to the next's through these. The
+    offsets are linear in the fields, so every leg's offset moves on a straight line too; a scale
+    is its pair's scale times the trims' factors (1 +- trim), each on its own straight line, so
+    between two sets with no scale trims the scales are straight lines as well. Every field's range
+    is an interval, so each mapping on the way is a valid one. 0 and 1 give ``start`` and ``end``
+    themselves, bit for bit.
+    """
+    if not isinstance(start, HipMapping) or not isinstance(end, HipMapping):
+        raise ValueError(
+            f"interpolate_mappings needs two HipMappings, got {type(start).__name__} and {type(end).__name__}"
+        )
+    s = real_number("interpolate_mappings: fraction", fraction, "a number in [0, 1]")
+    if not 0.0 <= s <= 1.0:
+        raise ValueError(f"interpolate_mappings: fraction must lie in [0, 1], got {fraction!r}")
+    if s == 0.0:
+        return start
+    if s == 1.0:
+        return end
+    a, b = asdict(start), asdict(end)
+    # held between the two ends, so that rounding cannot step past a range's bound that both sit on
+    return HipMapping(
+        **{
+            name: min(max((1.0 - s) * a[name] + s * b[name], min(a[name], b[name])), max(a[name], b[name]))
+            for name in a
+        }
+    )
+
+
 def _trims_from_config(entry: Mapping, key: str) -> dict[str, float]:
     """An entry's ``left_right`` or ``diagonal`` trims, keyed as in TRIM_KEYS (absent: none)."""
     return _numbers_from_config(entry, key, TRIM_KEYS, required=False)

@@ -18,7 +18,9 @@ import numpy as np
 
 from cpg_env.batch.executor import Executor, SerialExecutor
 from cpg_env.batch.tables import MISSING, CellFormat, Column, column, from_row, group_rows, markdown_table
-from cpg_env.core.env import ScheduleEntry, parse_schedule
+from cpg_env.core.env import ScheduleEntry, check_frequency, parse_schedule
+from cpg_env.core.gaits import resolve_gait
+from cpg_env.core.mapping import load_mapping_table
 from cpg_env.lab.metrics import (
     DEFAULT_CONTACT_DEBOUNCE_S,
     EpisodeTrace,
@@ -27,33 +29,91 @@ from cpg_env.lab.metrics import (
 )
 from cpg_env.lab.rollout import Agent, Recorder, RolloutExtras, agent_name, make_env, rollout
 
+SEGMENT_S = 7.0
+"""Seconds per gait of the shipped plans: 13 to 21 cycles at the tuned frequencies, room for a ramp
+and for the 3-cycle windows that count the cycles until the feet are entrained."""
+
 
 @dataclass(frozen=True)
 class TransitionPlan:
     """An episode that starts in one gait and switches at set times.
 
-    The default is the issue's walk -> trot -> gallop at rising frequency, placed around the
-    shared mapping's tuned 1.85 Hz (the env gives a gait-switching episode the shared set).
+    The default is the issue's walk -> trot -> gallop, by gait names alone: each gait runs at its
+    own tuned mapping and frequency (cpg_env/configs/mapping.yaml), which the env switches with the
+    gait. An entry's ``frequency_hz`` (and ``start_frequency_hz``) overrides the tuned one.
     """
 
     start_gait: str = "walk_lateral"
-    start_frequency_hz: float = 1.4
+    start_frequency_hz: float | None = None
+    """None: the start gait's tuned frequency."""
     switches: tuple[ScheduleEntry, ...] = parse_schedule(
-        [
-            {"time_s": 5.0, "gait": "trot", "frequency_hz": 1.85},
-            {"time_s": 10.0, "gait": "transverse_gallop", "frequency_hz": 2.2},
-        ]
+        [{"time_s": SEGMENT_S, "gait": "trot"}, {"time_s": 2 * SEGMENT_S, "gait": "transverse_gallop"}]
     )
     """The env's own schedule entries (:func:`cpg_env.core.env.parse_schedule` builds them from dicts);
     each must name a gait."""
-    duration_s: float = 15.0
+    duration_s: float = 3 * SEGMENT_S
+
+    def __post_init__(self) -> None:
+        resolve_gait(self.start_gait)
+        if self.start_frequency_hz is not None:
+            check_frequency(self.start_frequency_hz)
+        unnamed = [s for s in self.switches if not isinstance(s, ScheduleEntry) or s.gait is None]
+        if unnamed:
+            raise ValueError(
+                f"a TransitionPlan's switches must be ScheduleEntry values that name a gait, got {unnamed!r}"
+            )
+        last = self.switches[-1].time_s if self.switches else 0.0
+        if not (math.isfinite(self.duration_s) and self.duration_s > last):
+            raise ValueError(
+                f"TransitionPlan.duration_s must be finite and after the last switch ({last:g} s), "
+                f"got {self.duration_s!r}"
+            )
 
     def reset_options(self) -> dict[str, Any]:
-        """The env's ``reset(options=...)`` for this plan."""
+        """The env's ``reset(options=...)`` for this plan (a frequency only where one is given)."""
         schedule = [
-            {"time_s": s.time_s, "gait": s.gait.name, "frequency_hz": s.frequency_hz} for s in self.switches
+            {"time_s": s.time_s, "gait": s.gait.name}
+            | ({} if s.frequency_hz is None else {"frequency_hz": s.frequency_hz})
+            for s in self.switches
         ]
-        return {"gait": self.start_gait, "frequency_hz": self.start_frequency_hz, "schedule": schedule}
+        options: dict[str, Any] = {"gait": self.start_gait, "schedule": schedule}
+        if self.start_frequency_hz is not None:
+            options["frequency_hz"] = self.start_frequency_hz
+        return options
+
+    def frequencies_hz(self) -> list[float]:
+        """The frequency of each segment (the start, then after each switch): the one given, else
+        the gait's tuned one (:meth:`TunedMappings.settings_for`, as the env picks it when its own
+        ``frequency_hz`` setting is None)."""
+        tuned = load_mapping_table()
+        gaits = [resolve_gait(self.start_gait), *(s.gait for s in self.switches)]
+        given = [self.start_frequency_hz, *(s.frequency_hz for s in self.switches)]
+        return [tuned.settings_for(gait, None, hz)[1] for gait, hz in zip(gaits, given, strict=True)]
+
+    def label(self) -> str:
+        """``walk_lateral 1.17 Hz → trot 1.82 Hz at 7 s → ...``."""
+        hz = self.frequencies_hz()
+        parts = [f"{self.start_gait} {hz[0]:.3g} Hz"]
+        parts += [
+            f"{s.gait.name} {f:.3g} Hz at {s.time_s:g} s" for s, f in zip(self.switches, hz[1:], strict=True)
+        ]
+        return " → ".join(parts)
+
+
+WALK_TROT_GALLOP = TransitionPlan()
+"""walk_lateral → trot at 7 s → transverse_gallop at 14 s, 21 s, gait names alone."""
+TROT_PACE_BOUND = TransitionPlan(
+    start_gait="trot",
+    switches=parse_schedule(
+        [{"time_s": SEGMENT_S, "gait": "pace"}, {"time_s": 2 * SEGMENT_S, "gait": "bound"}]
+    ),
+)
+"""trot → pace at 7 s → bound at 14 s, 21 s, gait names alone."""
+SHIPPED_PLANS: dict[str, TransitionPlan] = {
+    "walk_trot_gallop": WALK_TROT_GALLOP,
+    "trot_pace_bound": TROT_PACE_BOUND,
+}
+"""The issue's two schedules, by name."""
 
 
 @dataclass(frozen=True)
@@ -108,10 +168,11 @@ def switch_report(
     fell_at_s = float(trace.t_s[-1]) if trace.fell else math.nan
 
     rows = []
-    prev_gait, prev_hz = plan.start_gait, plan.start_frequency_hz
+    hz = plan.frequencies_hz()
+    prev_gait, prev_hz, earlier = plan.start_gait, hz[0], 0.0
     debounce = debounce_samples(extras.control_dt_s, contact_debounce_s)
     for i, (switch, mask) in enumerate(zip(plan.switches, windows, strict=True)):
-        to_hz = switch.frequency_hz if switch.frequency_hz is not None else prev_hz
+        to_hz = hz[i + 1]
         reached = bool(trace.t_s[-1] >= switch.time_s - 1e-9)
         jump = float(steps[mask].max()) if np.any(mask) else math.nan
         later = plan.switches[i + 1].time_s if i + 1 < len(plan.switches) else plan.duration_s
@@ -120,8 +181,8 @@ def switch_report(
                 "switch": i + 1,
                 "time_s": switch.time_s,
                 "next_time_s": later,
-                "from": f"{prev_gait} {prev_hz:g} Hz",
-                "to": f"{switch.gait.name} {to_hz:g} Hz",
+                "from": f"{prev_gait} {prev_hz:.3g} Hz",
+                "to": f"{switch.gait.name} {to_hz:.3g} Hz",
                 "max_hip_step_at_switch_rad": jump,
                 "max_hip_step_ordinary_rad": ordinary,
                 "jump_ratio": jump / ordinary if ordinary > 0 else math.nan,
@@ -130,6 +191,8 @@ def switch_report(
                 "fell_at_s": fell_at_s,
                 "speed_before_m_s": _mean_speed(trace, switch.time_s - speed_window_s, switch.time_s),
                 "speed_after_m_s": _mean_speed(trace, switch.time_s, switch.time_s + speed_window_s),
+                "segment_speed_before_m_s": _mean_speed(trace, earlier, switch.time_s),
+                "segment_speed_after_m_s": _mean_speed(trace, switch.time_s, later),
                 "cycles_to_entrain": cycles_until_entrained(
                     trace.t_s,
                     trace.contacts,
@@ -141,7 +204,7 @@ def switch_report(
                 ),
             }
         )
-        prev_gait, prev_hz = switch.gait.name, to_hz
+        prev_gait, prev_hz, earlier = switch.gait.name, to_hz, switch.time_s
     return rows
 
 
@@ -211,10 +274,15 @@ def transitions_over_seeds(
     return [row for result in results for row in result.rows], results[0]
 
 
+ENTRAINED_WITHIN_CYCLES = 3
+"""The issue's bound on a switch: the feet entrained on the new gait within this many CPG cycles."""
+
+
 def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Per (agent, switch), over seeds: mean largest steps, falls, and speed before and after."""
+    """Per (agent, switch), over seeds: mean largest steps, falls, speeds, and the cycles until the
+    feet are entrained (a switch is its from, to and number, so that two plans' rows stay apart)."""
     summary = []
-    for (agent, switch), group in group_rows(rows, ("agent", "switch")).items():
+    for (agent, _, _, switch), group in group_rows(rows, ("agent", "from", "to", "switch")).items():
 
         def group_mean_std(key: str, group: list[Mapping[str, Any]] = group) -> tuple[float, float]:
             values = np.array([float(r[key]) for r in group])
@@ -241,7 +309,12 @@ def transitions_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any
                 "speed_before_m_s": group_mean_std("speed_before_m_s"),
                 "speed_after_m_s": group_mean_std("speed_after_m_s"),
                 "entrained_after": sum(math.isfinite(float(r["cycles_to_entrain"])) for r in group),
+                "entrained_within": sum(
+                    float(r["cycles_to_entrain"]) <= ENTRAINED_WITHIN_CYCLES for r in group
+                ),
                 "cycles_to_entrain": group_mean_std("cycles_to_entrain"),
+                "segment_speed_before_m_s": group_mean_std("segment_speed_before_m_s"),
+                "segment_speed_after_m_s": group_mean_std("segment_speed_after_m_s"),
             }
         )
     return summary
@@ -267,7 +340,13 @@ TRANSITION_SUMMARY_COLUMNS: tuple[Column, ...] = (
     Column("speed 1 s before (m/s)", _mean_std_pair("speed_before_m_s")),
     Column("speed 1 s after (m/s)", _mean_std_pair("speed_after_m_s")),
     Column("entrained before the next switch", from_row(lambda s: f"{s['entrained_after']}/{s['reached']}")),
+    Column(
+        f"entrained within {ENTRAINED_WITHIN_CYCLES} cycles",
+        from_row(lambda s: f"{s['entrained_within']}/{s['reached']}"),
+    ),
     Column("cycles until entrained", _mean_std_pair("cycles_to_entrain")),
+    Column("speed, segment before (m/s)", _mean_std_pair("segment_speed_before_m_s")),
+    Column("speed, segment after (m/s)", _mean_std_pair("segment_speed_after_m_s")),
 )
 """The :func:`transitions_summary` table: one line per agent and switch, cells mean ± std over seeds."""
 
@@ -291,6 +370,8 @@ TRANSITION_COLUMNS: tuple[Column, ...] = (
     column("speed 1 s before (m/s)", "speed_before_m_s"),
     column("speed 1 s after (m/s)", "speed_after_m_s"),
     column("cycles until entrained", "cycles_to_entrain"),
+    column("speed, segment before (m/s)", "segment_speed_before_m_s"),
+    column("speed, segment after (m/s)", "segment_speed_after_m_s"),
 )
 """The :func:`transition_comparison` table: one line per row (agent, seed and switch)."""
 
@@ -301,8 +382,13 @@ def transitions_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
 
 
 __all__ = [
+    "ENTRAINED_WITHIN_CYCLES",
+    "SEGMENT_S",
+    "SHIPPED_PLANS",
     "TRANSITION_COLUMNS",
     "TRANSITION_SUMMARY_COLUMNS",
+    "TROT_PACE_BOUND",
+    "WALK_TROT_GALLOP",
     "TransitionPlan",
     "TransitionResult",
     "hip_target_steps",
