@@ -29,7 +29,7 @@ YAML_HEADER = """\
 # diagonal.offset_rad and diagonal.scale_frac do the same for LF and RH against LH and RF. With them
 # every leg has its own offset and scale (cpg_env.core.mapping.HipMapping).
 #
-# `shared` is the one set used for every gait without its own entry (and for gait schedules);
+# `shared` is the one set used for every gait without its own entry (a gait switch brings its own);
 # `gaits` holds per-gait sets with their tuned frequency_hz. Written by scripts/tune_mapping.py:
 # each entry's `figures` are the open-loop gait's validation on seeds the search never saw
 # (speed = distance / time survived, mean ± std over seeds; entrained_seeds = seeds on which every

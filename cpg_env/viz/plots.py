@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from cpg_env.core.extras import require
+from cpg_env.core.robot import HIP_RANGE_RAD
 from cpg_env.lab.metrics import (
     DEFAULT_CONTACT_DEBOUNCE_S,
     LEGS,
@@ -237,7 +238,10 @@ def transition_figure(result: TransitionResult, *, around_s: float = 1.5) -> Fig
             else:
                 ax.text(0.5, 0.5, "not reached (fell)", transform=ax.transAxes, ha="center")
             ax.axvline(switch.time_s, color="black", ls="--", lw=0.8)
-            ax.set_title(f"{name}: → {switch.gait} at {switch.time_s:g} s", fontsize=9)
+            # the servos' reach: a target beyond it acts as clipped, and a diverging CPG chain
+            # would otherwise squash every other agent's rows to a line
+            ax.set_ylim(1.1 * HIP_RANGE_RAD[0], 1.1 * HIP_RANGE_RAD[1])
+            ax.set_title(f"{name}: → {switch.gait.name} at {switch.time_s:g} s", fontsize=9)
             if j == 0:
                 ax.set_ylabel("hip target (rad)")
             if i == len(names) - 1:
