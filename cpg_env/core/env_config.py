@@ -126,9 +126,11 @@ class CPGQuadConfig:
     cpg_start: Literal["settled", "cold"] = "settled"
     """``settled``: the CPG starts on its limit cycle; ``cold``: the seed's start (y0 = 0.1), which grows at rate g."""
     switch_ramp_cycles: float = 0.0
-    """0: a schedule's gait switch changes the chain lags at once, as in the seed; > 0: they move
-    there linearly over that many cycles (CPG only). Any finite length is taken: a ramp longer than
-    the rest of the episode ends it with the lags part-way, as a slow morph would."""
+    """0: a schedule's gait switch changes the chain lags at once, as in the seed (and the new gait's
+    mapping and frequency with them); > 0: lags, mapping and frequency move there linearly over that
+    many cycles (CPG only; 0.5 did best on the shipped transitions, cpg_env.commands.benchmark.RAMP_CYCLES).
+    Any finite length is taken: a ramp longer than the rest of the episode ends it part-way, as a
+    slow morph would."""
     action_mode: Literal["residual", "direct"] = "residual"
     """``residual``: 8 offset/scale residuals on the CPG; ``direct``: 4 hip targets (from scratch)."""
     max_offset_rad: float = 0.15
