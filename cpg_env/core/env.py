@@ -147,9 +147,10 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     ``reset(options=...)`` accepts ``gait``, ``frequency_hz``, ``schedule`` (a list of
     ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode), and ``pushes``,
-    ``body`` and ``terrain`` (below). An episode whose schedule switches gait uses the shared mapping of
-    cpg_env/configs/mapping.yaml (and its frequency until the first switch, unless
-    ``frequency_hz`` is given), not the first gait's own.
+    ``body`` and ``terrain`` (below). A schedule's gait switch brings the new gait's own mapping
+    and tuned frequency (an entry's ``frequency_hz``, or the env's ``frequency_hz`` or ``mapping``
+    setting, wins), moved in over ``switch_ramp_cycles`` with the chain lags (the sine table and an
+    unramped CPG take them at once); ``info["mapping"]`` and ``info["frequency_hz"]`` say where they are.
 
     ## Perturbations and terrain
     Off by default (then nothing is drawn and nothing moves), each a setting and a ``reset``
