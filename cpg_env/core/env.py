@@ -35,7 +35,7 @@ from cpg_env.core.observation import (
     OBSERVATION_SLICES,
     ObservationSources,
 )
-from cpg_env.core.perturbations import BodySettings, Perturbations, PushSettings, settings_from
+from cpg_env.core.perturbations import Perturbations, episode_settings
 from cpg_env.core.rewards import REWARD_NAMES, Reward
 from cpg_env.core.robot import GhostDog
 from cpg_env.core.schedule import RESET_OPTIONS, ScheduleEntry, check_reset_options, parse_schedule
@@ -153,13 +153,10 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     unramped CPG take them at once); ``info["mapping"]`` and ``info["frequency_hz"]`` say where they are.
 
     ## Perturbations and terrain
-    Off by default (then nothing is drawn and nothing moves), each a setting and a ``reset``
-    option: ``pushes`` (torso kicks, scheduled or random) and ``body`` (masses, centre of mass,
-    foot friction, knee springs, servo gains, latency, observation noise, drawn at each reset and
-    undone at the next; :mod:`cpg_env.core.perturbations`), and ``terrain`` (a slope, rough ground
-    or steps, each episode's drawn from ``np_random``; :mod:`cpg_env.core.terrain`; the torso height
-    is then taken above the ground under it). ``info`` reports them (``push_dv``, ``body``,
-    ``terrain_*``).
+    Off by default (nothing is drawn, nothing moves); settings and ``reset`` options: ``pushes``
+    and ``body`` (:mod:`cpg_env.core.perturbations`: kicks; masses, friction, springs, gains,
+    latency and noise drawn at each reset), ``terrain`` (:mod:`cpg_env.core.terrain`: a slope,
+    rough ground or steps; the torso height is then above the ground under it). ``info`` has them.
 
     ## Gymnasium's MuJoCo conventions
     ``dt``, ``frame_skip``, ``init_qpos``/``init_qvel``, ``state_vector()``, ``set_state()``, the
@@ -169,13 +166,12 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     ## How it is built
     As Gymnasium's ``ant_v5.py``: ``step`` reads the torso's position, simulates, reads it again,
-    and composes observation, reward and info from named parts: the hip drive
-    (:mod:`cpg_env.core.drives`), the observation rows (:mod:`cpg_env.core.observation`), the
-    reward (:mod:`cpg_env.core.rewards`) and Gymnasium's MuJoCo plumbing
-    (:mod:`cpg_env.core.mujoco_conventions`).
+    and composes the step from named parts: the drive (:mod:`~cpg_env.core.drives`), observation
+    rows, reward, ground and perturbations, and the MuJoCo plumbing (:mod:`~cpg_env.core.mujoco_conventions`).
 
     ## Version History
-    - v0: initial release.
+    - v0: initial release; since December 2026 a schedule's gait switch brings that gait's mapping
+      and frequency (before: the shared mapping), and perturbations and terrain exist (off by default).
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -270,15 +266,14 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         # until this reset is through: one that raises leaves no episode to step on
         self._step_refusal = "the last reset() raised an error; call reset() again before stepping"
         options = check_reset_options(options)
-        pushes = settings_from("pushes option", options.get("pushes"), PushSettings) or self.config.pushes
-        body = settings_from("body option", options.get("body"), BodySettings) or self.config.body
+        pushes, body = episode_settings(options, self.config)
         gait = resolve_gait(options["gait"]) if options.get("gait") is not None else self._default_gait
         self._gait, self._target_table = gait, gait.as_dict()
         self.drive.reset(gait, options)
         self.perturbations.restore()  # the last episode's body undone before the new ground is laid
         # the ground's seed drawn before the reset noise, so that a seed's pose is the same on any ground
         if self.ground.begin_episode(options.get("terrain"), self.np_random):
-            self._show_terrain()
+            self.ground.show(self._frames, self._viewer)
         self.robot.reset_to_stand()
         self.ground.place_robot(self.data, self.robot.root_qpos, self.robot.foot_positions())
         self._add_reset_noise()
@@ -312,13 +307,13 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self.t += self.dt
         x_after, y_after, height, upright, heading = self.robot.torso_pose()
         height = self.ground.height_above(x_after, y_after, height)  # above the ground under it
-        if self._diverged():
+        if self._divergence.step_diverged(self.robot):
             return self._end_on_divergence(x_after, y_after)
 
         # on Python floats: the same IEEE operations as on a (2,) array, at a fraction of the cost
         x_velocity, y_velocity = (x_after - x_before) / self.dt, (y_after - y_before) / self.dt
         power_w = energy_j / self.dt
-        reason = self._fall_reason(upright, height)
+        reason = self.config.health_limits.fall_reason(upright, height, self.robot.body_touches_floor)
         contacts, phase = self.robot.foot_contacts(), self.drive.phase
         reward, terms = self.reward(
             x_velocity, y_velocity, power_w, action, reason is None, heading, contacts, phase
@@ -340,16 +335,6 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     # --- the parts ------------------------------------------------------------------------
 
-    def _diverged(self) -> bool:
-        """Whether the step left a non-finite or diverged physics state.
-
-        MuJoCo checks qpos, qvel and qacc at every step (NaN, inf or > 1e10) and warns when it
-        resets a bad state, so a step that raised no warning left a finite state: only after a
-        warning are the state and the divergence counters read (a measured 0.015 of bench_env's ratio).
-        """
-        robot = self.robot
-        return robot.last_step_warned and (not robot.state_is_finite() or self._divergence.diverged())
-
     def _end_on_divergence(self, x: float, y: float):
         """End the episode on the last finite observation (never hand out NaNs), paying nothing."""
         info = self._info(x, y, self.robot.foot_contacts(), self.drive.phase)
@@ -362,25 +347,6 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         )
         self._divergence.mark()
         return self._obs.copy(), 0.0, True, False, info
-
-    def _fall_reason(self, upright: float, height: float) -> str | None:
-        """Why the robot counts as fallen, or None; ``upright`` and ``height`` are the torso's
-        (:meth:`GhostDog.torso_upright`, :meth:`GhostDog.body_height`), read once per step."""
-        limits = self.config.health_limits
-        if upright < limits.min_upright:
-            return "upright"
-        if height < limits.min_body_height_m:
-            return "body_height"
-        if self.robot.body_touches_floor():
-            return "body_contact"
-        return None
-
-    def _show_terrain(self) -> None:
-        """Send the episode's heights to the renderer and viewer that draw them (their GL copies
-        are made from the model once, and a tilt needs no upload: it is a geom pose)."""
-        self._frames.upload_heightfield(self.terrain.hfield)
-        if self._viewer is not None:
-            self._viewer.update_hfield(self.terrain.hfield)
 
     def _add_reset_noise(self) -> None:
         s = self.config.reset_noise_scale

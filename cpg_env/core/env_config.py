@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
@@ -99,6 +99,17 @@ class HealthLimits:
             raise ValueError(
                 f"HealthLimits.min_upright must lie in [-1, 1] (the z of the torso's up axis), got {self.min_upright!r}"
             )
+
+    def fall_reason(
+        self, upright: float, height: float, body_touches_floor: Callable[[], bool]
+    ) -> str | None:
+        """Why the robot counts as fallen, or None, from the torso's up-axis z and height (read
+        once per step) and, only when those pass, whether the body touches the floor."""
+        if upright < self.min_upright:
+            return "upright"
+        if height < self.min_body_height_m:
+            return "body_height"
+        return "body_contact" if body_touches_floor() else None
 
 
 @dataclass(frozen=True)

@@ -458,6 +458,15 @@ class ObservationNoise:
 # --- one episode ----------------------------------------------------------------------------
 
 
+def episode_settings(
+    options: Mapping[str, Any], config: Any
+) -> tuple[PushSettings | None, BodySettings | None]:
+    """An episode's pushes and body: ``reset``'s options where given (checked), else ``config``'s."""
+    pushes = settings_from("pushes option", options.get("pushes"), PushSettings) or config.pushes
+    body = settings_from("body option", options.get("body"), BodySettings) or config.body
+    return pushes, body
+
+
 class Perturbations:
     """What the env asks each episode: the kicks due, the servo delay, the observation noise and
     what ``info`` reports; built once per env, started at every reset.
@@ -564,6 +573,7 @@ __all__ = [
     "apply_body",
     "draw",
     "draw_body",
+    "episode_settings",
     "kick_torso",
     "settings_from",
 ]

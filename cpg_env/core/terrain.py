@@ -475,6 +475,14 @@ class Ground:
         self.terrain.begin_episode(settings, int(np_random.integers(2**63 - 1)))
         return True
 
+    def show(self, frames: Any, viewer: Any) -> None:
+        """Send the episode's heights to the renderer (``frames``) and the viewer (None: none) that
+        draw them: their GL copies are made from the model once (a tilt is a geom pose: no upload)."""
+        if self.terrain is not None:
+            frames.upload_heightfield(self.terrain.hfield)
+            if viewer is not None:
+                viewer.update_hfield(self.terrain.hfield)
+
     def place_robot(self, data: mujoco.MjData, root_qpos: int, foot_positions: np.ndarray) -> None:
         """Stand the robot on the episode's ground (:meth:`Terrain.place_robot`); on the MJCF's
         floor the stand pose already does."""
