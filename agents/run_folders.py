@@ -11,6 +11,9 @@ A run folder ``<run_root>/<env>__<exp>_<gait>__<seed>__<YYYYmmdd-HHMMSS>/`` hold
     checkpoints/
         step_000300000/  one checkpoint: model.zip (the SB3 model) + vecnormalize.pkl (its statistics)
         ...
+    evaluations.csv      the periodic deterministic evaluations (agents.callbacks.EvalCallback)
+    best/                the best evaluated checkpoint by eval's rule (agents.config_schema.EvalConfig),
+                         with evaluation.yaml, the evaluation that made it the best
 
 A run's latest checkpoint is its newest ``step_<n>/`` folder. A shipped policy
 (``agents/pretrained/<gait>/``) is itself one checkpoint folder, with the run's config.yaml (and
@@ -33,6 +36,8 @@ GIT_REVISION_FILE = "git_revision.txt"
 PROGRESS_FILE = "progress.csv"
 TENSORBOARD_DIR = "tensorboard"
 CHECKPOINT_DIR = "checkpoints"
+BEST_DIR = "best"
+"""The run's best evaluated checkpoint (one checkpoint folder beside checkpoints/)."""
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
 STEP_CHECKPOINT = re.compile(r"step_(\d+)")
@@ -90,7 +95,17 @@ def run_folder(path: str | Path) -> Path:
         path = path.parent
     if path.parent.name == CHECKPOINT_DIR and STEP_CHECKPOINT.fullmatch(path.name):
         return path.parent.parent
+    if path.name == BEST_DIR and (path.parent / CHECKPOINT_DIR).is_dir():
+        return path.parent
     return path.parent if path.name == CHECKPOINT_DIR else path
+
+
+def run_label(path: str | Path) -> str:
+    """A trained run's name in titles and file names: its folder's, and the checkpoint's below it
+    (``<run>/best``, ``<run>/step_000300000``) when ``path`` names one."""
+    path = Path(path).resolve()
+    run = run_folder(path)
+    return run.name if path == run else f"{run.name}/{path.name}"
 
 
 def checkpoint_dir(run_dir: str | Path) -> Path:

@@ -28,7 +28,7 @@ import shutil
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, TypeVar
 
@@ -38,6 +38,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.config import Config, to_yaml
 from agents.run_folders import (
+    BEST_DIR,
     CHECKPOINT_DIR,
     COMMAND_FILE,
     CONFIG_FILE,
@@ -59,6 +60,7 @@ from agents.run_folders import (
     new_run_dir,
     newest_checkpoint,
     run_folder,
+    run_label,
     step_checkpoints,
     step_name,
 )
@@ -293,10 +295,15 @@ def _temp_name(name: str) -> str:
 
 
 def save_checkpoint(
-    model: BaseAlgorithm, vec_normalize: VecNormalize, folder: Path, name: str | None = None
+    model: BaseAlgorithm,
+    vec_normalize: VecNormalize,
+    folder: Path,
+    name: str | None = None,
+    extra_files: Mapping[str, str] | None = None,
 ) -> Path:
     """Save the model and its VecNormalize statistics as one checkpoint folder in ``folder``
-    (``name``, default ``step_<num_timesteps>``), all or nothing; return it.
+    (``name``, default ``step_<num_timesteps>``), all or nothing; return it. ``extra_files``
+    (file name -> text) go into the same folder, in the same all-or-nothing save.
 
     Both files go into a temporary folder, which is renamed into place at once. An exception (or
     Ctrl-C) before the rename removes the temporary folder and leaves every checkpoint as it was;
@@ -318,6 +325,9 @@ def save_checkpoint(
             _write_file(tmp / VECNORMALIZE_FILE, lambda f: pickle.dump(vec_normalize, f))
         with sigint_deferred():
             _write_file(tmp / MODEL_FILE, model.save)
+        for file_name, text in (extra_files or {}).items():
+            with sigint_deferred():
+                _write_file(tmp / file_name, lambda f, text=text: f.write(text.encode()))
         _fsync_dir(tmp)
         with sigint_deferred():
             old = None
@@ -355,6 +365,7 @@ def remove_orphan_temps(folder: Path) -> list[Path]:
 
 
 __all__ = [
+    "BEST_DIR",
     "CHECKPOINT_DIR",
     "COMMAND_FILE",
     "CONFIG_FILE",
@@ -384,6 +395,7 @@ __all__ = [
     "remove_orphan_temps",
     "resume_checkpoint",
     "run_folder",
+    "run_label",
     "save_checkpoint",
     "sigint_deferred",
     "step_checkpoints",

@@ -17,7 +17,9 @@ from agents.analysis.comparison import (
     ResidualSize,
 )
 from agents.analysis.figures import learning_curve_figure, residual_size_figure
+from agents.runs import run_label
 from cpg_env.batch.tables import MISSING, Column, from_row, markdown_table, mean_std, write_csv
+from cpg_env.lab.baselines import CPGBaseline, SineBaseline, agent_title
 from cpg_env.lab.benchmark import BENCHMARK_COLUMNS
 from cpg_env.viz.plots import gait_diagram, save_figure
 
@@ -261,13 +263,26 @@ def write_outputs(
         # the feet of every agent on the first seed: judge the gait by them, not by the numbers
         footfalls = {name: ep for name, ep in result.first_episodes.items() if name != SINE}
         paths["footfalls"] = save_figure(
-            gait_diagram(footfalls, result.gait, start_s=result.warmup_s), out / "footfalls.png"
+            gait_diagram(footfalls, result.gait, start_s=result.warmup_s, titles=agent_titles(result)),
+            out / "footfalls.png",
         )
     return paths
 
 
+def agent_titles(result: ComparisonResult) -> dict[str, str]:
+    """Each compared agent's title for figures: the trained ones by their run, the baselines by
+    :func:`cpg_env.lab.baselines.agent_title`."""
+    runs = {RESIDUAL: result.residual_run, DIRECT: result.direct_run}
+    titles = {CPG: agent_title(CPGBaseline(), "cpg"), SINE: agent_title(SineBaseline(), "sine")}
+    for name, run in runs.items():
+        if run is not None:
+            titles[name] = f"trained policy {run_label(run)} ({name})"
+    return titles
+
+
 __all__ = [
     "COMPARISON_COLUMNS",
+    "agent_titles",
     "checkpoint_curve_markdown",
     "checkpoint_curve_table",
     "comparison_markdown",

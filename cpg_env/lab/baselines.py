@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from cpg_env.lab.rollout import Agent, NamedAgent, agent_name
+
 RESIDUAL_ACTION_DIM = 8
 """Length of CPGQuad-v0's residual action (4 offset shifts, 4 scale factors)."""
 
@@ -70,4 +72,23 @@ class CPGBaseline(ZeroResidual):
     generator = "cpg"
 
 
-__all__ = ["RESIDUAL_ACTION_DIM", "CPGBaseline", "SineBaseline", "ZeroResidual"]
+def agent_title(agent: Agent, generator: str | None) -> str:
+    """Who drove an episode, for the titles of its video and footfall diagram.
+
+    A zero residual (a baseline, also inside a :class:`~cpg_env.lab.rollout.NamedAgent`) is the
+    open-loop gait of the ``generator`` the episode ran: ``"sine table (generator sine)"`` or
+    ``"hand-tuned CPG (generator cpg)"`` (or ``cpg_reset``); any other agent
+    is ``"trained policy <name>"`` (a run's policy is named after its run folder), unless it
+    carries a ``title`` of its own.
+    """
+    policy = agent.policy if isinstance(agent, NamedAgent) else agent
+    if isinstance(policy, ZeroResidual):
+        if generator is None:  # (a zero residual pins residual mode, which always runs one)
+            return "zero action (no generator)"
+        kind = "sine table" if generator == "sine" else "hand-tuned CPG"
+        return f"{kind} (generator {generator})"
+    title = getattr(agent, "title", None)
+    return str(title) if title else f"trained policy {agent_name(agent)}"
+
+
+__all__ = ["RESIDUAL_ACTION_DIM", "CPGBaseline", "SineBaseline", "ZeroResidual", "agent_title"]

@@ -10,8 +10,10 @@ top, as the tables are read) over a window of the last ``window_s`` seconds up t
 * red triangles: where the gait table puts each leg's touchdown, one per cycle, counted from LF's
   mean touchdown phase (as :func:`cpg_env.viz.plots.gait_diagram` draws them): in an entrained gait
   every black bar starts under a triangle;
-* the title: gait, frequency and the episode's verdict (entrained or not, by
-  :func:`cpg_env.lab.metrics.footfall_fidelity` after the warm-up), and ✓ / ✗ per leg.
+* the title: who drove the robot (``agent``, e.g. :func:`cpg_env.lab.baselines.agent_title`'s
+  "hand-tuned CPG (generator cpg)" or "trained policy pretrained:trot"), then gait, frequency and
+  the episode's verdict (entrained or not, by :func:`cpg_env.lab.metrics.footfall_fidelity` after
+  the warm-up), and ✓ / ✗ per leg.
 
 The static parts (axes, labels, legend) are drawn once with matplotlib's Agg backend; each frame
 only copies that background and paints the bars and marks into it with numpy, so a frame costs
@@ -49,12 +51,14 @@ class FootfallPanel:
         ahead_s: float = 1.0,
         contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
         warmup_s: float | None = None,
+        agent: str | None = None,
     ) -> None:
         if width < 16 or height < 16:
             raise ValueError(f"the panel needs at least 16 x 16 pixels, got {width} x {height}")
         if not (window_s > 0 and ahead_s >= 0):
             raise ValueError(f"need window_s > 0 and ahead_s >= 0, got {window_s} and {ahead_s}")
         self.width, self.height = int(width), int(height)
+        self.agent = agent
         self.window_s, self.ahead_s = float(window_s), float(ahead_s)
         t = np.asarray(trace.t_s, dtype=float)
         self.t_s, self.dt = t, float(extras.control_dt_s)
@@ -98,14 +102,16 @@ class FootfallPanel:
     # --- setup ------------------------------------------------------------------------------
 
     def _title(self, extras: RolloutExtras) -> str:
+        """The agent's line (if named) over the gait's: gait, rhythm and verdict."""
         if extras.generator is None or not math.isfinite(extras.frequency_hz):
-            return f"{extras.gait}: no CPG (direct hip targets)"
-        rhythm = f"{extras.frequency_hz:.2f} Hz"
-        if self.fidelity is None:
-            verdict = "too short to score"
+            gait = f"{extras.gait}: no CPG (direct hip targets)"
         else:
-            verdict = "entrained" if self.fidelity.entrained else "NOT entrained"
-        return f"{extras.gait}, {rhythm}: {verdict}"
+            if self.fidelity is None:
+                verdict = "too short to score"
+            else:
+                verdict = "entrained" if self.fidelity.entrained else "NOT entrained"
+            gait = f"{extras.gait}, {extras.frequency_hz:.2f} Hz: {verdict}"
+        return gait if self.agent is None else f"{self.agent}\n{gait}"
 
     def _draw_background(self, extras: RolloutExtras) -> np.ndarray:
         w, h, dpi = self.width, self.height, 100.0
@@ -115,7 +121,7 @@ class FootfallPanel:
         fig = figure.Figure(figsize=(w / dpi, h / dpi), dpi=dpi, facecolor="white")
         canvas = backend.FigureCanvasAgg(fig)
         font = float(np.clip(h / 36.0, 4.0, 10.0))
-        ax = fig.add_axes((0.16, 0.2, 0.8, 0.66))
+        ax = fig.add_axes((0.16, 0.2, 0.8, 0.66 if self.agent is None else 0.6))  # room for a 2-line title
         n = len(LEGS)
         ax.set_xlim(-self.window_s, self.ahead_s)
         ax.set_ylim(-0.6, n - 0.4)

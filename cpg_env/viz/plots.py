@@ -86,8 +86,13 @@ def gait_diagram(
     start_s: float = 2.0,
     span_s: float = 4.0,
     contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
+    titles: Mapping[str, str] | None = None,
 ) -> Figure:
     """Footfall diagram of one gait, one panel per agent: a row per leg, black while in contact.
+
+    Each panel is labelled with its key in ``episodes`` and titled with ``titles[key]`` where
+    given: who drove the robot (:func:`cpg_env.lab.baselines.agent_title`: the hand-tuned CPG, the
+    sine table, or a trained policy by its run), since a residual policy's feet run on the same CPG.
 
     Light grey under the black bars is the raw touch-sensor signal (its flicker is what the
     debouncing removes). Dotted lines mark the CPG's cycles (the oscillator passing phase 0), and a
@@ -136,6 +141,8 @@ def gait_diagram(
         ax.set_ylim(-0.6, n_legs - 0.3)
         ax.set_xlim(t0, t1)
         ax.set_ylabel(name)
+        if titles is not None and name in titles:
+            ax.set_title(titles[name], loc="left", fontsize=9)
         ax.text(
             1.01,
             0.5,

@@ -7,6 +7,12 @@ The hand-tuned CPG's gaits as videos, one ``video_<gait>.mp4`` each (also ``cpgq
 
     python -m cpg_env.viz.video --gaits trot pace --episode-s 20 --out results/videos
     python -m cpg_env.viz.video --gaits trot --seed 3 --width 640 --height 480 --no-diagram
+    python -m cpg_env.viz.video --gaits trot --fps 25     # every other control step
+
+Clips play in real time at the env's ``render_fps`` (1 / dt: 50 fps at the default 20 ms step),
+or at ``--fps``, which must divide it (a rate that does not is refused, with the rates there are).
+The clip's title (its mp4 title tag and the diagram's) names the agent: the hand-tuned CPG and its
+generator, or a trained policy.
 
 (a shipped residual policy's: ``python -m agents.analysis.video --pretrained trot``).
 """
@@ -77,13 +83,34 @@ class StateRecorder:
         """Nothing to flush."""
 
 
+def frame_step(render_fps: int, fps: int | None) -> int:
+    """Control steps per video frame for a clip at ``fps`` of an env that renders at ``render_fps``
+    (its ``metadata["render_fps"]``, 1 / dt); None is every step, a clip at ``render_fps``.
+
+    Frames are taken every k-th step, so ``fps`` must be ``render_fps / k`` for a whole k: any
+    other rate is refused (naming the rates there are) rather than rounded, since a rounded rate
+    would play the episode faster or slower than real time.
+    """
+    if fps is None:
+        return 1
+    if isinstance(fps, bool) or not isinstance(fps, int) or fps < 1:
+        raise ValueError(f"fps must be a whole number >= 1, got {fps!r}")
+    if render_fps % fps:
+        rates = ", ".join(str(render_fps // k) for k in range(1, render_fps + 1) if render_fps % k == 0)
+        raise ValueError(
+            f"fps {fps} does not divide the env's render_fps {render_fps} (frames are whole control "
+            f"steps apart); choose one of {rates}"
+        )
+    return render_fps // fps
+
+
 def record_video(
     agent: Agent,
     env_kwargs: Mapping[str, Any],
     path: str | Path,
     seed: int = 0,
     *,
-    every: int = 2,
+    fps: int | None = None,
     width: int = 480,
     height: int = 360,
     diagram: bool = True,
@@ -92,6 +119,12 @@ def record_video(
     ahead_s: float = 1.0,
 ) -> Path:
     """Render one episode from the env's tracking camera into an mp4 (real-time playback).
+
+    The clip runs at the env's ``metadata["render_fps"]`` (one frame per control step, 50 fps at
+    the default 20 ms step), or at ``fps``, a rate that divides it (every k-th step, see
+    :func:`frame_step`). Its title (the mp4's ``title`` tag) and the diagram's say who drove the
+    robot (:func:`cpg_env.lab.baselines.agent_title`): the hand-tuned CPG and its generator, the
+    sine table, or a trained policy by its name.
 
     With ``diagram`` each frame is the robot (``width`` x ``height``) on the left and, on the
     right (``diagram_width``, by default ``width``), a footfall strip chart of the last
@@ -106,24 +139,32 @@ def record_video(
 
     imageio = require("imageio.v2", extra="viz", needed_by="writing a video")
 
+    from cpg_env.lab.baselines import agent_title
     from cpg_env.viz.footfall_panel import FootfallPanel
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     kwargs = dict(env_kwargs) | {"render_mode": "rgb_array", "width": width, "height": height}
     env = make_env(agent, kwargs)
     base = env.unwrapped
-    fps = 1.0 / (base.dt * every)
     try:
+        render_fps = int(base.metadata["render_fps"])
+        every = frame_step(render_fps, fps)  # a bad rate is refused before the episode is run
+        path.parent.mkdir(parents=True, exist_ok=True)
         states = StateRecorder(every)
         trace, extras = rollout(env, agent, seed, recorder=states)
+        title = agent_title(agent, extras.generator)
         panel = None
         if diagram:
             panel_width = width if diagram_width is None else int(diagram_width)
-            panel = FootfallPanel(trace, extras, panel_width, height, window_s=window_s, ahead_s=ahead_s)
+            panel = FootfallPanel(
+                trace, extras, panel_width, height, window_s=window_s, ahead_s=ahead_s, agent=title
+            )
         fast_render_flags(base._frames.renderer)  # (made now: the env makes it at the first frame)
         model, data = base.model, base.data
-        with imageio.get_writer(path, fps=fps, macro_block_size=1) as writer:
+        tag = ["-metadata", f"title={title}: {extras.gait}, seed {seed}"]
+        with imageio.get_writer(
+            path, fps=render_fps / every, macro_block_size=1, output_params=tag
+        ) as writer:
             for sample, qpos in states.frames:
                 data.qpos[:] = qpos
                 mujoco.mj_forward(model, data)
@@ -164,6 +205,13 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
         "--no-diagram", action="store_true", help="the robot alone, without the footfall diagram beside it"
     )
     parser.add_argument(
+        "--fps",
+        type=int,
+        default=None,
+        help="frames per second: a rate that divides the env's render_fps, 1 / dt (default: render_fps, "
+        "50 at the default 20 ms step, a frame per control step; e.g. 25 keeps every other step)",
+    )
+    parser.add_argument(
         "--out", type=Path, default=DEFAULT_OUT, help=f"folder of the clips (default {DEFAULT_OUT})"
     )
 
@@ -176,12 +224,25 @@ def check_video_arguments(parser: argparse.ArgumentParser, args: argparse.Namesp
         parser.error(f"--width and --height must be >= 1, got {args.width} x {args.height}")
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
+    if args.fps is not None:
+        from cpg_env.core.env import CPGQuadEnv
+
+        try:  # against the default step's rate (an agent's own dt is checked again when it is filmed)
+            frame_step(int(CPGQuadEnv.metadata["render_fps"]), args.fps)
+        except ValueError as error:
+            parser.error(f"--{error}")
     return args
 
 
 def video_options(args: argparse.Namespace) -> dict[str, Any]:
     """:func:`record_video`'s keyword arguments from :func:`add_video_arguments`'s options."""
-    return {"seed": args.seed, "width": args.width, "height": args.height, "diagram": not args.no_diagram}
+    return {
+        "seed": args.seed,
+        "fps": args.fps,
+        "width": args.width,
+        "height": args.height,
+        "diagram": not args.no_diagram,
+    }
 
 
 def record_gait_videos(
@@ -233,6 +294,7 @@ __all__ = [
     "add_video_arguments",
     "check_video_arguments",
     "fast_render_flags",
+    "frame_step",
     "main",
     "parse_args",
     "record_gait_videos",
