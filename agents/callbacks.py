@@ -1,6 +1,8 @@
-"""The training callbacks: checkpoints, progress bar and progress.csv, and Ctrl-C as a stop request.
+"""The training callbacks: checkpoints, progress bar and progress.csv, periodic evaluation and the
+best checkpoint, and Ctrl-C as a stop request.
 
-How a checkpoint is written, and where, is agents/runs.py's.
+How a checkpoint is written, and where, is agents/runs.py's; what an evaluation measures and the
+rule that keeps the best, agents/training_eval.py's.
 """
 
 from __future__ import annotations
@@ -17,11 +19,23 @@ from pathlib import Path
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import KVWriter
 from stable_baselines3.common.vec_env import VecNormalize
 from tqdm.auto import tqdm
 
+from agents.agent import ResidualPolicyAgent
+from agents.config import Config
 from agents.episode_stats import ENTRAINED_KEY, FELL_KEY
-from agents.runs import PROGRESS_FILE, save_checkpoint, sigint_deferred
+from agents.training_eval import (
+    BEST_RECORD_FILE,
+    EVALUATION_COLUMNS,
+    EVALUATIONS_FILE,
+    Evaluation,
+    evaluate_policy,
+    frozen_statistics,
+    read_best,
+)
+from agents.runs import BEST_DIR, PROGRESS_FILE, save_checkpoint, sigint_deferred
 from agents.wrappers import SPEED_KEY
 from cpg_env.core.env import REWARD_NAMES
 
@@ -81,6 +95,117 @@ class CheckpointCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class EvalCallback(BaseCallback):
+    """Every ``config.eval.every_steps`` env steps, and at the session's first step, evaluate the
+    policy deterministically (:func:`agents.training_eval.evaluate_policy`) and keep the best
+    checkpoint by the rule of :class:`agents.config_schema.EvalConfig`.
+
+    Evaluates at the start of a rollout, as checkpoints are saved, so that the weights evaluated
+    are those of a checkpoint saved at the same step, and once more at the end of training when
+    an evaluation is due (not after a Ctrl-C: the run is stopping). The observations are
+    normalised by a frozen copy of training's statistics as they stand
+    (:func:`agents.training_eval.frozen_statistics`), so that evaluating moves neither them nor
+    the training's random state: the trained weights are the same with and without it.
+
+    Each evaluation's ``eval/*`` scalars go to SB3's logger at the evaluation's step, written out
+    at once (the logger's other pending values are left for its own dump), and its row to the
+    run's evaluations.csv. A new best is saved to ``best/`` with its VecNormalize statistics and
+    its evaluation (``evaluation.yaml``), all or nothing (:func:`agents.runs.save_checkpoint`).
+    A resumed session drops evaluations.csv's rows past the checkpoint it starts from (as
+    progress.csv's), skips the evaluation at its first step if that step's row survives, and
+    compares against the ``best/`` the run has (even one a killed session saved after that
+    checkpoint: it is a policy evaluated by the rule).
+    """
+
+    def __init__(
+        self,
+        run_dir: Path,
+        config: Config,
+        vec_normalize: VecNormalize,
+        label: str = "",
+        stop: StopRequest | None = None,
+        print_fn: Callable[[str], None] = tqdm.write,
+    ) -> None:
+        super().__init__()
+        if not config.eval.enabled:
+            raise ValueError("eval.every_steps is 0: this run does not evaluate; add no EvalCallback")
+        self.run_dir = Path(run_dir)
+        self.config = config
+        self.vec_normalize = vec_normalize
+        self.label = label
+        self.stop = stop
+        self.print_fn = print_fn
+        self.csv_path = self.run_dir / EVALUATIONS_FILE
+        self.best: Evaluation | None = None
+        self.evaluations: list[Evaluation] = []
+        """This session's evaluations, in order."""
+
+    def _on_training_start(self) -> None:
+        truncate_progress(self.csv_path, self.num_timesteps)
+        self.best = read_best(self.run_dir / BEST_DIR)
+        done = self.csv_path.exists() and any(
+            int(row["timesteps"]) == self.num_timesteps for row in _rows(self.csv_path)
+        )
+        self._next_eval = self._after(self.num_timesteps) if done else self.num_timesteps
+
+    def _on_rollout_start(self) -> None:
+        if self.num_timesteps >= self._next_eval:
+            self.evaluate()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        stopping = self.stop is not None and self.stop.requested
+        if self.num_timesteps >= self._next_eval and not stopping:
+            self.evaluate()
+
+    def _after(self, steps: int) -> int:
+        every = self.config.eval.every_steps
+        return (steps // every + 1) * every
+
+    def evaluate(self) -> Evaluation:
+        """Evaluate the policy now, log it, keep it if it is the best, and return it."""
+        policy = ResidualPolicyAgent(self.model, frozen_statistics(self.vec_normalize), self.config)
+        evaluation = evaluate_policy(policy, self.config.env, self.config.eval.seeds, self.num_timesteps)
+        is_best = evaluation.better_than(self.best)
+        if is_best:
+            save_checkpoint(
+                self.model,
+                self.vec_normalize,
+                self.run_dir,
+                BEST_DIR,
+                extra_files={BEST_RECORD_FILE: evaluation.to_yaml()},
+            )
+            self.best = evaluation
+        scalars = evaluation.scalars()
+        if self.best is not None:
+            scalars["eval/best_speed_m_s"] = self.best.speed_m_s
+        self._write_scalars(scalars)
+        new_file = not self.csv_path.exists()
+        with sigint_deferred(), open(self.csv_path, "a", newline="") as file:  # a Ctrl-C tears no row
+            writer = csv.DictWriter(file, fieldnames=EVALUATION_COLUMNS)
+            if new_file:
+                writer.writeheader()
+            writer.writerow(evaluation.row(is_best))
+        self.evaluations.append(evaluation)
+        self._next_eval = self._after(self.num_timesteps)
+        kept = "" if not evaluation.footfalls_scored else f", kept the gait {evaluation.gait_kept:.0%}"
+        self.print_fn(
+            f"[{self.label}] eval at {self.num_timesteps:,} steps: {evaluation.speed_m_s:.3f} m/s, "
+            f"{evaluation.falls}/{evaluation.episodes} fell{kept}" + (" -> new best/" if is_best else "")
+        )
+        return evaluation
+
+    def _write_scalars(self, scalars: dict[str, float]) -> None:
+        """Write ``scalars`` to the logger's outputs at this step, leaving its pending values pending
+        (Logger.dump would write the last update's train/* values at this step too)."""
+        values = {key: value for key, value in scalars.items() if math.isfinite(value)}
+        for output in self.logger.output_formats:
+            if isinstance(output, KVWriter):
+                output.write(values, dict.fromkeys(values, ()), self.num_timesteps)
 
 
 class StopRequest:
@@ -305,6 +430,11 @@ def truncate_progress(csv_path: Path, num_timesteps: int) -> int:
     return dropped
 
 
+def _rows(csv_path: Path) -> list[dict[str, str]]:
+    with open(csv_path, newline="") as file:
+        return list(csv.DictReader(file))
+
+
 def _header(csv_path: Path) -> tuple[str, ...]:
     with open(csv_path, newline="") as file:
         return tuple(next(csv.reader(file), ()))
@@ -327,6 +457,7 @@ __all__ = [
     "REWARD_SCALARS",
     "SPEED_KEY",
     "CheckpointCallback",
+    "EvalCallback",
     "ProgressCallback",
     "StopOnRequest",
     "StopRequest",

@@ -2,17 +2,18 @@
 
 A config file (``agents/configs/ppo_residual.yaml``, :data:`DEFAULT_CONFIG`) has three layers, applied in this order::
 
-    defaults:            # env / ppo / train sections, shared by every run
+    defaults:            # env / ppo / train / eval sections, shared by every run
       env: {...}
       ppo: {...}
       train: {...}
+      eval: {...}
     gaits:               # per-gait overrides, keyed by gait name (cpg_env/configs/gaits.yaml)
       trot: {env: {...}, ppo: {...}}
     direct:              # overrides for PPO from scratch (env.action_mode == "direct")
       ppo: {...}
 
 then the caller's ``overrides`` (the command line) on top of everything. A resolved
-``config.yaml`` from a run folder (plain ``env`` / ``ppo`` / ``train`` sections) is accepted too,
+``config.yaml`` from a run folder (plain ``env`` / ``ppo`` / ``train`` / ``eval`` sections) is accepted too,
 so ``--config runs/<run>/config.yaml`` reproduces that run.
 
 Unknown keys at any level raise :class:`ConfigError` naming the key, where it was and the valid
@@ -33,7 +34,7 @@ from typing import Any
 import yaml
 
 from agents.config_checks import ConfigError, _check_keys, _mapping, _merge
-from agents.config_schema import Config, EnvConfig, PPOConfig, TrainConfig
+from agents.config_schema import Config, EnvConfig, EvalConfig, PPOConfig, TrainConfig
 from cpg_env.core.gaits import gait_names, resolve_gait
 from cpg_env.core.mapping import load_mapping_table
 from cpg_env.core.yaml_loader import YAMLFileError, parse_yaml
@@ -44,7 +45,7 @@ DEFAULT_CONFIG = CONFIG_DIR / "ppo_residual.yaml"
 """The default training config: per-gait, multi-gait and from-scratch layers (``python -m agents.train``'s
 ``--config`` unless given)."""
 
-SECTIONS: tuple[str, ...] = ("env", "ppo", "train")
+SECTIONS: tuple[str, ...] = ("env", "ppo", "train", "eval")
 LAYERS: tuple[str, ...] = ("defaults", "gaits", "multi_gait", "direct")
 
 
@@ -79,7 +80,8 @@ def to_yaml(config: Config, path: str | Path | None = None) -> str:
 
 
 def load_config(path: str | Path) -> Config:
-    """Read a resolved config (``env`` / ``ppo`` / ``train`` sections), e.g. a run's config.yaml."""
+    """Read a resolved config (``env`` / ``ppo`` / ``train`` / ``eval`` sections), e.g. a run's config.yaml
+    (one written before a section existed takes that section's defaults)."""
     data = read_yaml(path)
     _check_keys(data, Config, str(path))
     return Config.from_dict(data, where=str(path))
@@ -168,6 +170,7 @@ __all__ = [
     "Config",
     "ConfigError",
     "EnvConfig",
+    "EvalConfig",
     "PPOConfig",
     "TrainConfig",
     "load_config",

@@ -1,4 +1,4 @@
-"""The typed sections of a residual-PPO run config (env, ppo, train) and the whole :class:`Config`,
+"""The typed sections of a residual-PPO run config (env, ppo, train, eval) and the whole :class:`Config`,
 as frozen dataclasses that check themselves."""
 
 from __future__ import annotations
@@ -183,6 +183,56 @@ class TrainConfig:
 
 
 @dataclass(frozen=True)
+class EvalConfig:
+    """Periodic deterministic evaluation during training, SB3's ``EvalCallback`` pattern
+    (:class:`agents.callbacks.EvalCallback`), and the best checkpoint it keeps.
+
+    At a session's first step (step 0 of a new run) and then every ``every_steps`` env steps, the
+    policy as it stands acts deterministically on each of the training's gaits (``env.gait``, or
+    every gait of ``env.multi_gait``) for one full episode per seed, in the training's env
+    settings, its observations normalised by the training statistics frozen (VecNormalize with
+    ``training=False, norm_reward=False``). Each evaluation logs ``eval/speed_m_s`` (mean forward
+    speed), ``eval/falls`` (episodes that fell), ``eval/footfall_fidelity`` (the share of episodes
+    whose feet were entrained on the gait table, :func:`cpg_env.lab.metrics.footfall_fidelity`'s
+    verdict), ``eval/legs_entrained`` (mean of 4), ``eval/gait_kept`` (the share that kept the
+    gait) and ``eval/return`` (mean episode return, unnormalised) to SB3's logger (TensorBoard), at
+    the evaluation's step, and one row to the run's ``evaluations.csv``.
+
+    **The best checkpoint** (``best/`` in the run folder: model.zip, vecnormalize.pkl and
+    evaluation.yaml, the evaluation that chose it) is the evaluation with the highest mean speed
+    among those in which *no episode fell and every episode kept its gait*
+    (:func:`cpg_env.lab.benchmark.gait_kept`: entrained on the table, upright, every duty at least the
+    gait's ``min_duty``); with ``env.action_mode: direct``, which runs no CPG to be entrained on,
+    among those in which no episode fell. A later evaluation must be strictly faster to replace
+    it. A resumed run keeps its ``best/`` and compares against it.
+    """
+
+    every_steps: int = 50_000
+    """Evaluate every this many env steps (at the first rollout to reach each multiple, as
+    checkpoints are saved); 0 never evaluates, and keeps no ``best/``."""
+    seeds: tuple[int, ...] = (200, 201, 202)
+    """Reset seeds of the evaluation episodes, one episode per seed and gait. They must differ from
+    the training envs' seeds (``train.seed + i``, i < ``env.n_envs``); the defaults also differ from
+    ``cpgquad evaluate``'s (100-109), so that picking the best checkpoint on them leaves the final
+    comparison's episodes unseen."""
+
+    def __post_init__(self) -> None:
+        _check_types(self, dataclasses.fields(self), "eval")
+        _check("eval.every_steps", self.every_steps >= 0, "must be >= 0 (0: no evaluation)", self.every_steps)
+        if self.every_steps > 0:
+            _check("eval.seeds", len(self.seeds) >= 1, "must name at least one seed", list(self.seeds))
+        bad = [s for s in self.seeds if not 0 <= s < 2**32]
+        _check("eval.seeds", not bad, f"must be in [0, 2**32) (numpy's seeds); {bad} are not", list(self.seeds))
+        repeated = sorted({s for s in self.seeds if self.seeds.count(s) > 1})
+        _check("eval.seeds", not repeated, f"must differ (deterministic episodes repeat); {repeated} repeat", list(self.seeds))
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the run evaluates at all."""
+        return self.every_steps > 0
+
+
+@dataclass(frozen=True)
 class Config:
     """A resolved run configuration."""
 
@@ -192,6 +242,8 @@ class Config:
     """The algorithm."""
     train: TrainConfig = field(default_factory=TrainConfig)
     """The run."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    """The periodic evaluation and the best checkpoint."""
 
     def __post_init__(self) -> None:
         last_seed = self.train.seed + self.env.n_envs - 1  # env i is seeded with seed + i
@@ -201,6 +253,13 @@ class Config:
             f"+ env.n_envs - 1 = {last_seed} must be < 2**32",
             self.train.seed,
         )
+        training = range(self.train.seed, self.train.seed + self.env.n_envs)
+        shared = sorted(s for s in set(self.eval.seeds) if s in training)
+        if shared and self.eval.enabled:
+            raise ConfigError(
+                f"eval.seeds {shared} are training env seeds (train.seed + i for i < env.n_envs: "
+                f"{training.start}..{training.stop - 1}); evaluate on seeds the policy did not train on"
+            )
         rollout = self.ppo.n_steps * self.env.n_envs
         if self.ppo.batch_size > rollout:
             raise ConfigError(

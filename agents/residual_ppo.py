@@ -23,7 +23,7 @@ from stable_baselines3.common.utils import LinearSchedule
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from agents.agent import ResidualPolicyAgent
-from agents.callbacks import CheckpointCallback, ProgressCallback, StopOnRequest, StopRequest
+from agents.callbacks import CheckpointCallback, EvalCallback, ProgressCallback, StopOnRequest, StopRequest
 from agents.config import Config, ConfigError, load_config, pin_gait_settings
 from agents.envs import Float32RewardSubprocVecEnv, make_env, make_env_fn, make_vec_env, normalize
 from agents.policy import zero_action_head
@@ -119,6 +119,10 @@ def train(
     takes the run's own config.yaml; the newest intact checkpoint is taken, and a skipped newer
     one named).
 
+    ``config.eval`` evaluates the policy deterministically at the session's first step and every
+    ``eval.every_steps`` steps, and keeps the best checkpoint in ``best/``
+    (:class:`agents.callbacks.EvalCallback`, the rule in :class:`agents.config_schema.EvalConfig`).
+
     Ctrl-C asks the run to stop at the next env step; it then saves a final checkpoint, says
     so and raises ``KeyboardInterrupt``. A second Ctrl-C, whenever it comes, aborts: it
     abandons that save (or skips it, if the save had not begun: the model may be mid-update),
@@ -187,6 +191,8 @@ def train(
         ),
         StopOnRequest(stop),
     ]
+    if config.eval.enabled:
+        callbacks.insert(1, EvalCallback(run_dir, config, vec_normalize, label, stop))
     print(
         f"[{label}] {'resuming at' if resume else 'starting at'} {start_steps:,} steps; training "
         f"{remaining:,} more with {config.env.n_envs} env(s)"

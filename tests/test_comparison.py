@@ -402,3 +402,13 @@ def test_evaluate_script_logs_each_agents_first_episode_to_rerun(tmp_path, resid
         times = entities[f"/{agent}/trot/seed7/reward/total"]["sim_time"]
         assert times[-1] == pytest.approx(0.5)  # the whole episode, against simulated time
     assert not any("seed8" in entity for entity in entities)  # first seed only
+
+
+def test_the_footfall_diagram_titles_each_agent_by_what_drove_it(comparison, residual_run, direct_run):
+    from agents.analysis.report import agent_titles
+
+    titles = agent_titles(comparison)
+    assert titles["cpg"] == "hand-tuned CPG (generator cpg)"
+    assert titles["sine"] == "sine table (generator sine)"
+    assert titles["residual_ppo"] == f"trained policy {residual_run.name} (residual_ppo)"
+    assert titles["direct_ppo"] == f"trained policy {direct_run.name} (direct_ppo)"
