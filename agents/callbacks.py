@@ -26,6 +26,7 @@ from tqdm.auto import tqdm
 from agents.agent import ResidualPolicyAgent
 from agents.config import Config
 from agents.episode_stats import ENTRAINED_KEY, FELL_KEY
+from agents.runs import BEST_DIR, PROGRESS_FILE, save_checkpoint, sigint_deferred
 from agents.training_eval import (
     BEST_RECORD_FILE,
     EVALUATION_COLUMNS,
@@ -35,7 +36,6 @@ from agents.training_eval import (
     frozen_statistics,
     read_best,
 )
-from agents.runs import BEST_DIR, PROGRESS_FILE, save_checkpoint, sigint_deferred
 from agents.wrappers import SPEED_KEY
 from cpg_env.core.env import REWARD_NAMES
 

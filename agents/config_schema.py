@@ -222,9 +222,16 @@ class EvalConfig:
         if self.every_steps > 0:
             _check("eval.seeds", len(self.seeds) >= 1, "must name at least one seed", list(self.seeds))
         bad = [s for s in self.seeds if not 0 <= s < 2**32]
-        _check("eval.seeds", not bad, f"must be in [0, 2**32) (numpy's seeds); {bad} are not", list(self.seeds))
+        _check(
+            "eval.seeds", not bad, f"must be in [0, 2**32) (numpy's seeds); {bad} are not", list(self.seeds)
+        )
         repeated = sorted({s for s in self.seeds if self.seeds.count(s) > 1})
-        _check("eval.seeds", not repeated, f"must differ (deterministic episodes repeat); {repeated} repeat", list(self.seeds))
+        _check(
+            "eval.seeds",
+            not repeated,
+            f"must differ (deterministic episodes repeat); {repeated} repeat",
+            list(self.seeds),
+        )
 
     @property
     def enabled(self) -> bool:

@@ -5,6 +5,7 @@
     python -m agents.train --multi-gait trot pace bound
     python -m agents.train --config my_config.yaml --gait trot
     python -m agents.train --resume runs/CPGQuad-v0__ppo_residual_trot__0__20250101-120000
+    python -m agents.train --gait trot --eval-every-steps 25000 --eval-seeds 200 201 202 203
 
 --config defaults to the shipped layered config, agents/configs/ppo_residual.yaml (package data,
 so an installed wheel has it too; agents.config.DEFAULT_CONFIG).
@@ -14,6 +15,10 @@ step and saves a final checkpoint that --resume continues from, and exits with 1
 Ctrl-C, whenever it comes, abandons that save (or skips it, if it had not begun), names the last
 whole checkpoint and exits with 130 too. No file is torn either way: a checkpoint is written whole
 or not at all.
+
+The run evaluates its policy deterministically at step 0 and every --eval-every-steps steps (0: never)
+on --eval-seeds, logs eval/* scalars and keeps the best checkpoint in <run>/best/ (the rule:
+agents.config_schema.EvalConfig).
 
 --vec-env is a matter of speed only: both kinds hand the policy float32 rewards, so the same
 seed trains the same weights, bit for bit, with either.
@@ -66,6 +71,21 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--checkpoint-every-steps", type=int, default=None, help="env steps between step checkpoints"
     )
+    parser.add_argument(
+        "--eval-every-steps",
+        type=int,
+        default=None,
+        metavar="N",
+        help="evaluate deterministically every N env steps and at step 0 (0: never; default: eval.every_steps)",
+    )
+    parser.add_argument(
+        "--eval-seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="SEED",
+        help="the evaluation episodes' seeds",
+    )
     parser.add_argument("--n-envs", type=int, default=None)
     parser.add_argument(
         "--vec-env",
@@ -108,7 +128,13 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
             train_[key] = getattr(args, key)
     if args.no_progress_bar:
         train_["progress_bar"] = False
-    return {name: section for name, section in (("env", env), ("train", train_)) if section}
+    eval_: dict[str, Any] = {}
+    if args.eval_every_steps is not None:
+        eval_["every_steps"] = args.eval_every_steps
+    if args.eval_seeds is not None:
+        eval_["seeds"] = args.eval_seeds
+    sections = (("env", env), ("train", train_), ("eval", eval_))
+    return {name: section for name, section in sections if section}
 
 
 def invocation(argv: list[str] | None = None) -> str | None:

@@ -11,6 +11,7 @@ faster still (~0.77 m/s) but loses the gait on seed 200.
 from __future__ import annotations
 
 import csv
+import importlib
 import math
 import shutil
 from pathlib import Path
@@ -293,3 +294,12 @@ def test_the_video_command_films_a_run_s_best_checkpoint_titled_by_it(evaluated_
     assert clip.name == f"video_ppo_{evaluated_run.name}_best_trot.mp4"
     assert title_of(clip) == f"trained policy ppo:{evaluated_run.name}/best: trot, seed 0"
     assert fps_of(clip) == 25
+
+
+def test_the_train_command_takes_the_eval_settings_and_refuses_bad_ones(capsys):
+    command = importlib.import_module("agents.train")  # (the package's ``train`` is the function)
+
+    args = command.parse_args(["--gait", "trot", "--eval-every-steps", "1000", "--eval-seeds", "300", "301"])
+    assert command.overrides_from(args) == {"eval": {"every_steps": 1000, "seeds": [300, 301]}}
+    assert command.main(["--gait", "trot", "--eval-seeds", "2"]) == 2  # before any run folder is made
+    assert "eval.seeds [2] are training env seeds" in capsys.readouterr().err
