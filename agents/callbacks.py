@@ -143,7 +143,11 @@ class EvalCallback(BaseCallback):
         """This session's evaluations, in order."""
 
     def _on_training_start(self) -> None:
-        truncate_progress(self.csv_path, self.num_timesteps)
+        if truncate_progress(self.csv_path, self.num_timesteps):
+            self.print_fn(
+                f"[{self.label}] {EVALUATIONS_FILE}: dropped the evaluations past step {self.num_timesteps:,}, "
+                "made by a session that ended before its next checkpoint"
+            )
         self.best = read_best(self.run_dir / BEST_DIR)
         done = self.csv_path.exists() and any(
             int(row["timesteps"]) == self.num_timesteps for row in _rows(self.csv_path)

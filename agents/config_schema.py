@@ -207,9 +207,10 @@ class EvalConfig:
     it. A resumed run keeps its ``best/`` and compares against it.
     """
 
-    every_steps: int = 50_000
+    every_steps: int = 100_000
     """Evaluate every this many env steps (at the first rollout to reach each multiple, as
-    checkpoints are saved); 0 never evaluates, and keeps no ``best/``."""
+    checkpoints are saved: with ``train.checkpoint_every_steps`` the same, every checkpoint has
+    its evaluation); 0 never evaluates, and keeps no ``best/``."""
     seeds: tuple[int, ...] = (200, 201, 202)
     """Reset seeds of the evaluation episodes, one episode per seed and gait. They must differ from
     the training envs' seeds (``train.seed + i``, i < ``env.n_envs``); the defaults also differ from

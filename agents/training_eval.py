@@ -20,12 +20,11 @@ import yaml
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.config import EnvConfig
+from agents.run_folders import EVALUATIONS_FILE
 from cpg_env.lab.benchmark import gait_kept
 from cpg_env.lab.evaluation import evaluate
 from cpg_env.lab.rollout import Agent, NamedAgent, default_warmup_s
 
-EVALUATIONS_FILE = "evaluations.csv"
-"""The run folder's file of evaluations, one row per evaluation (:data:`EVALUATION_COLUMNS`)."""
 BEST_RECORD_FILE = "evaluation.yaml"
 """The file in ``best/`` that holds the evaluation which made it the best."""
 EVALUATION_COLUMNS: tuple[str, ...] = (

@@ -34,10 +34,13 @@ defaults:
     checkpoint_every_steps: 100000
     log_every_steps: 20000
     run_root: runs
-  eval:                           # deterministic episodes during training (agents/config_schema.py, EvalConfig)
-    every_steps: 50000            # and at step 0: the hand-tuned gait's figures, before any episode ends
+  # Deterministic episodes during training (agents/config_schema.py, EvalConfig): at step 0 (the
+  # hand-tuned gait's figures, before any episode ends) and with each checkpoint. best/ keeps the
+  # fastest evaluation in which no episode fell and every episode kept its gait. One evaluation
+  # (3 seeds x 20 s of trot, the shipped policy) took 4.6 s on the shared 2-core dev machine.
+  eval:
+    every_steps: 100000
     seeds: [200, 201, 202]        # not the training envs' (0-3) nor cpgquad evaluate's (100-109)
-    # best/ keeps the fastest evaluation in which no episode fell and every one kept its gait
 
 # Per-gait overrides (same sections as `defaults`). Every gait runs on its own frequency and hip
 # mapping from cpg_env/configs/mapping.yaml, which the run pins in its config.yaml.
@@ -72,7 +75,7 @@ multi_gait:
   train:
     total_timesteps: 3000000
   eval:
-    every_steps: 250000           # each evaluation runs every gait on each seed
+    every_steps: 500000           # each evaluation runs every gait on each seed: 59 s for 9 gaits
 
 # PPO from scratch on the four hip targets: no hand-tuned gait to stay near, so it explores
 # widely from the start. Same budget as the residual runs, so their learning curves compare.

@@ -50,7 +50,7 @@ class StateRecorder:
     """A :class:`cpg_env.lab.rollout.Recorder` that keeps the pose (``qpos``) of every ``every``-th
     sample, so that the episode can be rendered after the fact (:func:`record_video`)."""
 
-    def __init__(self, every: int = 2) -> None:
+    def __init__(self, every: int = 1) -> None:
         if every < 1:
             raise ValueError(f"every must be >= 1, got {every}")
         self.every = int(every)
