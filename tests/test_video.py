@@ -128,11 +128,17 @@ def test_a_policy_is_titled_by_its_name_in_the_file_and_the_diagram(tmp_path):
     env.close()
     plain = FootfallPanel(trace, extras, 160, 120)
     titled = FootfallPanel(trace, extras, 160, 120, agent="trained policy pretrained:trot")
+    assert titled._title(extras) == plain._title(extras)
     assert plain._title(extras).startswith(f"trot, {extras.frequency_hz:.2f} Hz: ")
-    assert titled._title(extras) == f"trained policy pretrained:trot\n{plain._title(extras)}"
-    # the title is drawn: the two panels' backgrounds differ above the plot
-    top = titled._plot_rows[0]
-    assert np.abs(titled.background[:top].astype(int) - plain.background[:top]).sum() > 0
+
+    # the agent's line is drawn at the top, above the gait's line (which the plain panel has alone)
+    def ink(panel: FootfallPanel, columns: slice = slice(None)) -> int:
+        return int((panel.background[:6, columns].sum(axis=2) < 300).sum())
+
+    assert ink(plain) == 0 and ink(titled) > 20
+    # a long name is shrunk to the panel's width, not clipped: the edge columns stay blank
+    long = FootfallPanel(trace, extras, 160, 120, agent="trained policy ppo:" + "x" * 120)
+    assert ink(long) > 5 and ink(long, slice(0, 1)) == ink(long, slice(-1, None)) == 0
 
 
 def test_the_diagram_half_is_drawn_and_moves(clip):

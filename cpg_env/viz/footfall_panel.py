@@ -102,16 +102,14 @@ class FootfallPanel:
     # --- setup ------------------------------------------------------------------------------
 
     def _title(self, extras: RolloutExtras) -> str:
-        """The agent's line (if named) over the gait's: gait, rhythm and verdict."""
+        """The gait's line of the title: gait, rhythm and verdict (the agent's line is above it)."""
         if extras.generator is None or not math.isfinite(extras.frequency_hz):
-            gait = f"{extras.gait}: no CPG (direct hip targets)"
+            return f"{extras.gait}: no CPG (direct hip targets)"
+        if self.fidelity is None:
+            verdict = "too short to score"
         else:
-            if self.fidelity is None:
-                verdict = "too short to score"
-            else:
-                verdict = "entrained" if self.fidelity.entrained else "NOT entrained"
-            gait = f"{extras.gait}, {extras.frequency_hz:.2f} Hz: {verdict}"
-        return gait if self.agent is None else f"{self.agent}\n{gait}"
+            verdict = "entrained" if self.fidelity.entrained else "NOT entrained"
+        return f"{extras.gait}, {extras.frequency_hz:.2f} Hz: {verdict}"
 
     def _draw_background(self, extras: RolloutExtras) -> np.ndarray:
         w, h, dpi = self.width, self.height, 100.0
@@ -138,6 +136,12 @@ class FootfallPanel:
         ax.set_xticks(ticks, [("now" if v == 0 else f"{v:+d} s") for v in ticks.astype(int)], fontsize=font)
         ax.tick_params(length=2, pad=1)
         ax.set_title(self._title(extras), fontsize=font * 1.1, pad=2)
+        if self.agent is not None:
+            line = fig.text(0.5, 0.995, self.agent, ha="center", va="top", fontsize=font * 1.1)
+            # a run's folder name can be long: shrink the line to the panel's width, never clip it
+            width_px = line.get_window_extent(canvas.get_renderer()).width
+            if width_px > 0.98 * w:
+                line.set_fontsize(font * 1.1 * 0.98 * w / width_px)
         fig.text(
             0.5,
             0.02,

@@ -89,7 +89,8 @@ def frame_step(render_fps: int, fps: int | None) -> int:
 
     Frames are taken every k-th step, so ``fps`` must be ``render_fps / k`` for a whole k: any
     other rate is refused (naming the rates there are) rather than rounded, since a rounded rate
-    would play the episode faster or slower than real time.
+    would play the episode faster or slower than real time. (The env rounds 1 / dt to a whole
+    ``render_fps``: only a dt whose inverse is whole, as the default 20 ms, plays exactly in real time.)
     """
     if fps is None:
         return 1
