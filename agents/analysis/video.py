@@ -74,7 +74,7 @@ def _film(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Film the named shipped policies (or the hand-tuned CPG); returns the exit code."""
+    """Film the named shipped policies and trained runs (or the hand-tuned CPG); returns the exit code."""
     args = parse_args(argv)
     if args.pretrained is None and args.run is None:
         record_gait_videos(CPGBaseline(), args.gaits, args.out, args.episode_s, **video_options(args))
