@@ -21,6 +21,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.config import EnvConfig
 from agents.run_folders import EVALUATIONS_FILE
+from cpg_env.core.yaml_loader import parse_yaml
 from cpg_env.lab.benchmark import gait_kept
 from cpg_env.lab.evaluation import evaluate
 from cpg_env.lab.rollout import Agent, NamedAgent, default_warmup_s
@@ -161,7 +162,7 @@ class Evaluation:
     @classmethod
     def from_yaml(cls, text: str, where: str) -> Evaluation:
         """An evaluation read back from :meth:`to_yaml`'s text (``where`` names it in errors)."""
-        data = yaml.safe_load(text)
+        data = parse_yaml(text, where, "evaluation record")
         names = [f for f in cls.__dataclass_fields__]
         if not isinstance(data, dict) or sorted(data) != sorted(names):
             keys = sorted(data) if isinstance(data, dict) else type(data).__name__
