@@ -1,9 +1,13 @@
-"""Kick the torso every 3 s from t = 4 s and count the CPG cycles until the footfalls are entrained
-again, per gait and generator (:mod:`cpg_env.lab.recovery`); with ``--flat``, the footfall fidelity of
-undisturbed episodes instead.
+"""Kick the torso every few seconds and count the CPG cycles until the footfalls are entrained
+again, per gait, generator and kick size (:mod:`cpg_env.lab.recovery`); with ``--flat``, the
+footfall fidelity of undisturbed episodes instead.
 
-    python scripts/measure_recovery.py --seeds 10 --out runs/recovery
-    python scripts/measure_recovery.py --flat --seeds 5
+    PYTHONPATH=. python scripts/measure_recovery.py --seeds 10 --out runs/recovery
+    PYTHONPATH=. python scripts/measure_recovery.py --generators sine cpg --kicks 0 1.0 --every-s 4
+    PYTHONPATH=. python scripts/measure_recovery.py --flat --seeds 5
+
+Kick size 0 is the unkicked control: its episodes run without pushes and are scored at the times
+the kicks would have come.
 """
 
 from __future__ import annotations
@@ -17,10 +21,13 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from cpg_env.batch.tables import write_csv
-from cpg_env.core.gaits import gait_names
+from cpg_env.core.gaits import check_gaits, gait_names
 from cpg_env.core.generators import GENERATORS
+from cpg_env.lab.episode_flags import EpisodeFlags
 from cpg_env.lab.recovery import (
+    FIRST_KICK_S,
     KICK_DIRECTIONS,
+    KICK_EVERY_S,
     flat_fidelity_markdown,
     flat_fidelity_rows,
     recovery_markdown,
@@ -28,33 +35,56 @@ from cpg_env.lab.recovery import (
     recovery_summary,
 )
 
+KICKED_GAITS = ("trot", "pace", "bound", "pronk")
+FLAGS = EpisodeFlags(seeds=10, first_seed=0, episode_s=20.0, out=None)
+
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    """The command line."""
+    """The command line: gaits, generators, kick sizes, direction and timing, and the episode flags."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--gaits", nargs="+", default=None, help="default: trot pace bound pronk (--flat: all)")
+    p.add_argument("--gaits", nargs="+", default=None,
+                   help=f"default: {' '.join(KICKED_GAITS)} (--flat: all)")  # fmt: skip
     p.add_argument("--generators", nargs="+", default=["sine", "cpg", "cpg_reset", "cpg_feedback"],
                    choices=GENERATORS)  # fmt: skip
-    p.add_argument("--kicks", nargs="+", type=float, default=[0.5, 1.0], help="kick sizes, m/s")
+    p.add_argument("--kicks", nargs="+", type=float, default=[0.0, 0.5, 1.0, 1.5],
+                   help="kick sizes, m/s; 0 is the unkicked control (default: %(default)s)")  # fmt: skip
     p.add_argument("--direction", default="sideways", choices=KICK_DIRECTIONS)
-    p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1")
-    p.add_argument("--duration", type=float, default=20.0, help="episode length, s")
+    p.add_argument("--first-kick-s", type=float, default=FIRST_KICK_S,
+                   help="time of the first kick, s (default: %(default)s)")  # fmt: skip
+    p.add_argument("--every-s", type=float, default=KICK_EVERY_S,
+                   help="seconds between kicks, each scored up to the next (default: %(default)s)")  # fmt: skip
     p.add_argument("--flat", action="store_true", help="undisturbed footfall fidelity instead of kicks")
-    p.add_argument("--out", type=Path, default=None, help="folder for the CSV and markdown")
-    return p.parse_args(argv)
+    FLAGS.add_to(p, out="folder for the CSV and markdown (default: print only)")
+    args = FLAGS.check(p, p.parse_args(argv))
+    bad = [f"--kicks {s:g} (must be >= 0)" for s in args.kicks if not s >= 0]
+    if not args.first_kick_s >= 0:
+        bad.append(f"--first-kick-s {args.first_kick_s:g} (must be >= 0)")
+    if not args.every_s > 0:
+        bad.append(f"--every-s {args.every_s:g} (must be > 0)")
+    if bad:
+        p.error("; ".join(bad))
+    if args.gaits is not None:
+        try:
+            check_gaits(args.gaits)
+        except ValueError as error:
+            p.error(str(error))
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the measurement, print its table, write it to --out."""
+    """Run the measurement, print its table, write it and the rows to --out."""
     args = parse_args(argv)
-    seeds = range(args.seeds)
+    seeds = EpisodeFlags.seed_range(args)
     if args.flat:
         gaits = args.gaits or list(gait_names())
-        rows = flat_fidelity_rows(gaits, args.generators, seeds, args.duration)
+        rows = flat_fidelity_rows(gaits, args.generators, seeds, args.episode_s)
         table, name = flat_fidelity_markdown(rows), "flat_fidelity"
     else:
-        gaits = args.gaits or ["trot", "pace", "bound", "pronk"]
-        rows = recovery_rows(gaits, args.generators, args.kicks, seeds, args.duration, args.direction)
+        gaits = args.gaits or list(KICKED_GAITS)
+        rows = recovery_rows(
+            gaits, args.generators, args.kicks, seeds, args.episode_s, args.direction,
+            first_s=args.first_kick_s, every_s=args.every_s,
+        )  # fmt: skip
         table, name = recovery_markdown(recovery_summary(rows)), "recovery"
     print(table)
     if args.out is not None:

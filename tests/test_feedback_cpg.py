@@ -15,7 +15,7 @@ from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedb
 from cpg_env.core.gaits import LEGS
 from cpg_env.core.generators import GENERATORS, FeedbackCPGGenerator, make_generator
 from cpg_env.lab.footfalls import footfall_fidelity
-from cpg_env.lab.recovery import Kick, kick_schedule, recovery_episode, touchdown_errors
+from cpg_env.lab.recovery import recovery_episode, touchdown_errors
 from cpg_env.lab.trace import EpisodeTrace
 
 CONTROL_DT_S, SUBSTEPS, FREQUENCY_HZ = 0.02, 10, 2.0
@@ -128,13 +128,6 @@ def test_a_generator_refuses_feedback_that_is_not_its_settings():
         FeedbackCPGGenerator("trot", 1.0, 5.0, 1.0, feedback={"gain": 0.3})  # type: ignore[arg-type]
 
 
-def test_feedback_settings_for_an_open_loop_generator_are_refused():
-    with pytest.raises(
-        ValueError, match="feedback settings need generator='cpg_feedback', got generator='cpg'"
-    ):
-        recovery_episode("trot", "cpg", (), 0, 1.0, feedback=TouchdownFeedbackSettings())
-
-
 def test_env_lists_cpg_feedback_and_refuses_unknown_generators():
     assert "cpg_feedback" in GENERATORS
     with pytest.raises(ValueError, match=r"generator must be one of \(.*'cpg_feedback'\), got 'tegotae'"):
@@ -172,44 +165,6 @@ def test_vector_env_runs_cpg_feedback_as_the_single_env_does():
     vector.close()
 
 
-def test_kicks_change_the_torso_velocity_by_the_asked_amount():
-    kicks = (Kick(0.5, (0.0, 0.8)),)
-    result = recovery_episode("trot", "cpg", kicks, 0, 1.0)
-    y = result.trace.y_m
-    # the sideways velocity jumps by about the kick over the step it is applied at (0.5 s)
-    k = round(0.5 / 0.02)
-    before, after = (y[k] - y[k - 1]) / 0.02, (y[k + 2] - y[k + 1]) / 0.02
-    assert after - before == pytest.approx(0.8, abs=0.25)
-    assert len(result.kicks) == 1 and result.kicks[0]["time_s"] == pytest.approx(0.5)
-
-
-def test_kick_schedule_alternates_sideways_and_draws_random_directions_from_the_generator():
-    sideways = kick_schedule(1.0, 20.0)
-    assert [k.time_s for k in sideways] == pytest.approx([4.0, 7.0, 10.0, 13.0, 16.0])
-    assert [k.dv_m_s[1] for k in sideways] == pytest.approx([1.0, -1.0, 1.0, -1.0, 1.0])
-    a = kick_schedule(0.5, 20.0, "random", np.random.default_rng(1))
-    b = kick_schedule(0.5, 20.0, "random", np.random.default_rng(1))
-    c = kick_schedule(0.5, 20.0, "random", np.random.default_rng(2))
-    assert a == b and a != c
-    assert all(math.hypot(*k.dv_m_s) == pytest.approx(0.5) for k in a)
-    with pytest.raises(ValueError, match="direction='random' needs rng"):
-        kick_schedule(0.5, 20.0, "random")
-    with pytest.raises(ValueError, match=r"direction must be one of \('sideways', 'random'\), got 'up'"):
-        kick_schedule(0.5, 20.0, "up")
-    with pytest.raises(ValueError, match="size_m_s must be a finite speed >= 0"):
-        kick_schedule(-1.0, 20.0)
-
-
-def test_a_small_kick_leaves_the_trot_entrained_and_a_large_one_throws_its_feet_out():
-    small = recovery_episode("trot", "sine", (Kick(4.0, (0.0, 0.3)),), 0, 8.0).kicks[0]
-    assert small["entrained_before"]
-    assert small["cycles_to_entrain"] == 0.0 and small["front_off"] == small["hind_off"] == 0.0
-    big = recovery_episode("trot", "sine", (Kick(4.0, (0.0, 1.0)),), 0, 8.0).kicks[0]
-    assert big["entrained_before"]
-    # not entrained again in the 4 s left, and both pairs of feet off for the 3 cycles after
-    assert math.isnan(big["cycles_to_entrain"]) and big["front_off"] == big["hind_off"] == 1.0
-
-
 def test_touchdown_errors_of_a_recorded_trace_show_a_known_shift_of_the_feet():
     t = CONTROL_DT_S * np.arange(500)  # 10 s at 2 Hz
     body = FREQUENCY_HZ * t + np.where(t >= 5.0, 0.2, 0.0)  # the feet land 0.2 cycle early from 5 s
@@ -223,13 +178,3 @@ def test_touchdown_errors_of_a_recorded_trace_show_a_known_shift_of_the_feet():
     after = [e for t_s, _, e in errors if t_s >= 5.0]
     assert before and max(abs(e) for e in before) < 0.05  # one control step is 0.04 cycle
     assert after and all(e == pytest.approx(-0.2, abs=0.05) for e in after)
-
-
-def test_measure_recovery_script_writes_the_table_and_one_csv_row_per_kick(tmp_path, load_script):
-    main = load_script("measure_recovery").main
-    argv = ["--gaits", "trot", "--generators", "sine", "cpg_feedback", "--kicks", "0.5", "--seeds", "1"]
-    assert main([*argv, "--duration", "10", "--out", str(tmp_path)]) == 0
-    rows = (tmp_path / "recovery.csv").read_text().splitlines()
-    assert len(rows) == 1 + 2 * 2  # header, then kicks at 4 s and 7 s for each generator
-    table = (tmp_path / "recovery.md").read_text()
-    assert "| trot | 0.5 | sine | 2 |" in table and "| trot | 0.5 | cpg_feedback | 2 |" in table

@@ -1,21 +1,23 @@
 """Recovery from kicks: how many CPG cycles the feet take to find their gait again after a push.
 
-A kick changes the torso's world xy velocity between two control steps by ``dv``, as legged_gym's
-``push_robots`` does (``qvel[0:2] += dv``), applied from outside the env by a
-:class:`cpg_env.lab.rollout.Recorder`, so the one episode loop runs it and the env needs no push
-setting. :func:`recovery_episode` runs one kicked episode and, per kick, counts the cycles until the
-footfalls are entrained on the gait's table again (:func:`cpg_env.lab.footfalls.cycles_until_entrained`,
-the measure gait switches are scored with), up to the next kick.
+The kicks are the env's own (its ``pushes`` setting, :class:`cpg_env.core.perturbations.Kick`): a
+change of the torso's world xy velocity at a scheduled time, as legged_gym's ``push_robots``.
+:func:`kick_recoveries` is the one rule that scores them: per kick, the cycles until the footfalls
+are entrained on the gait's table again (:func:`cpg_env.lab.footfalls.cycles_until_entrained`, the
+measure gait switches are scored with), up to the next kick. :func:`recovery_episode` runs one
+kicked episode and adds diagnostics per kick (was the gait there before it, which feet it threw
+out, the touchdown errors the feedback law sees); :func:`recovery_rows` and
+:func:`recovery_summary` tabulate them over gaits, generators, kick sizes and seeds.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from cpg_env.batch.tables import MISSING, CellFormat, Column, cell, column, from_row, markdown_table, values
@@ -23,9 +25,10 @@ from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S, debounce_samples
 from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback
 from cpg_env.core.gaits import LEGS, resolve_gait
 from cpg_env.core.generators import FeedbackCPGGenerator
+from cpg_env.core.perturbations import Kick
 from cpg_env.lab.baselines import ZeroResidual
 from cpg_env.lab.footfalls import cycles_until_entrained, footfall_fidelity
-from cpg_env.lab.rollout import DEFAULT_WARMUP_S, Agent, make_env, rollout
+from cpg_env.lab.rollout import DEFAULT_WARMUP_S, Agent, RolloutExtras, make_env, rollout
 from cpg_env.lab.trace import EpisodeTrace
 
 KICK_DIRECTIONS: tuple[str, ...] = ("sideways", "random")
@@ -34,16 +37,19 @@ KICK_DIRECTIONS: tuple[str, ...] = ("sideways", "random")
 FIRST_KICK_S = 4.0
 """The first kick, after the start-up has settled (the issue's protocol)."""
 KICK_EVERY_S = 3.0
-"""Time between kicks: about 3-9 cycles of the tuned gaits, room for a 3-cycle window to slide."""
-
-
-@dataclass(frozen=True)
-class Kick:
-    """A change of the torso's world xy velocity, applied once the env's time reaches ``time_s``."""
-
-    time_s: float
-    dv_m_s: tuple[float, float]
-    """(dvx, dvy) added to qvel[0:2], in m/s."""
+"""Time between kicks: about 3-9 cycles of the tuned gaits, room for the recovery window to slide."""
+RECOVERY_WINDOW_CYCLES = 2
+"""Cycles of the window that must be entrained (:func:`cycles_until_entrained`): two, so that
+between kicks 3 s apart a 1 Hz gait has room for the window to slide."""
+RECOVERED_WITHIN_CYCLES = 2
+"""A kick counts as recovered from when the feet are entrained again within this many cycles."""
+DIAGNOSTIC_CYCLES = 3
+"""The cycles before a kick that say whether the gait was there, and after it, which feet it threw
+out (the diagnostics, not the recovery count)."""
+_EPS_S = 1e-9
+"""Slack on times: a kick at t is given at the control step that starts at t, despite rounding."""
+_ENV_KWARGS_SET_HERE = ("gait", "generator", "time_limit_s", "pushes")
+"""Env settings :func:`recovery_episode` takes as its own arguments (refused in ``env_kwargs``)."""
 
 
 def kick_schedule(
@@ -67,7 +73,7 @@ def kick_schedule(
         raise ValueError(f"every_s must be a finite time > 0 in s, got {every_s!r}")
     if not (math.isfinite(first_s) and first_s >= 0.0):
         raise ValueError(f"first_s must be a finite time >= 0 in s, got {first_s!r}")
-    times = np.arange(first_s, duration_s - every_s + 1e-9, every_s)
+    times = np.arange(first_s, duration_s - every_s + _EPS_S, every_s)
     kicks = []
     for k, time_s in enumerate(times):
         if direction == "sideways":
@@ -78,36 +84,58 @@ def kick_schedule(
     return tuple(kicks)
 
 
-class KickRecorder:
-    """A rollout recorder that kicks the torso at each :class:`Kick`'s time, between two steps."""
+def kick_recoveries(
+    trace: EpisodeTrace,
+    extras: RolloutExtras,
+    kick_times_s: Sequence[float],
+    every_s: float,
+    episode_s: float,
+    contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
+) -> list[float]:
+    """Per kick, the CPG cycles until the footfalls are entrained again, up to the next kick.
 
-    def __init__(self, kicks: Sequence[Kick]) -> None:
-        self.kicks = tuple(sorted(kicks, key=lambda kick: kick.time_s))
-        self.applied_s: list[float] = []
-        """The env time at which each kick was applied (the end of the step that reached it)."""
-
-    def begin_episode(
-        self, env: gym.Env, observation: np.ndarray, info: Mapping[str, Any], label: str
-    ) -> None:
-        """Arm every kick."""
-        self.applied_s = []
-
-    def record_step(
-        self,
-        env: gym.Env,
-        observation: np.ndarray,
-        action: np.ndarray,
-        reward: float,
-        info: Mapping[str, Any],
-    ) -> None:
-        """Kick now if the next kick is due."""
-        n = len(self.applied_s)
-        if n < len(self.kicks) and env.t >= self.kicks[n].time_s - 1e-9:
-            env.data.qvel[0:2] += self.kicks[n].dv_m_s
-            self.applied_s.append(float(env.t))
-
-    def end_episode(self, env: gym.Env) -> None:
-        """Nothing to close."""
+    Kicks are scored in order, up to the first the episode did not reach or that has less than
+    ``every_s`` before the next kick (or ``episode_s``), so the answer is for the first
+    ``len(answer)`` of ``kick_times_s``. Each is :func:`cycles_until_entrained` over a window of
+    :data:`RECOVERY_WINDOW_CYCLES` cycles from the kick to the next one; nan when the robot fell
+    before the next kick, or the feet were not entrained again by then.
+    """
+    if not (math.isfinite(every_s) and every_s > 0.0):
+        raise ValueError(f"every_s must be a finite time > 0 in s, got {every_s!r}")
+    if not (math.isfinite(episode_s) and episode_s > 0.0):
+        raise ValueError(f"episode_s must be a finite time > 0 in s, got {episode_s!r}")
+    times = [float(t) for t in kick_times_s]
+    if not all(math.isfinite(t) and t >= 0.0 for t in times) or any(
+        b <= a for a, b in itertools.pairwise(times)
+    ):
+        raise ValueError(
+            f"kick_times_s must be finite times >= 0 in s, increasing, got {list(kick_times_s)!r}"
+        )
+    if times and (extras.generator is None or not np.all(np.isfinite(trace.oscillator_phase_rad))):
+        raise ValueError(
+            f"kick_recoveries counts CPG cycles, and this episode has no oscillator phase "
+            f"(generator={extras.generator!r}: direct mode runs none)"
+        )
+    table = [extras.gait_table[leg] for leg in LEGS]
+    k = debounce_samples(extras.control_dt_s, contact_debounce_s)
+    end_s = float(trace.t_s[-1])
+    recoveries = []
+    for i, start_s in enumerate(times):
+        if start_s >= end_s:
+            break  # the episode ended (or the robot fell) before this kick
+        until_s = times[i + 1] if i + 1 < len(times) else episode_s
+        if until_s - start_s < every_s - _EPS_S:
+            break  # no full interval to re-entrain in
+        if trace.fell and until_s > end_s:
+            recoveries.append(math.nan)  # it fell before the next kick
+            continue
+        recoveries.append(
+            cycles_until_entrained(
+                trace.t_s, trace.contacts, trace.oscillator_phase_rad, table, start_s, min(until_s, end_s),
+                window_cycles=RECOVERY_WINDOW_CYCLES, debounce_samples=k,
+            )
+        )  # fmt: skip
+    return recoveries
 
 
 @dataclass(frozen=True)
@@ -115,11 +143,11 @@ class RecoveryResult:
     """One kicked episode: per kick, the cycles until the feet were entrained again; and the episode."""
 
     kicks: list[dict[str, Any]]
-    """One row per kick applied: ``time_s``, ``dv_x_m_s``, ``dv_y_m_s``, ``entrained_before``
-    (the 3 cycles before the kick), ``cycles_to_entrain`` (nan: not entrained before the next
-    kick or the episode's end, or the robot fell first), ``front_off`` and ``hind_off`` (whether a
-    front or a hind foot misses a per-leg bound of the fidelity verdict over the 3 cycles after
-    the kick; nan if the episode ended before them): which feet the kick threw out; and
+    """One row per kick :func:`kick_recoveries` scores: ``time_s``, ``dv_x_m_s``, ``dv_y_m_s``,
+    ``cycles_to_entrain`` (its answer), ``entrained_before`` (the :data:`DIAGNOSTIC_CYCLES`
+    cycles before the kick), ``front_off`` and ``hind_off`` (whether a front or a hind foot misses
+    a per-leg bound of the fidelity verdict over the :data:`DIAGNOSTIC_CYCLES` cycles after the
+    kick; nan if the episode ended before them): which feet the kick threw out; and
     ``touchdown_error_cycles``, the largest |touchdown phase error| of the legs the feedback law
     listens to, over their first touchdowns in the cycle after the kick (what
     ``generator="cpg_feedback"`` would see and correct beyond its dead band; nan if none landed)."""
@@ -145,54 +173,57 @@ def recovery_episode(
     agent: Agent | None = None,
     contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
     feedback: TouchdownFeedbackSettings | None = None,
+    every_s: float = KICK_EVERY_S,
 ) -> RecoveryResult:
-    """Run one episode of ``gait`` on ``generator`` (a zero residual unless ``agent``), kicked at
-    ``kicks``, and measure the recovery after each kick. ``feedback`` sets the gains of
-    ``generator="cpg_feedback"`` (None: its defaults)."""
+    """Run one episode of ``gait`` on ``generator`` (a zero residual unless ``agent``) with
+    ``kicks`` as the env's ``pushes``, and measure the recovery after each kick that has
+    ``every_s`` to recover in (:func:`kick_recoveries`). ``feedback`` sets the gains of
+    ``generator="cpg_feedback"`` (None: its defaults).
+
+    Kicks of size 0 leave the env unkicked (no ``pushes`` at all, so the episode is the
+    undisturbed one), and are scored at their times all the same: the control."""
+    given = sorted(set(env_kwargs or {}) & set(_ENV_KWARGS_SET_HERE))
+    if given:
+        raise ValueError(
+            f"env_kwargs must not set {given}: recovery_episode sets them from its gait, generator, "
+            "duration_s and kicks arguments"
+        )
+    kicks = tuple(kicks)
+    pushes = {"kicks": list(kicks)} if any(any(kick.dv_xy_m_s) for kick in kicks) else None
     agent = agent if agent is not None else ZeroResidual()
     env = make_env(
-        agent, {"gait": gait, "generator": generator, "time_limit_s": duration_s} | dict(env_kwargs or {})
+        agent,
+        dict(env_kwargs or {})
+        | {"gait": gait, "generator": generator, "time_limit_s": duration_s, "pushes": pushes},
     )
     if feedback is not None:
         if not isinstance(env.unwrapped.generator, FeedbackCPGGenerator):
             env.close()
             raise ValueError(f"feedback settings need generator='cpg_feedback', got generator={generator!r}")
         env.unwrapped.generator.set_feedback(feedback)
-    recorder = KickRecorder(kicks)
     try:
-        trace, extras = rollout(env, agent, seed, recorder=recorder)
+        trace, extras = rollout(env, agent, seed)
     finally:
         env.close()
+    recoveries = kick_recoveries(
+        trace, extras, [kick.time_s for kick in kicks], every_s, duration_s, contact_debounce_s
+    )
     table = [extras.gait_table[leg] for leg in LEGS]
     k = debounce_samples(extras.control_dt_s, contact_debounce_s)
-    end_s = float(trace.t_s[-1])
     errors = touchdown_errors(trace, extras.frequency_hz)
-    rows = []
-    for i, (kick, at_s) in enumerate(zip(recorder.kicks, recorder.applied_s, strict=False)):
-        until_s = recorder.kicks[i + 1].time_s if i + 1 < len(recorder.kicks) else end_s
-        until_s = min(until_s, end_s)
-        cycles = math.nan
-        if not trace.fell or until_s < end_s:
-            cycles = cycles_until_entrained(
-                trace.t_s,
-                trace.contacts,
-                trace.oscillator_phase_rad,
-                table,
-                at_s,
-                until_s,
-                debounce_samples=k,
-            )
-        rows.append(
-            {
-                "time_s": at_s,
-                "dv_x_m_s": kick.dv_m_s[0],
-                "dv_y_m_s": kick.dv_m_s[1],
-                "entrained_before": _entrained_before(trace, table, at_s, extras.frequency_hz, k),
-                "cycles_to_entrain": cycles,
-            }
-            | _feet_off_after(trace, table, at_s, k)
-            | {"touchdown_error_cycles": _first_errors_after(errors, at_s, extras.frequency_hz)}
-        )
+    rows = [
+        {
+            "time_s": kick.time_s,
+            "dv_x_m_s": kick.dv_xy_m_s[0],
+            "dv_y_m_s": kick.dv_xy_m_s[1],
+            "cycles_to_entrain": cycles,
+            "entrained_before": _entrained_before(trace, table, kick.time_s, extras.frequency_hz, k),
+        }
+        | _feet_off_after(trace, table, kick.time_s, k)
+        | {"touchdown_error_cycles": _first_errors_after(errors, kick.time_s, extras.frequency_hz)}
+        for kick, cycles in zip(kicks, recoveries, strict=False)  # the recoveries are the first kicks'
+    ]
+    end_s = float(trace.t_s[-1])
     fell_at = end_s if trace.fell else math.nan
     speed = float((trace.x_m[-1] - trace.x_m[0]) / max(end_s, 1e-9))
     return RecoveryResult(
@@ -203,9 +234,9 @@ def recovery_episode(
 def _entrained_before(
     trace: EpisodeTrace, table: list[float], at_s: float, frequency_hz: float, k: int
 ) -> bool:
-    """Whether the 3 cycles before ``at_s`` were entrained (a kick can only be recovered from
+    """Whether the cycles before ``at_s`` were entrained (a kick can only be recovered from
     a gait that was there)."""
-    window = (trace.t_s >= at_s - 3.0 / frequency_hz - 1e-9) & (trace.t_s <= at_s + 1e-9)
+    window = (trace.t_s >= at_s - DIAGNOSTIC_CYCLES / frequency_hz - _EPS_S) & (trace.t_s <= at_s + _EPS_S)
     if np.count_nonzero(window) < 2:
         return False
     return footfall_fidelity(
@@ -248,13 +279,13 @@ FRONT, HIND = (0, 3), (1, 2)
 
 
 def _feet_off_after(trace: EpisodeTrace, table: list[float], at_s: float, k: int) -> dict[str, float]:
-    """Whether a front or a hind leg misses its per-leg bounds over the 3 oscillator cycles after
-    ``at_s`` (the first window :func:`cycles_until_entrained` scores)."""
+    """Whether a front or a hind leg misses its per-leg bounds over the :data:`DIAGNOSTIC_CYCLES`
+    oscillator cycles after ``at_s``."""
     cycle = np.unwrap(trace.oscillator_phase_rad) / (2.0 * np.pi)
-    start = int(np.searchsorted(trace.t_s, at_s - 1e-9))
-    if start >= cycle.size or cycle[-1] < cycle[start] + 3.0:
+    start = int(np.searchsorted(trace.t_s, at_s - _EPS_S))
+    if start >= cycle.size or cycle[-1] < cycle[start] + DIAGNOSTIC_CYCLES:
         return {"front_off": math.nan, "hind_off": math.nan}
-    window = (trace.t_s >= at_s - 1e-9) & (cycle <= cycle[start] + 3.0)
+    window = (trace.t_s >= at_s - _EPS_S) & (cycle <= cycle[start] + DIAGNOSTIC_CYCLES)
     legs = footfall_fidelity(
         trace.t_s[window],
         trace.contacts[window],
@@ -274,19 +305,24 @@ def recovery_rows(
     direction: str = "sideways",
     env_kwargs: Mapping[str, Any] | None = None,
     feedback: TouchdownFeedbackSettings | None = None,
+    first_s: float = FIRST_KICK_S,
+    every_s: float = KICK_EVERY_S,
 ) -> list[dict[str, Any]]:
-    """One row per (gait, generator, kick size, seed, kick): the kicks of :func:`kick_schedule`
-    (a random direction drawn from ``np.random.default_rng(seed)``), same for every generator."""
+    """One row per (gait, generator, kick size, seed, kick scored): the kicks of
+    :func:`kick_schedule` (a random direction drawn from ``np.random.default_rng(seed)``), the same
+    for every generator; an episode with no kick scored gets one row with ``kick`` -1."""
     rows = []
     for gait in gaits:
         for size in sizes_m_s:
             for seed in seeds:
-                kicks = kick_schedule(size, duration_s, direction, np.random.default_rng(seed))
+                rng = np.random.default_rng(seed)
+                kicks = kick_schedule(size, duration_s, direction, rng, first_s, every_s)
                 for generator in generators:
                     settings = feedback if generator == "cpg_feedback" else None
                     result = recovery_episode(
-                        gait, generator, kicks, seed, duration_s, env_kwargs, feedback=settings
-                    )
+                        gait, generator, kicks, seed, duration_s, env_kwargs, feedback=settings,
+                        every_s=every_s,
+                    )  # fmt: skip
                     label = {"gait": gait, "generator": generator, "kick_m_s": size, "seed": seed}
                     episode = {
                         "fell": result.fell,
@@ -299,11 +335,14 @@ def recovery_rows(
     return rows
 
 
-def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> list[dict[str, Any]]:
+def recovery_summary(
+    rows: Sequence[Mapping[str, Any]], within_cycles: float = RECOVERED_WITHIN_CYCLES
+) -> list[dict[str, Any]]:
     """Per (gait, generator, kick size): the median cycles to re-entrain (an unrecovered kick counts
     as inf), the share recovered within ``within_cycles``, the share of kicks that came on an
-    entrained gait, the shares that threw a front or a hind foot out for the 3 cycles after, the
-    median touchdown phase error just after the kicks, falls out of episodes and the mean speed."""
+    entrained gait, the shares that threw a front or a hind foot out for the cycles after, the
+    median touchdown phase error just after the kicks, falls out of episodes, the mean time of
+    the falls and the mean speed."""
     groups: dict[tuple[Any, ...], list[Mapping[str, Any]]] = {}
     for row in rows:
         groups.setdefault((row["gait"], row["generator"], row["kick_m_s"]), []).append(row)
@@ -329,6 +368,7 @@ def recovery_summary(rows: Sequence[Mapping[str, Any]], within_cycles: float = 2
                 "median_touchdown_error_cycles": _median_finite(kicked, "touchdown_error_cycles"),
                 "falls": sum(bool(r["fell"]) for r in episodes.values()),
                 "episodes": len(episodes),
+                "fell_at_s": _mean_finite(list(episodes.values()), "fell_at_s"),
                 "speed_m_s": float(np.mean([r["speed_m_s"] for r in episodes.values()])),
             }
         )
@@ -345,7 +385,9 @@ def _median_finite(rows: Sequence[Mapping[str, Any]], key: str) -> float:
     return float(np.median(v[np.isfinite(v)])) if np.any(np.isfinite(v)) else math.nan
 
 
-def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float = 2.0) -> str:
+def recovery_markdown(
+    summary: Sequence[Mapping[str, Any]], within_cycles: float = RECOVERED_WITHIN_CYCLES
+) -> str:
     """:func:`recovery_summary`'s rows as a markdown table."""
     columns = [
         column("kicks", "kicks"),
@@ -356,6 +398,7 @@ def recovery_markdown(summary: Sequence[Mapping[str, Any]], within_cycles: float
         column("hind off after", "hind_off", 2),
         column("touchdown error", "median_touchdown_error_cycles", 2),
         Column("falls", from_row(lambda r: f"{r['falls']}/{r['episodes']}")),
+        column("fell at s", "fell_at_s", 1),
         column("speed m/s", "speed_m_s", 3),
     ]
     return markdown_table(summary, columns, ("gait", "kick_m_s", "generator"))
