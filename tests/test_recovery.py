@@ -189,6 +189,17 @@ def test_feedback_settings_for_an_open_loop_generator_are_refused():
         recovery_episode("trot", "cpg", (), 0, 1.0, feedback=TouchdownFeedbackSettings())
 
 
+def test_kicks_are_checked_as_the_envs_pushes_setting_checks_them():
+    with pytest.raises(ValueError, match=r"PushSettings.kicks times must increase, got 2.0 after 5.0"):
+        recovery_episode("trot", "cpg", [Kick(5.0, (0.0, 1.0)), Kick(2.0, (0.0, 1.0))], 0, 1.0)
+    as_mapping = recovery_episode(
+        "trot", "cpg", [{"time_s": 0.5, "dv_xy_m_s": [0, 0.8]}], 0, 1.0, every_s=0.5
+    )
+    as_kick = recovery_episode("trot", "cpg", [Kick(0.5, (0.0, 0.8))], 0, 1.0, every_s=0.5)
+    np.testing.assert_array_equal(as_mapping.trace.y_m, as_kick.trace.y_m)
+    assert as_mapping.kicks[0]["dv_y_m_s"] == 0.8
+
+
 def test_env_kwargs_that_would_override_the_kicks_or_the_episode_are_refused():
     with pytest.raises(ValueError, match=r"env_kwargs must not set \['pushes', 'time_limit_s'\]"):
         recovery_episode("trot", "cpg", (), 0, 1.0, env_kwargs={"pushes": None, "time_limit_s": 5.0})

@@ -25,7 +25,7 @@ from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S, debounce_samples
 from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback
 from cpg_env.core.gaits import LEGS, resolve_gait
 from cpg_env.core.generators import FeedbackCPGGenerator
-from cpg_env.core.perturbations import Kick
+from cpg_env.core.perturbations import Kick, PushSettings
 from cpg_env.lab.baselines import ZeroResidual
 from cpg_env.lab.footfalls import cycles_until_entrained, footfall_fidelity
 from cpg_env.lab.rollout import DEFAULT_WARMUP_S, Agent, RolloutExtras, make_env, rollout
@@ -166,7 +166,7 @@ class RecoveryResult:
 def recovery_episode(
     gait: str,
     generator: str,
-    kicks: Sequence[Kick],
+    kicks: Sequence[Kick | Mapping[str, Any]],
     seed: int,
     duration_s: float = 20.0,
     env_kwargs: Mapping[str, Any] | None = None,
@@ -188,7 +188,8 @@ def recovery_episode(
             f"env_kwargs must not set {given}: recovery_episode sets them from its gait, generator, "
             "duration_s and kicks arguments"
         )
-    kicks = tuple(kicks)
+    # checked (and mappings of Kick's fields taken) as the env's pushes setting checks them
+    kicks = PushSettings(kicks=tuple(kicks)).kicks if kicks else ()
     pushes = {"kicks": list(kicks)} if any(any(kick.dv_xy_m_s) for kick in kicks) else None
     agent = agent if agent is not None else ZeroResidual()
     env = make_env(
