@@ -1,5 +1,6 @@
 """The trained agents ``cpgquad benchmark`` can add: ``--ppo RUN_DIR ...`` (trained runs) and
-``--pretrained [GAIT ...]`` (the shipped policies), registered as entry points of the group
+``--pretrained [GAIT ...]`` (the shipped policies) and ``--robust [GAIT ...]`` (the shipped robust
+ones), registered as entry points of the group
 ``cpgquad.benchmark_agents`` (see :class:`cpg_env.commands.benchmark.AgentSource`), since the
 benchmark, in ``cpg_env``, may not import ``agents``.
 
@@ -43,44 +44,58 @@ class PPORuns:
 
 
 class Pretrained:
-    """``--pretrained [GAIT ...]``: the shipped residual policies, each on its own gait."""
+    """``--pretrained [GAIT ...]``: the shipped residual policies, each on its own gait (and
+    ``--robust [GAIT ...]``, the same for the policies of the ``robust`` variant)."""
+
+    def __init__(self, flag: str = "pretrained", variant: str = "flat") -> None:
+        self.flag, self.variant = flag, variant
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        """Declare ``--pretrained`` and ``--pretrained-dir``."""
-        parser.add_argument(
-            "--pretrained",
-            nargs="*",
-            metavar="GAIT",
-            help="add the shipped residual policies (all, or these gaits), each on its own gait",
+        """Declare ``--<flag>`` and ``--<flag>-dir``."""
+        what = (
+            "shipped residual policies"
+            if self.variant == "flat"
+            else f"shipped {self.variant} residual policies"
         )
         parser.add_argument(
-            "--pretrained-dir", type=Path, help="folder of shipped policies (default: agents/pretrained)"
+            f"--{self.flag}",
+            nargs="*",
+            metavar="GAIT",
+            help=f"add the {what} (all, or these gaits), each on its own gait, as the agent {self.flag!r}",
+        )
+        parser.add_argument(
+            f"--{self.flag}-dir", type=Path, help="folder of shipped policies (default: agents/pretrained)"
         )
 
     def agents(self, args: argparse.Namespace) -> tuple[list[Agent], dict[str, Agent]]:
-        """Gait -> shipped policy for ``--pretrained`` (none named: every shipped gait among --gaits)."""
-        if args.pretrained is None:
+        """Gait -> shipped policy for ``--<flag>`` (none named: every shipped gait among --gaits)."""
+        named = getattr(args, self.flag)
+        if named is None:
             return [], {}
         from agents.pretrained import (
             PRETRAINED_DIR,
             PretrainedNotFoundError,
             list_pretrained,
             pretrained_agents,
+            variant_root,
         )
 
-        root = args.pretrained_dir or PRETRAINED_DIR
-        named = list(args.pretrained)
+        flag = f"--{self.flag}"
+        root = getattr(args, f"{self.flag}_dir") or PRETRAINED_DIR
+        named = list(named)
         outside = [g for g in named if g not in args.gaits]
         if outside:
-            raise SystemExit(f"--pretrained {' '.join(outside)}: not among --gaits {' '.join(args.gaits)}")
-        gaits = named or [g for g in list_pretrained(root) if g in args.gaits]
+            raise SystemExit(f"{flag} {' '.join(outside)}: not among --gaits {' '.join(args.gaits)}")
+        folder = variant_root(root, self.variant)
+        gaits = named or [g for g in list_pretrained(folder) if g in args.gaits]
         if not gaits:
-            raise SystemExit(f"--pretrained: no shipped policy in {root} for --gaits {' '.join(args.gaits)}")
+            raise SystemExit(f"{flag}: no shipped policy in {folder} for --gaits {' '.join(args.gaits)}")
         try:
-            return [], dict(pretrained_agents(gaits, root))
+            return [], dict(pretrained_agents(gaits, root, name=self.flag, variant=self.variant))
         except PretrainedNotFoundError as err:
-            raise SystemExit(f"--pretrained: {err}") from err
+            raise SystemExit(f"{flag}: {err}") from err
 
 
 PPO_RUNS = PPORuns()
 PRETRAINED = Pretrained()
+ROBUST = Pretrained("robust", "robust")

@@ -12,7 +12,9 @@ policy needs, and where it came from::
 
 ``load_pretrained("trot")`` gives a :class:`~agents.residual_ppo.ResidualPolicyAgent` (through
 :func:`agents.runs.load_agent`, which also takes the folder's path);
-``install_pretrained(run_dir, "trot")`` copies a run into place. The policy trained on every gait
+``install_pretrained(run_dir, "trot")`` copies a run into place. Policies trained with pushes,
+rough ground and the wrong body live beside them, under ``agents/pretrained/robust/<gait>/``:
+``load_pretrained("trot", variant="robust")`` (the flat-ground ones stay the default). The policy trained on every gait
 lives under ``multi_gait/``: ``load_pretrained("multi_gait")``, whose ``.make_env()`` draws the
 gait at each reset and ``.make_env(gait="pace")`` holds one.
 """
@@ -51,6 +53,18 @@ PROVENANCE_FILES: tuple[str, ...] = (COMMAND_FILE, GIT_REVISION_FILE)
 """Run-folder files copied along when present: the command lines and git revisions of its sessions."""
 
 
+VARIANTS: tuple[str, ...] = ("flat", "robust")
+"""``flat``: trained on flat ground with the body the mappings were tuned on (the default);
+``robust``: trained with pushes, rough ground and a randomised body (in ``robust/``)."""
+
+
+def variant_root(root: str | Path, variant: str) -> Path:
+    """The folder of ``variant``'s policies under ``root``, or a ValueError naming the valid variants."""
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown pretrained variant {variant!r}; valid variants are {list(VARIANTS)}")
+    return Path(root) if variant == "flat" else Path(root) / variant
+
+
 class PretrainedNotFoundError(FileNotFoundError):
     """No shipped policy for the asked gait (the message lists the gaits there are)."""
 
@@ -73,15 +87,19 @@ def _missing(folder: Path) -> list[str]:
     return [*missing_files(folder), *([] if (folder / CONFIG_FILE).is_file() else [CONFIG_FILE])]
 
 
-def load_pretrained(gait: str, root: str | Path = PRETRAINED_DIR, device: str = "cpu") -> ResidualPolicyAgent:
-    """The shipped residual policy for ``gait`` (or ``"multi_gait"``, the policy for every gait).
+def load_pretrained(
+    gait: str, root: str | Path = PRETRAINED_DIR, device: str = "cpu", variant: str = "flat"
+) -> ResidualPolicyAgent:
+    """The shipped residual policy for ``gait`` (or ``"multi_gait"``, the policy for every gait),
+    of ``variant`` (:data:`VARIANTS`: ``"flat"``, or ``"robust"``, trained with perturbations).
 
     No folder for it is a :class:`PretrainedNotFoundError` listing the others; a folder that lacks
     a file is one naming the file and the folder; a file that cannot be read is an
     :class:`agents.runs.CheckpointReadError` naming it.
     """
+    root = variant_root(root, variant)
     available = list_pretrained(root)
-    folder = Path(root) / gait
+    folder = root / gait
     if gait not in available:
         shipped = ", ".join(available) if available else "none"
         if folder.is_dir() and not gait.startswith("."):
@@ -91,8 +109,8 @@ def load_pretrained(gait: str, root: str | Path = PRETRAINED_DIR, device: str = 
                 "agents.pretrained.install_pretrained(run_dir, gait) or scripts/evaluate.py RUN_DIR --install-pretrained"
             )
         raise PretrainedNotFoundError(
-            f"no pretrained policy for gait {gait!r} in {root}; available gaits: {shipped}. "
-            "Install one with agents.pretrained.install_pretrained(run_dir, gait) "
+            f"no {variant} pretrained policy for gait {gait!r} in {root}; available gaits: {shipped}. "
+            f"Install one with agents.pretrained.install_pretrained(run_dir, gait, variant={variant!r}) "
             "or scripts/evaluate.py RUN_DIR --install-pretrained"
         )
     return load_agent(available[gait], device=device)
@@ -105,16 +123,19 @@ def as_agent(policy: ResidualPolicyAgent, name: str) -> NamedAgent:
 
 
 def pretrained_agents(
-    gaits: Iterable[str] | None = None, root: str | Path = PRETRAINED_DIR, name: str = "pretrained"
+    gaits: Iterable[str] | None = None,
+    root: str | Path = PRETRAINED_DIR,
+    name: str = "pretrained",
+    variant: str = "flat",
 ) -> dict[str, NamedAgent]:
-    """Gait -> its shipped policy as an evaluation agent, for ``gaits`` (None: every shipped per-gait
-    policy; the multi-gait one is not a gait's)."""
+    """Gait -> its shipped policy of ``variant`` as an evaluation agent, for ``gaits`` (None: every
+    shipped per-gait policy; the multi-gait one is not a gait's)."""
     chosen = (
-        [name for name in list_pretrained(root) if name != MULTI_GAIT]
+        [name for name in list_pretrained(variant_root(root, variant)) if name != MULTI_GAIT]
         if gaits is None
         else list(dict.fromkeys(gaits))
     )
-    return {gait: as_agent(load_pretrained(gait, root), name) for gait in chosen}
+    return {gait: as_agent(load_pretrained(gait, root, variant=variant), name) for gait in chosen}
 
 
 def install_pretrained(
@@ -122,8 +143,10 @@ def install_pretrained(
     gait: str | None = None,
     dest: str | Path = PRETRAINED_DIR,
     comparison_md: str | Path | None = None,
+    variant: str = "flat",
 ) -> Path:
-    """Copy a run's newest checkpoint (model and statistics), config and progress.csv to ``dest/<gait>/``.
+    """Copy a run's newest checkpoint (model and statistics), config and progress.csv to
+    ``dest/<gait>/`` (``dest/robust/<gait>/`` for ``variant="robust"``).
 
     ``gait`` defaults to the run's trained gait, or to ``"multi_gait"`` for a run trained on several
     gaits. An existing folder is replaced whole, so no file of an older policy is left beside the new one.
@@ -143,7 +166,7 @@ def install_pretrained(
         raise ValueError(f"unknown gait {gait!r}; valid names are {[*gait_names(), MULTI_GAIT]}")
     checkpoint = find_checkpoint(run_dir)
 
-    dest = Path(dest)
+    dest = variant_root(dest, variant)
     dest.mkdir(parents=True, exist_ok=True)
     # Fill a sibling temporary folder first, so a failed copy never leaves a half-installed gait.
     staging = Path(tempfile.mkdtemp(prefix=f".{gait}.", dir=dest))
@@ -172,10 +195,12 @@ def install_pretrained(
 __all__ = [
     "MULTI_GAIT",
     "PRETRAINED_DIR",
+    "VARIANTS",
     "PretrainedNotFoundError",
     "as_agent",
     "install_pretrained",
     "list_pretrained",
     "load_pretrained",
     "pretrained_agents",
+    "variant_root",
 ]

@@ -218,6 +218,22 @@ def test_installed_pretrained_policy_acts_like_its_run(tmp_path, residual_run):
     assert not (folder / "stale.txt").exists()
 
 
+def test_a_robust_variant_installs_beside_the_flat_policies_and_loads_by_its_variant(tmp_path, residual_run):
+    dest = tmp_path / "pretrained"
+    folder = install_pretrained(residual_run, dest=dest, variant="robust")
+    assert folder == dest / "robust" / "trot"
+    assert list_pretrained(dest) == {}  # the flat default has no trot: robust/ is not a gait
+    with pytest.raises(PretrainedNotFoundError, match="no flat pretrained policy for gait 'trot'"):
+        load_pretrained("trot", root=dest)
+    robust, original = load_pretrained("trot", root=dest, variant="robust"), load_agent(residual_run)
+    observations = fixed_observations(original)
+    np.testing.assert_array_equal(robust.predict(observations)[0], original.predict(observations)[0])
+    with pytest.raises(
+        ValueError, match=r"unknown pretrained variant 'rough'; valid variants are \['flat', 'robust'\]"
+    ):
+        load_pretrained("trot", root=dest, variant="rough")
+
+
 def test_missing_pretrained_gait_lists_the_available_ones(tmp_path, residual_run):
     dest = tmp_path / "pretrained"
     with pytest.raises(PretrainedNotFoundError, match="available gaits: none"):
