@@ -261,7 +261,7 @@ def test_a_multi_gait_run_evaluates_each_gait_and_logs_each(eval_config):
     [
         (
             {"seeds": [1]},
-            r"eval.seeds \[1\] are training env seeds \(train.seed \+ i for i < env.n_envs: 0..3\)",
+            r"eval.seeds \[1\] are training env seeds \(train.seed \+ i for i < env.n_envs: 0..31\)",
         ),
         ({"seeds": []}, r"eval.seeds must name at least one seed, got \[\]"),
         ({"every_steps": -1}, r"eval.every_steps must be >= 0 \(0: no evaluation\), got -1"),

@@ -23,7 +23,7 @@ from cpg_env.batch.executor import Executor, SerialExecutor
 from cpg_env.batch.tables import MISSING, Column, Rows, column, from_row, group_rows, markdown_table, values
 from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.lab.evaluation import evaluate
-from cpg_env.lab.recovery import kick_recoveries
+from cpg_env.lab.recovery import RECOVERED_WITHIN_CYCLES, kick_recoveries
 from cpg_env.lab.rollout import DEFAULT_WARMUP_S, Agent, agent_name
 
 FIRST_KICK_S = 4.0
@@ -31,8 +31,6 @@ FIRST_KICK_S = 4.0
 take about 2 s to settle from the stand)."""
 KICK_EVERY_S = 3.0
 """Time between kicks: 3-9 cycles of the tuned gaits, room for the 3-cycle window to slide."""
-RECOVERED_WITHIN_CYCLES = 2.0
-"""A kick counts as recovered from when the feet are entrained again within this many cycles."""
 
 
 @dataclass(frozen=True)
@@ -124,16 +122,16 @@ def robustness_episode(task: RobustnessEpisode) -> dict[str, Any]:
     trace, extras = result.episodes[0]
     label = {"ladder": task.ladder, "value": float(task.value), "agent": agent_name(task.agent)}
     kicks = {"kicks_scored": 0, "kicks_recovered": 0, "recovery_cycles_median": math.nan}
-    if task.ladder == "kick" and task.value > 0.0:
-        times = np.arange(FIRST_KICK_S, task.episode_s - KICK_EVERY_S + 1e-9, KICK_EVERY_S)
-        cycles = kick_recoveries(trace, extras, times, task.contact_debounce_s)
-        # the kicks the episode reached; one after which it fell, or whose feet never found the
-        # table again before the next kick, is not recovered (its cycles are nan)
-        scored = [c for c, t in zip(cycles, times, strict=True) if t <= trace.t_s[-1] + 1e-9]
-        recovered = [c for c in scored if math.isfinite(c) and c <= RECOVERED_WITHIN_CYCLES]
-        finite = [c for c in scored if math.isfinite(c)]
+    # a direct policy runs no CPG: no cycles to count its recovery in (its falls still count)
+    if task.ladder == "kick" and task.value > 0.0 and np.all(np.isfinite(trace.oscillator_phase_rad)):
+        times = np.arange(FIRST_KICK_S, task.episode_s, KICK_EVERY_S).tolist()
+        # the kicks the episode reached with a whole interval after them; one after which it fell,
+        # or whose feet never found the table again before the next, is not recovered (nan)
+        cycles = kick_recoveries(trace, extras, times, KICK_EVERY_S, task.episode_s, task.contact_debounce_s)
+        recovered = [c for c in cycles if math.isfinite(c) and c <= RECOVERED_WITHIN_CYCLES]
+        finite = [c for c in cycles if math.isfinite(c)]
         kicks = {
-            "kicks_scored": len(scored),
+            "kicks_scored": len(cycles),
             "kicks_recovered": len(recovered),
             "recovery_cycles_median": float(np.median(finite)) if finite else math.nan,
         }
