@@ -1,6 +1,6 @@
 """The robustness benchmark (``cpgquad robustness``): each agent up a ladder of each perturbation.
 
-    cpgquad robustness                       # quick: trot, 2 seeds, 8 s, two rungs a ladder
+    cpgquad robustness                       # quick: trot and bound, 2 seeds, 8 s, a rung or two a ladder
     cpgquad robustness --full                # 10 fresh seeds x 20 s, trot pace bound pronk, every rung
     cpgquad robustness --ladders kick slope --pretrained --robust
 
@@ -28,6 +28,7 @@ from cpg_env.core.extras import require_installed
 from cpg_env.core.gaits import gait_names
 from cpg_env.lab.baselines import CPGBaseline, SineBaseline
 from cpg_env.lab.episode_flags import EpisodeFlags
+from cpg_env.lab.recovery import FIRST_KICK_S, KICK_EVERY_S, RECOVERED_WITHIN_CYCLES, RECOVERY_WINDOW_CYCLES
 from cpg_env.lab.robustness import (
     LADDERS,
     breaking_kick,
@@ -37,7 +38,7 @@ from cpg_env.lab.robustness import (
 )
 from cpg_env.lab.rollout import Agent, NamedAgent, agent_name, default_warmup_s
 
-QUICK = {"seeds": 2, "first_seed": 0, "episode_s": 8.0, "gaits": ("trot",)}
+QUICK = {"seeds": 2, "first_seed": 0, "episode_s": 8.0, "gaits": ("trot", "bound")}
 FULL = {"seeds": 10, "first_seed": 3000, "episode_s": 20.0, "gaits": ("trot", "pace", "bound", "pronk")}
 """``--full``: seeds 3000-3009, which neither the tuner (0..., 1000...) nor the gait benchmark
 (2000...) has used; the issue's four gaits."""
@@ -49,7 +50,9 @@ def parse_args(argv: Sequence[str] | None, sources: Sequence) -> argparse.Namesp
     """The command line (the agent sources' flags included)."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", help="trot, 2 seeds, 8 s, two rungs a ladder (default)")
+    mode.add_argument(
+        "--quick", action="store_true", help="trot and bound, 2 seeds, 8 s, a rung or two a ladder (default)"
+    )
     mode.add_argument("--full", action="store_true", help="10 fresh seeds x 20 s, four gaits, every rung")
     p.add_argument("--gaits", nargs="+", choices=gait_names(), help="gaits (default: the mode's)")
     p.add_argument(
@@ -119,9 +122,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "# Robustness benchmark",
         "",
         f"{'full' if args.full else 'quick'}: seeds {seeds[0]}–{seeds[-1]}, {args.episode_s:g} s episodes; gait "
-        f"statistics after {warmup_s:g} s. Kicks: a random horizontal direction, every 3 s from 4 s; a kick "
-        "is recovered when a 3-cycle window of footfalls is entrained on the table again within 2 cycles "
-        "of it (before the next kick). Falls are counted per episode with a 95 % Wilson interval.",
+        f"statistics after {warmup_s:g} s. Kicks: a random horizontal direction, every {KICK_EVERY_S:g} s "
+        f"from {FIRST_KICK_S:g} s; a kick "
+        f"is recovered when a {RECOVERY_WINDOW_CYCLES}-cycle window of footfalls is entrained on the table "
+        f"again within {RECOVERED_WITHIN_CYCLES} cycles of it (before the next kick; only kicks with "
+        f"{KICK_EVERY_S:g} s of episode after them are scored). Falls are counted per episode with a 95 % "
+        "Wilson interval; 'entrained' is the share of episodes whose footfalls after the warm-up are.",
         "",
         robustness_markdown(summary),
     ]

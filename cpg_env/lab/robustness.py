@@ -23,14 +23,8 @@ from cpg_env.batch.executor import Executor, SerialExecutor
 from cpg_env.batch.tables import MISSING, Column, Rows, column, from_row, group_rows, markdown_table, values
 from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S
 from cpg_env.lab.evaluation import evaluate
-from cpg_env.lab.recovery import RECOVERED_WITHIN_CYCLES, kick_recoveries
+from cpg_env.lab.recovery import FIRST_KICK_S, KICK_EVERY_S, RECOVERED_WITHIN_CYCLES, kick_recoveries
 from cpg_env.lab.rollout import DEFAULT_WARMUP_S, Agent, agent_name
-
-FIRST_KICK_S = 4.0
-"""The first kick, once the start-up has settled (legged_gym pushes from the start; our gaits
-take about 2 s to settle from the stand)."""
-KICK_EVERY_S = 3.0
-"""Time between kicks: 3-9 cycles of the tuned gaits, room for the 3-cycle window to slide."""
 
 
 @dataclass(frozen=True)
