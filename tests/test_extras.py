@@ -230,7 +230,7 @@ def extra_requirements(extra: str) -> set[str]:
 
 def test_the_extras_named_in_the_code_are_pyprojects():
     assert set(EXTRAS) == set(PYPROJECT["project"]["optional-dependencies"])
-    every = set().union(*(extra_requirements(e) for e in EXTRAS if e not in ("all", "test")))
+    every = set().union(*(extra_requirements(e) for e in EXTRAS if e not in ("all", "test", "docs")))
     assert extra_requirements("all") == every
 
 

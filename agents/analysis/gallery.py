@@ -64,7 +64,9 @@ class ClipSettings:
             raise ValueError(f"ClipSettings.seed must be >= 0, got {self.seed!r}")
 
 
-def clip_frames(agent: Agent, env_kwargs: Mapping[str, Any], settings: ClipSettings) -> tuple[list[np.ndarray], float]:
+def clip_frames(
+    agent: Agent, env_kwargs: Mapping[str, Any], settings: ClipSettings
+) -> tuple[list[np.ndarray], float]:
     """The clip's frames (RGB, ``height`` x ``width`` x 3) and its frame rate in frames per second.
 
     The episode runs first, keeping poses (:class:`cpg_env.viz.video.StateRecorder`), and only the
@@ -163,7 +165,10 @@ def make_gallery(
             frames, fps = clip_frames(agent, env_kwargs, settings)
             path = write_gif(frames, fps, Path(out) / f"{gait}_{name}.gif")
             took = time.perf_counter() - started
-            print(f"{path} ({len(frames)} frames, {path.stat().st_size / 1024:.0f} kB, {took:.1f} s)", flush=True)
+            print(
+                f"{path} ({len(frames)} frames, {path.stat().st_size / 1024:.0f} kB, {took:.1f} s)",
+                flush=True,
+            )
             paths.append(path)
     return paths
 
@@ -180,16 +185,30 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--gaits", nargs="+", choices=gait_names(), default=list(gait_names()), metavar="GAIT",
         help="gaits to film (default: all)",
     )  # fmt: skip
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"folder of the clips (default {DEFAULT_OUT})")
-    parser.add_argument("--seed", type=int, default=defaults.seed, help=f"reset seed (default {defaults.seed})")
     parser.add_argument(
-        "--start-s", type=float, default=defaults.start_s, help=f"first frame's time (default {defaults.start_s:g} s)"
+        "--out", type=Path, default=DEFAULT_OUT, help=f"folder of the clips (default {DEFAULT_OUT})"
     )
     parser.add_argument(
-        "--seconds", type=float, default=defaults.seconds, help=f"clip length (default {defaults.seconds:g} s)"
+        "--seed", type=int, default=defaults.seed, help=f"reset seed (default {defaults.seed})"
     )
-    parser.add_argument("--width", type=int, default=defaults.width, help=f"pixels (default {defaults.width})")
-    parser.add_argument("--height", type=int, default=defaults.height, help=f"pixels (default {defaults.height})")
+    parser.add_argument(
+        "--start-s",
+        type=float,
+        default=defaults.start_s,
+        help=f"first frame's time (default {defaults.start_s:g} s)",
+    )
+    parser.add_argument(
+        "--seconds",
+        type=float,
+        default=defaults.seconds,
+        help=f"clip length (default {defaults.seconds:g} s)",
+    )
+    parser.add_argument(
+        "--width", type=int, default=defaults.width, help=f"pixels (default {defaults.width})"
+    )
+    parser.add_argument(
+        "--height", type=int, default=defaults.height, help=f"pixels (default {defaults.height})"
+    )
     parser.add_argument(
         "--every", type=int, default=defaults.every,
         help=f"keep every N-th control step (default {defaults.every}: 12.5 fps at 50 Hz)",
@@ -221,4 +240,13 @@ if __name__ == "__main__":
     sys.exit(main())
 
 
-__all__ = ["DEFAULT_OUT", "ClipSettings", "clip_frames", "gallery_agents", "main", "make_gallery", "parse_args", "write_gif"]
+__all__ = [
+    "DEFAULT_OUT",
+    "ClipSettings",
+    "clip_frames",
+    "gallery_agents",
+    "main",
+    "make_gallery",
+    "parse_args",
+    "write_gif",
+]

@@ -23,7 +23,8 @@ EXTRAS: dict[str, str] = {
     "ray": "Ray clusters and Tune trials (ray[default,tune])",
     "zoo": "RL Baselines3 Zoo recipes (rl_zoo3, with the rl extra)",
     "test": "the test suite and the linter (pytest, ruff, and the rl, viz, rerun and tuning extras)",
-    "all": "every extra but test",
+    "docs": "the documentation site (sphinx, furo, myst-parser, and the rl, viz, rerun and tuning extras)",
+    "all": "every extra but test and docs",
 }
 """The install extras of pyproject.toml, each with what it is for (tests/test_extras.py checks
 that the two agree)."""

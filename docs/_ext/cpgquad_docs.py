@@ -22,7 +22,7 @@ import importlib
 import inspect
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import yaml
 from docutils import nodes
@@ -96,7 +96,7 @@ class DocstringDirective(SphinxDirective):
     """An object's Markdown docstring, or one of its ``## `` sections."""
 
     required_arguments = 1
-    option_spec = {"section": directives.unchanged_required}
+    option_spec: ClassVar[dict[str, Any]] = {"section": directives.unchanged_required}
 
     def run(self) -> list[nodes.Node]:
         obj = import_object(self.arguments[0])
@@ -151,10 +151,11 @@ class FieldsDirective(SphinxDirective):
         undocumented = [name for name, _, _, doc in rows if not doc]
         if undocumented:
             raise self.error(f"{self.arguments[0]} has fields without a docstring: {', '.join(undocumented)}")
-        lines = ["| field | type | default | meaning |", "|---|---|---|---|"]
+        # name and type share a cell, so that the meaning keeps most of the page's width
+        lines = ["| field: type | default | meaning |", "|---|---|---|"]
         for name, kind, default, doc in rows:
-            cell = default if len(default) <= 40 else default[:37] + "..."
-            lines.append(f"| `{name}` | `{_one_line(kind)}` | `{_one_line(cell)}` | {_one_line(doc)} |")
+            cell = default if len(default) <= 24 else default[:21] + "..."
+            lines.append(f"| `{name}`: `{_one_line(kind)}` | `{_one_line(cell)}` | {_one_line(doc)} |")
         return _parse_markdown(self, "\n".join(lines))
 
 
@@ -211,6 +212,11 @@ def benchmark_rows(gait: str) -> tuple[list[str], list[str]]:
     return header, rows
 
 
+def _cells(row: str) -> list[str]:
+    """A Markdown table row's cells, stripped."""
+    return [cell.strip() for cell in row.strip().strip("|").split("|")]
+
+
 def benchmark_setting() -> str:
     """The committed benchmark's first paragraph: its seeds, episode length and definitions."""
     lines = BENCHMARK_MD.read_text().splitlines()
@@ -242,8 +248,8 @@ class GaitDirective(SphinxDirective):
         md = [
             f"![{gait}: the hand-tuned CPG, seed 2000, 4-7 s]({rel(clip)})",
             "",
-            f"*The hand-tuned CPG (zero residual) on its tuned mapping, seconds 4-7 of seed 2000, "
-            f"made by `python -m agents.analysis.gallery` ([](../gallery-how.md)).*",
+            "*The hand-tuned CPG (zero residual) on its tuned mapping, seconds 4-7 of seed 2000, "
+            "made by `python -m agents.analysis.gallery` ([](../gallery-how.md)).*",
             "",
             "## Footfall table",
             "",
@@ -255,7 +261,11 @@ class GaitDirective(SphinxDirective):
             "| " + " | ".join(f"{table.as_dict()[leg]:g}" for leg in LEGS) + " |",
             "",
             f"Source: {raw.get('source', '–')}; speed class: {raw.get('speed_class', '–')}"
-            + (f"; every foot down at least {raw['min_duty']:g} of the cycle (`min_duty`)" if "min_duty" in raw else "")
+            + (
+                f"; every foot down at least {raw['min_duty']:g} of the cycle (`min_duty`)"
+                if "min_duty" in raw
+                else ""
+            )
             + ".",
             "",
             "```yaml",
@@ -282,15 +292,41 @@ class GaitDirective(SphinxDirective):
                 *([f"Found by `{command}`.", ""] if command else []),
             ]
         header, rows = benchmark_rows(gait)
+        columns = _cells(header[0])
+        by_agent = {cells[1]: cells for cells in map(_cells, rows)}
+        if "cpg" not in by_agent:
+            raise self.error(f"{BENCHMARK_MD.relative_to(REPO)} has no cpg row for {gait}")
+        summary = (
+            f"The hand-tuned CPG: {by_agent['cpg'][2]} m/s, entrained on {by_agent['cpg'][5]} seeds, "
+            f"{by_agent['cpg'][4]} fell."
+        )
+        if "pretrained" in by_agent:
+            summary += (
+                f" The shipped residual policy beside it: {by_agent['pretrained'][2]} m/s, entrained on "
+                f"{by_agent['pretrained'][5]} seeds, {by_agent['pretrained'][4]} fell."
+            )
+        else:
+            summary += " No residual policy is shipped for this gait."
+        md[3:3] = ["", summary + f" (From [the benchmark](#gait-{gait}-benchmark) below.)"]
+        agents = list(by_agent)
+        # one row per measure, one column per agent: the benchmark's cells, unchanged
+        transposed = [
+            "| " + " | ".join(["measure", *agents]) + " |",
+            "|" + "---|" * (len(agents) + 1),
+            *(
+                "| " + " | ".join([columns[i], *(by_agent[a][i] for a in agents)]) + " |"
+                for i in range(2, len(columns))
+            ),
+        ]
         md += [
+            f"(gait-{gait}-benchmark)=",
             "## Speed and footfall fidelity",
             "",
             "From the committed benchmark run (`python -m cpg_env benchmark --full --pretrained`): "
             "`cpg` is the hand-tuned CPG, `sine` the procedural sine table and `pretrained` the "
             "shipped residual PPO policy, where one is shipped. " + benchmark_setting(),
             "",
-            *header,
-            *rows,
+            *transposed,
             "",
             "## Footfall diagram",
             "",
