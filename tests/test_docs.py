@@ -300,3 +300,21 @@ def test_site_builds_without_warnings(tmp_path):
     )
     missing = sorted(m for m in modules if not (html / "api" / "generated" / f"{m}.html").is_file())
     assert not missing, f"modules without an API page: {missing}"
+
+
+@NEEDS_DOCS_EXTRA
+def test_every_info_key_of_a_real_env_is_described_in_the_env_docstring():
+    import inspect
+
+    from cpg_env.core.env import CPGQuadEnv
+
+    sys.path.insert(0, str(DOCS / "_ext"))
+    try:
+        from cpgquad_docs import docstring_sections, info_keys, table_column
+    finally:
+        sys.path.remove(str(DOCS / "_ext"))
+    described = table_column(docstring_sections(inspect.getdoc(CPGQuadEnv))["Info"])
+    returned = [key for key, *_ in info_keys()]
+    assert sorted(described) == sorted(returned)
+    assert all(described[key] for key in returned), "every key has a meaning"
+    assert {"reward_gait", "termination_reason", "oscillator_phase", "mechanical_power_w"} <= set(returned)

@@ -119,6 +119,35 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     After a ``"non_finite"`` end the physics is back at the standing pose, so ``step`` refuses to
     go on until ``reset``, as it does before the first ``reset`` and after one that raised.
 
+    ## Info
+    ``reset`` and ``step`` return ``info`` with these keys (``step`` adds the reward terms and the
+    step's motion; direct mode has no ``frequency_hz``, ``oscillator_phase`` or ``mapping``):
+
+    | key                  | meaning                                                             |
+    |----------------------|---------------------------------------------------------------------|
+    | t_s                  | simulated time since reset (s)                                      |
+    | gait                 | the gait running now (a schedule switches it)                       |
+    | gait_table           | its footfall table, leg -> lag behind LF (cycles)                   |
+    | x_position           | torso x, forward (m)                                                |
+    | y_position           | torso y, lateral (m)                                                |
+    | foot_contacts        | touch sensor per foot, LF, LH, RH, RF                               |
+    | hip_targets          | the hip servo targets at the last substep (rad)                     |
+    | frequency_hz         | the CPG's frequency now (Hz)                                        |
+    | oscillator_phase     | angle of the LF oscillator (y0, y1) in (-pi, pi] (rad)              |
+    | mapping              | the episode's hip mapping, field -> value (rad, cycles, fractions)  |
+    | reward_forward       | the forward (or speed-tracking) term, with its sign ("Rewards")     |
+    | reward_healthy       | the healthy term, with its sign                                     |
+    | reward_energy        | the energy term, with its sign                                      |
+    | reward_action        | the action term, with its sign                                      |
+    | reward_drift         | the drift term, with its sign                                       |
+    | reward_yaw           | the yaw term, with its sign                                         |
+    | reward_gait          | the gait term, with its sign                                        |
+    | x_velocity           | torso x displacement over the step / control_dt (m/s)               |
+    | y_velocity           | the same sideways (m/s)                                             |
+    | mechanical_power_w   | mean over the step's substeps of the sum of abs(tau * qdot) (W)     |
+    | termination_reason   | why the episode terminated ("Episode End"), else None               |
+    | fallen               | whether the robot is fallen now, whether or not that terminates     |
+
     ## Arguments
     ``CPGQuadEnv(config=None, *, render_mode=None, width=480, height=360, camera_name=None,
     camera_id=None, default_camera_config=None, frame_skip=None, **settings)``.

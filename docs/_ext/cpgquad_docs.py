@@ -181,7 +181,8 @@ def info_keys() -> list[tuple[str, str, str, str]]:
         if isinstance(value, np.ndarray):
             return f"ndarray {value.dtype} {tuple(value.shape)}"
         if isinstance(value, dict):
-            return "dict (" + ", ".join(value) + ")"
+            # a long list of keys would squeeze the meanings: the meaning names them
+            return "dict (" + ", ".join(value) + ")" if len(value) <= 4 else f"dict of {len(value)} fields"
         return type(value).__name__
 
     rows = []
@@ -193,13 +194,46 @@ def info_keys() -> list[tuple[str, str, str, str]]:
     return rows
 
 
+def table_column(text: str) -> dict[str, str]:
+    """A Markdown table's first column -> its second, past the header and rule rows."""
+    rows = [_cells(line) for line in text.splitlines() if line.strip().startswith("|")]
+    return {cells[0]: cells[1] for cells in rows[2:] if len(cells) >= 2}
+
+
 class InfoKeysDirective(SphinxDirective):
-    """The ``info`` keys of a real env, as a table."""
+    """The ``info`` keys of a real env, as a table, each with its meaning from the env's docstring
+    section ``:section:``; a key the env returns that the section leaves out, or one the section
+    describes that the env no longer returns, is an error."""
+
+    option_spec: ClassVar[dict[str, Any]] = {"section": directives.unchanged_required}
 
     def run(self) -> list[nodes.Node]:
-        lines = ["| key | type | in residual mode after | action modes |", "|---|---|---|---|"]
-        for key, kind, when, modes in info_keys():
-            lines.append(f"| `{key}` | {_one_line(kind)} | {when} | {modes} |")
+        from cpg_env.core.env import CPGQuadEnv
+
+        name = self.options.get("section", "Info")
+        sections = docstring_sections(inspect.getdoc(CPGQuadEnv) or "")
+        if name not in sections:
+            raise self.error(f"CPGQuadEnv's docstring has no section {name!r}")
+        intro, _, _ = sections[name].partition("|")
+        meanings = table_column(sections[name])
+        rows = info_keys()
+        returned = [key for key, *_ in rows]
+        undescribed = [key for key in returned if key not in meanings]
+        gone = [key for key in meanings if key not in returned]
+        if undescribed or gone:
+            raise self.error(
+                f"CPGQuadEnv's '{name}' section and the env's info disagree: not described "
+                f"{undescribed}, described but not returned {gone}"
+            )
+        lines = [
+            markdown_roles(intro.strip()),
+            "",
+            "| key | meaning | type | returned by |",
+            "|---|---|---|---|",
+        ]
+        for key, kind, when, modes in rows:
+            where = f"{when}; {'both modes' if modes == 'residual, direct' else modes + ' only'}"
+            lines.append(f"| `{key}` | {_one_line(meanings[key])} | {_one_line(kind)} | {where} |")
         return _parse_markdown(self, "\n".join(lines))
 
 
