@@ -29,7 +29,7 @@ source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 exclude_patterns = ["_build", "cleanrl", "README.md", "Thumbs.db", ".DS_Store"]
 
-myst_enable_extensions = ["colon_fence", "dollarmath"]
+myst_enable_extensions = ["colon_fence"]
 myst_heading_anchors = 3
 
 autosummary_generate = True
@@ -39,10 +39,8 @@ autosummary_imported_members = False
 autodoc_default_options = {"members": True, "ignore-module-all": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
-# The agents need torch; a docs build without the rl extra still renders the cpg_env pages
-autodoc_mock_imports: list[str] = []
 
 html_theme = "furo"
 html_title = f"CPGQuad {release}"
 html_static_path: list[str] = []
-html_theme_options = {"source_repository": "", "navigation_with_keys": True}
+html_theme_options = {"navigation_with_keys": True}

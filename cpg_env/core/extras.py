@@ -17,7 +17,7 @@ from types import ModuleType
 
 EXTRAS: dict[str, str] = {
     "rl": "training and loading agents (torch, stable-baselines3, tensorboard, tqdm)",
-    "viz": "figures and videos (matplotlib, imageio, imageio-ffmpeg)",
+    "viz": "figures, videos and GIFs (matplotlib, imageio, imageio-ffmpeg, pillow)",
     "rerun": "Rerun recordings (rerun-sdk)",
     "tuning": "tuning the hip mapping (tyro)",
     "ray": "Ray clusters and Tune trials (ray[default,tune])",
