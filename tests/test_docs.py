@@ -303,18 +303,32 @@ def test_site_builds_without_warnings(tmp_path):
 
 
 @NEEDS_DOCS_EXTRA
-def test_every_info_key_of_a_real_env_is_described_in_the_env_docstring():
-    import inspect
-
-    from cpg_env.core.env import CPGQuadEnv
+def test_every_info_key_of_a_real_env_is_described_in_info_keys():
+    from cpg_env.core.info_keys import INFO_KEYS
 
     sys.path.insert(0, str(DOCS / "_ext"))
     try:
-        from cpgquad_docs import docstring_sections, info_keys, table_column
+        from cpgquad_docs import info_keys
     finally:
         sys.path.remove(str(DOCS / "_ext"))
-    described = table_column(docstring_sections(inspect.getdoc(CPGQuadEnv))["Info"])
     returned = [key for key, *_ in info_keys()]
-    assert sorted(described) == sorted(returned)
-    assert all(described[key] for key in returned), "every key has a meaning"
+    assert sorted(INFO_KEYS) == sorted(returned)
+    assert all(INFO_KEYS[key] for key in returned), "every key has a meaning"
     assert {"reward_gait", "termination_reason", "oscillator_phase", "mechanical_power_w"} <= set(returned)
+
+
+def test_the_perturbation_info_keys_are_the_ones_a_perturbed_env_adds():
+    import gymnasium as gym
+
+    from cpg_env.core.info_keys import INFO_KEYS, PERTURBATION_INFO_KEYS
+
+    env = gym.make(
+        "CPGQuad-v0",
+        pushes={"interval_s": 1.0, "size_m_s": 0.1},
+        body={"mass_scale": [0.9, 1.1]},
+        terrain={"kind": "rough"},
+        disable_env_checker=True,
+    )
+    _, info = env.reset(seed=0)
+    env.close()
+    assert sorted(set(info) - set(INFO_KEYS)) == sorted(PERTURBATION_INFO_KEYS)

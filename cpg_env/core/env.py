@@ -122,33 +122,10 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     go on until ``reset``, as it does before the first ``reset`` and after one that raised.
 
     ## Info
-    ``reset`` and ``step`` return ``info`` with these keys (``step`` adds the reward terms and the
-    step's motion; direct mode has no ``frequency_hz``, ``oscillator_phase`` or ``mapping``):
-
-    | key                  | meaning                                                             |
-    |----------------------|---------------------------------------------------------------------|
-    | t_s                  | simulated time since reset (s)                                      |
-    | gait                 | the gait running now (a schedule switches it)                       |
-    | gait_table           | its footfall table, leg -> lag behind LF (cycles)                   |
-    | x_position           | torso x, forward (m)                                                |
-    | y_position           | torso y, lateral (m)                                                |
-    | foot_contacts        | touch sensor per foot, LF, LH, RH, RF                               |
-    | hip_targets          | the hip servo targets at the last substep (rad)                     |
-    | frequency_hz         | the CPG's frequency now (Hz)                                        |
-    | oscillator_phase     | angle of the LF oscillator (y0, y1) in (-pi, pi] (rad)              |
-    | mapping              | the episode's hip mapping, field -> value (rad, cycles, fractions)  |
-    | reward_forward       | the forward (or speed-tracking) term, with its sign ("Rewards")     |
-    | reward_healthy       | the healthy term, with its sign                                     |
-    | reward_energy        | the energy term, with its sign                                      |
-    | reward_action        | the action term, with its sign                                      |
-    | reward_drift         | the drift term, with its sign                                       |
-    | reward_yaw           | the yaw term, with its sign                                         |
-    | reward_gait          | the gait term, with its sign                                        |
-    | x_velocity           | torso x displacement over the step / control_dt (m/s)               |
-    | y_velocity           | the same sideways (m/s)                                             |
-    | mechanical_power_w   | mean over the step's substeps of the sum of abs(tau * qdot) (W)     |
-    | termination_reason   | why the episode terminated ("Episode End"), else None               |
-    | fallen               | whether the robot is fallen now, whether or not that terminates     |
+    ``reset`` and ``step`` return ``info`` with the keys of :data:`cpg_env.core.info_keys.INFO_KEYS`
+    (``step`` adds the reward terms and the step's motion; direct mode has no ``frequency_hz``,
+    ``oscillator_phase`` or ``mapping``), and with perturbations or terrain on those of
+    :data:`~cpg_env.core.info_keys.PERTURBATION_INFO_KEYS`.
 
     ## Arguments
     ``CPGQuadEnv(config=None, *, render_mode=None, width=480, height=360, camera_name=None,
@@ -159,20 +136,14 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
 
     The settings are the fields of :class:`cpg_env.core.env_config.CPGQuadConfig`, where each is
     documented and checked, given as one ``config``, as keywords (``gym.make("CPGQuad-v0",
-    gait="pace", r0=0.8)``), or both (the keywords change the config's fields): among them ``gait``
-    (name or leg -> phase table), ``frequency_hz`` (None: the gait's tuned one in
-    cpg_env/configs/mapping.yaml), ``mapping`` (None: that file's, read once, when the env is made),
-    ``generator`` ("cpg" | "sine" | "cpg_reset" | "cpg_feedback"), ``action_mode`` ("residual" | "direct"),
-    ``control_dt`` and ``reward_weights``. ``env.config`` holds them, checked: each setting has
-    this one name.
+    gait="pace", r0=0.8)``), or both (the keywords change the config's fields); ``env.config``
+    holds them, checked: each setting has this one name.
 
-    In direct mode no rhythm generator is built: the observation is rows 0-31 and the previous
-    action, ``info`` has no ``frequency_hz``, ``oscillator_phase`` or ``mapping``, and ``gait``
-    only labels the episode (``reset`` refuses the ``frequency_hz`` and ``schedule`` options).
+    In direct mode no rhythm generator is built: ``gait`` only labels the episode (``reset``
+    refuses the ``frequency_hz`` and ``schedule`` options).
 
-    The commanded phases are the gait table's with the hind legs moved ``hind_delay_cycles``
-    earlier (see :class:`HipMapping`), so that the footfalls, which ``info["gait_table"]`` holds,
-    follow the table; with a zero delay they are the table.
+    The commanded phases are the gait table's with the hind legs ``hind_delay_cycles`` earlier
+    (:class:`HipMapping`), so that the footfalls follow the table (``info["gait_table"]``).
 
     ``reset(options=...)`` accepts ``gait``, ``frequency_hz``, ``schedule`` (a list of
     ``{"time_s", "gait", "frequency_hz"}`` switches applied during the episode), and ``pushes``,

@@ -201,39 +201,33 @@ def table_column(text: str) -> dict[str, str]:
 
 
 class InfoKeysDirective(SphinxDirective):
-    """The ``info`` keys of a real env, as a table, each with its meaning from the env's docstring
-    section ``:section:``; a key the env returns that the section leaves out, or one the section
-    describes that the env no longer returns, is an error."""
-
-    option_spec: ClassVar[dict[str, Any]] = {"section": directives.unchanged_required}
+    """The ``info`` keys of a real env, as a table, each with its meaning from
+    :data:`cpg_env.core.info_keys.INFO_KEYS`; a key the env returns that it leaves out, or one it
+    describes that the env no longer returns, is an error. The perturbation and terrain keys follow."""
 
     def run(self) -> list[nodes.Node]:
-        from cpg_env.core.env import CPGQuadEnv
+        from cpg_env.core.info_keys import INFO_KEYS, PERTURBATION_INFO_KEYS
 
-        name = self.options.get("section", "Info")
-        sections = docstring_sections(inspect.getdoc(CPGQuadEnv) or "")
-        if name not in sections:
-            raise self.error(f"CPGQuadEnv's docstring has no section {name!r}")
-        intro, _, _ = sections[name].partition("|")
-        meanings = table_column(sections[name])
         rows = info_keys()
         returned = [key for key, *_ in rows]
-        undescribed = [key for key in returned if key not in meanings]
-        gone = [key for key in meanings if key not in returned]
+        undescribed = [key for key in returned if key not in INFO_KEYS]
+        gone = [key for key in INFO_KEYS if key not in returned]
         if undescribed or gone:
             raise self.error(
-                f"CPGQuadEnv's '{name}' section and the env's info disagree: not described "
-                f"{undescribed}, described but not returned {gone}"
+                f"INFO_KEYS and the env's info disagree: not described {undescribed}, "
+                f"described but not returned {gone}"
             )
         lines = [
-            markdown_roles(intro.strip()),
+            "``reset`` and ``step`` return these keys (``step`` adds the reward terms and the step's motion):",
             "",
             "| key | meaning | type | returned by |",
             "|---|---|---|---|",
         ]
         for key, kind, when, modes in rows:
             where = f"{when}; {'both modes' if modes == 'residual, direct' else modes + ' only'}"
-            lines.append(f"| `{key}` | {_one_line(meanings[key])} | {_one_line(kind)} | {where} |")
+            lines.append(f"| `{key}` | {_one_line(INFO_KEYS[key])} | {_one_line(kind)} | {where} |")
+        lines += ["", "With perturbations or terrain on, also:", "", "| key | meaning |", "|---|---|"]
+        lines += [f"| `{key}` | {_one_line(text)} |" for key, text in PERTURBATION_INFO_KEYS.items()]
         return _parse_markdown(self, "\n".join(lines))
 
 
