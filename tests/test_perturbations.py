@@ -12,7 +12,6 @@ from cpg_env.core.env_config import CPGQuadConfig
 from cpg_env.core.observation import OBSERVATION_SLICES
 from cpg_env.core.perturbations import BodySettings, HipLatency, Kick, PushSettings
 from cpg_env.core.robot import load_model
-from cpg_env.core.vector_env import CPGQuadVectorEnv
 
 EVERY_BODY_CHANGE = {
     "mass_scale": [0.7, 1.3],
@@ -342,20 +341,6 @@ def test_observation_noise_on_a_part_the_env_does_not_observe_is_refused_at_rese
         ValueError, match=r"names parts \['leg_outputs'\] this env does not observe; its parts are"
     ):
         env.reset(seed=0)
-
-
-@pytest.mark.parametrize("name", ["pushes", "body"])
-def test_the_native_vector_env_refuses_perturbations_naming_the_setting_and_the_single_env(name):
-    value = {"pushes": {"interval_s": 3.0, "size_m_s": 1.0}, "body": {"mass_scale": 1.2}}[name]
-    with pytest.raises(
-        ValueError, match=rf"does not run the settings \['{name}'\].*the single env takes them"
-    ):
-        CPGQuadVectorEnv(2, **{name: value})
-    vector_env = CPGQuadVectorEnv(2)
-    with pytest.raises(
-        ValueError, match=rf"does not run the reset options \['{name}'\].*single env takes them"
-    ):
-        vector_env.reset(seed=0, options={name: value})
 
 
 def test_a_pickled_perturbed_env_continues_as_the_original():

@@ -313,13 +313,9 @@ def test_another_grid_per_episode_is_refused_as_needing_a_new_env():
         env.reset(seed=0, options={"terrain": {"kind": "steps", "height": 0.1}})
 
 
-def test_native_vector_env_refuses_terrain():
-    with pytest.raises(
-        ValueError, match=r"CPGQuadVectorEnv does not run terrain \(envs \[0, 1\] were made with terrain="
-    ):
-        CPGQuadVectorEnv(2, terrain={"kind": "slope", "slope_deg": 5})
+def test_native_vector_env_gives_the_single_envs_error_for_terrain_on_the_mjcf_floor():
     vector = CPGQuadVectorEnv(1)
-    with pytest.raises(ValueError, match=r"CPGQuadVectorEnv does not run the reset option 'terrain'"):
+    with pytest.raises(ValueError, match=r"reset option 'terrain'=.* needs an env made with terrain"):
         vector.reset(seed=0, options={"terrain": {"kind": "rough"}})
 
 

@@ -70,16 +70,21 @@ def native_and_sync(settings, mode, **vector_kwargs):
     return native, sync
 
 
-def run_side_by_side(native, sync, n_steps, n_actions, seed=5) -> int:
+def run_side_by_side(native, sync, n_steps, n_actions, seed=5, options=None, infos=None) -> int:
     """Step both with the same random actions (some out of range), asserting every result bit-identical;
-    return how many episodes ended."""
-    assert_bit_identical(native.reset(seed=seed), sync.reset(seed=seed), "reset")
+    return how many episodes ended (each step's infos appended to ``infos`` if given)."""
+    reset_options = None if options is None else dict(options)
+    assert_bit_identical(
+        native.reset(seed=seed, options=options), sync.reset(seed=seed, options=reset_options)
+    )
     rng = np.random.default_rng(seed)
     ends = 0
     for step in range(n_steps):
         actions = rng.uniform(-1.2, 1.2, (native.num_envs, n_actions)).astype(np.float32)
         result = native.step(actions)
         assert_bit_identical(result, sync.step(actions), f"step {step}")
+        if infos is not None:
+            infos.append(result[4])
         ended = result[2] | result[3]
         ends += int(ended.sum())
         if native.autoreset_mode == AutoresetMode.DISABLED and ended.any():
@@ -132,6 +137,91 @@ def test_reset_options_and_seeds_per_env_are_the_single_envs():
     assert_bit_identical(native.reset(seed=[9, None]), sync.reset(seed=[9, None]))  # None: env 1 carries on
     assert native.reset(seed=[7, 3])[1]["gait"].tolist() == ["trot", "pace"]
     assert native.np_random_seed == (7, 3)
+
+
+# --- perturbations and terrain, per env -------------------------------------------------------
+
+RANDOM_PUSHES = {"interval_s": [0.2, 0.5], "size_m_s": [0.3, 1.2], "first_s": 0.1}
+RANDOM_BODY = {
+    "mass_scale": [0.7, 1.3],
+    "com_offset_m": [-0.01, 0.01],
+    "friction_scale": [0.4, 1.5],
+    "hip_gain_scale": [0.8, 1.2],
+    "latency_s": [0.004, 0.03],
+    "observation_noise": 0.05,
+}
+PERTURBED_SETTINGS = [
+    {"gait": "trot", "pushes": RANDOM_PUSHES, "time_limit_s": 1.5},
+    {"gait": "pace", "time_limit_s": 1.0},  # unperturbed, between perturbed ones
+    {"gait": "bound", "body": RANDOM_BODY, "time_limit_s": 1.2},
+    {"gait": "trot", "generator": "sine", "pushes": RANDOM_PUSHES, "body": RANDOM_BODY, "time_limit_s": 0.9},
+    {"gait": "walk_lateral", "generator": "cpg_reset", "body": {"latency_s": 0.02}},
+]
+
+
+def kicks_given(infos) -> int:
+    return sum(int(np.any(info["push_dv"][info["_push_dv"]] != 0.0, axis=1).sum()) for info in infos)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_pushes_and_a_random_body_run_bit_identically_to_the_single_env_beside_unperturbed_envs(mode):
+    native, sync = native_and_sync(PERTURBED_SETTINGS, mode)
+    infos = []
+    assert run_side_by_side(native, sync, 300, 8, seed=3, infos=infos) >= 15  # bodies and kicks redrawn
+    assert kicks_given(infos) >= 20  # the kicks moved the batch's robots as they moved the single envs
+    assert not any(info["_push_dv"][1] or info.get("_body", np.zeros(5, bool))[1] for info in infos)
+    masses = {round(float(m), 6) for info in infos for m in info["body"]["total_mass_kg"][[2, 3]]}
+    assert len(masses) >= 4  # each episode's body, in the model each robot ran on
+
+
+def test_direct_mode_runs_perturbations_bit_identically():
+    settings = [{**s, "action_mode": "direct"} for s in DIRECT_SETTINGS]
+    settings[0] |= {"pushes": RANDOM_PUSHES, "body": RANDOM_BODY}
+    native, sync = native_and_sync(settings, AutoresetMode.NEXT_STEP, num_threads=2)
+    assert run_side_by_side(native, sync, 300, 4, seed=4) >= 5
+
+
+def test_perturbations_as_reset_options_hold_for_that_episode_only():
+    settings = [{"gait": "trot", "time_limit_s": 1.0}, {"gait": "pace", "time_limit_s": 0.6}]
+    native, sync = native_and_sync(settings, AutoresetMode.NEXT_STEP)
+    options = {"pushes": RANDOM_PUSHES, "body": RANDOM_BODY}
+    infos = []
+    assert run_side_by_side(native, sync, 300, 8, seed=6, options=options, infos=infos) >= 6
+    assert infos[0]["_body"].all() and kicks_given(infos[:25]) >= 2
+    assert "body" not in infos[-1] and "push_dv" not in infos[-1]  # the autoresets' episodes have none
+
+
+TERRAIN_SETTINGS = [
+    {"gait": "trot", "terrain": {"kind": "rough", "roughness_m": 0.03}, "time_limit_s": 1.5},
+    {"gait": "pace", "terrain": {"kind": "flat"}, "time_limit_s": 1.0},  # level ground, nothing else
+    {"gait": "trot", "terrain": {"kind": "slope", "slope_deg": 8.0}, "pushes": RANDOM_PUSHES},
+    {"gait": "bound", "terrain": {"kind": "steps"}, "body": RANDOM_BODY, "time_limit_s": 1.2},
+]
+
+
+@pytest.mark.parametrize(
+    "options", [None, {"terrain": {"kind": "slope", "slope_deg": -6.0}}, {"terrain": {"kind": "rough"}}]
+)
+def test_terrain_runs_bit_identically_on_each_envs_own_ground(options):
+    native, sync = native_and_sync(TERRAIN_SETTINGS, AutoresetMode.NEXT_STEP)
+    infos = []
+    assert run_side_by_side(native, sync, 300, 8, seed=8, options=options, infos=infos) >= 6
+    kinds = {(i, kind) for info in infos for i, kind in enumerate(info["terrain"])}
+    assert {(0, "rough"), (1, "flat"), (2, "slope"), (3, "steps")} <= kinds  # the autoresets' own
+    if options is not None:
+        assert infos[0]["terrain"].tolist() == [options["terrain"]["kind"]] * 4
+
+
+def test_terrain_in_some_envs_only_is_refused_naming_both_floors():
+    with pytest.raises(
+        ValueError, match=r"same model layout.*env 0 the MJCF floor \(terrain=None\), env 1 has terrain"
+    ):
+        CPGQuadVectorEnv(configs=[{}, {"terrain": {"kind": "flat"}}])
+
+
+def test_the_batch_state_is_what_a_kick_writes():
+    physics = CPGQuadVectorEnv(2)._physics
+    assert np.shares_memory(physics.qvel, physics.state)  # a bound view: writing it moves the robot
 
 
 # --- rewards and info -------------------------------------------------------------------------

@@ -88,7 +88,8 @@ class GhostDogBatch:
     _CTRL = int(mujoco.mjtState.mjSTATE_CTRL)
 
     def __init__(self, robots: Sequence[GhostDog], n_substeps: int, nthread: int) -> None:
-        # every robot runs on the first one's model: the caller builds them all from one MJCF
+        # every robot runs on a copy of the first one's model, until use_robot_models: the caller
+        # builds them all from one MJCF, so that their MjData share one layout
         first = robots[0]
         model = first.model
         self.robots = tuple(robots)
@@ -121,6 +122,11 @@ class GhostDogBatch:
         self.last_step_warned = np.zeros(n, dtype=bool)
         """Which robots raised a MuJoCo warning in the last :meth:`step_hip_targets` (those were
         stepped again on their own MjData)."""
+
+    def use_robot_models(self) -> None:
+        """Run each robot on its own MjModel from now on (a body or ground drawn into it at reset),
+        as read now: call again after one is edited (``Batch.set_models``'s rule)."""
+        self._batch.set_models([robot.model for robot in self.robots])
 
     def load(self, i: int) -> None:
         """Take robot ``i``'s state, inputs and warning counters from its own MjData (after a reset)."""

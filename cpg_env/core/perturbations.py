@@ -473,12 +473,18 @@ class Perturbations:
         self._start(None, None, None)
 
     def _start(
-        self, pushes: PushPlan | None, body: dict[str, float] | None, latency: HipLatency | None
+        self,
+        pushes: PushPlan | None,
+        body: dict[str, float] | None,
+        latency: HipLatency | None,
+        changes_model: bool = False,
     ) -> None:
         self.pushes, self.body_values, self.latency = pushes, body, latency
         self.noise: ObservationNoise | None = None
         self._dv = np.zeros(2)
         self.active = pushes is not None or body is not None
+        self.changes_model = changes_model
+        """Whether this episode's body is written into the model (not only a servo delay or noise)."""
 
     def restore(self) -> None:
         """Undo the last episode's body (call before the physics is reset)."""
@@ -512,18 +518,25 @@ class Perturbations:
             values["latency_s"] = n_steps * float(model.opt.timestep)  # what the servos get
             if n_steps:
                 latency = HipLatency(n_steps, self.robot.data.ctrl[self.robot.hip_actuator_ids])
-        self._start(None if pushes is None else PushPlan(pushes, np_random), values, latency)
+        self._start(None if pushes is None else PushPlan(pushes, np_random), values, latency, changes_model)
         self.noise = noise
         return changes_model
 
     def kick(self, t_s: float) -> None:
         """Give the kicks due at a control step starting at ``t_s``."""
-        if self.pushes is None:
-            return
-        dv = self.pushes.due(t_s)
-        self._dv = np.zeros(2) if dv is None else dv
+        dv = self.due_kick(t_s)
         if dv is not None:
             kick_torso(self.robot, dv)
+
+    def due_kick(self, t_s: float) -> np.ndarray | None:
+        """The velocity change due at a control step starting at ``t_s`` (m/s, (2,), or None),
+        noted for :meth:`info` but not given: :meth:`kick` gives it to the robot's MjData, and the
+        vector env to its batch's state row."""
+        if self.pushes is None:
+            return None
+        dv = self.pushes.due(t_s)
+        self._dv = np.zeros(2) if dv is None else dv
+        return dv
 
     def delayed(self, hip_targets_rad: np.ndarray) -> np.ndarray:
         """The hip targets as the servos get them this step."""

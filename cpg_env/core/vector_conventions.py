@@ -95,6 +95,22 @@ def restrict(infos: Mapping[str, Any], mask: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def without_env(infos: Mapping[str, Any], i: int) -> dict[str, Any]:
+    """Batched ``infos`` with env i's entries masked out, and the keys no env gives any more
+    dropped (as if env i had given no info)."""
+    out: dict[str, Any] = {}
+    for key, value in infos.items():
+        key_mask = infos.get(f"_{key}")
+        if key_mask is None:
+            continue  # a mask: written with its key
+        key_mask = key_mask.copy()
+        key_mask[i] = False
+        nested = without_env(value, i) if isinstance(value, Mapping) else value
+        if key_mask.any() and (not isinstance(value, Mapping) or nested):
+            out[key], out[f"_{key}"] = nested, key_mask
+    return out
+
+
 class EpisodeInfos:
     """The batched infos that every step of an episode repeats (gait, table, frequency, mapping),
     with their float leaves also kept as one block, so that a step where every env gives them
@@ -106,8 +122,9 @@ class EpisodeInfos:
         self._block: np.ndarray | None = None
 
     def add(self, vector_env: Any, info: Mapping[str, Any], i: int) -> None:
-        """Take env i's episode entries (batched by Gymnasium's own rule) and re-pack the block."""
-        self.infos = vector_env._add_info(self.infos, info, i)
+        """Take env i's episode entries (batched by Gymnasium's own rule; its last episode's
+        dropped, which may have had other keys) and re-pack the block."""
+        self.infos = vector_env._add_info(without_env(self.infos, i), info, i)
         paths, leaves = [], []
         for key, value in self.infos.items():
             if key.startswith("_"):
@@ -201,13 +218,22 @@ def check_reset_only_wrappers(env: gym.Env, env_type: type) -> None:
 
 
 def check_same_step(i: int, env: gym.Env, first: gym.Env) -> None:
-    """Every env needs the first one's step shape and model (one batched step for all)."""
+    """Every env needs the first one's step shape and model layout (one batched step for all)."""
     for name in ("action_mode", "control_dt", "xml_file"):
         mine, theirs = getattr(env.config, name), getattr(first.config, name)
         if mine != theirs:
             raise ValueError(
                 f"every env of a CPGQuadVectorEnv needs the same {name}: env {i} has {mine!r}, env 0 {theirs!r}"
             )
+    if (env.terrain is None) != (first.terrain is None):
+        has = {"env 0": first.terrain is not None, f"env {i}": env.terrain is not None}
+        described = ", ".join(
+            f"{name} {'has terrain' if t else 'the MJCF floor (terrain=None)'}" for name, t in has.items()
+        )
+        raise ValueError(
+            f"every env of a CPGQuadVectorEnv needs the same model layout, with terrain or without: "
+            f"{described}; give every env terrain (terrain={{'kind': 'flat'}} is level ground) or none"
+        )
     if env.render_mode is not None:
         raise ValueError(
             f"CPGQuadVectorEnv renders nothing (env {i} has render_mode={env.render_mode!r}); render one "
@@ -229,4 +255,5 @@ __all__ = [
     "masked",
     "restrict",
     "seeds_for",
+    "without_env",
 ]

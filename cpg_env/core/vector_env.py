@@ -22,20 +22,10 @@ from cpg_env.core.observation import cos_sin_columns
 from cpg_env.core.rewards import RewardBatch
 from cpg_env.core.robot import HIP_RANGE_RAD
 from cpg_env.core.vector_conventions import AUTORESET_MODES, default_num_threads, info_row
+from cpg_env.core.vector_perturbations import VectorPerturbations
 
 _REASON_NAMES = np.array([None, "upright", "body_height", "body_contact", "non_finite"], dtype=object)
 """``info["termination_reason"]`` by code (0: none)."""
-
-
-def _refuse_perturbations(pushes: object, body: object, kind: str) -> None:
-    """A ValueError naming ``pushes`` or ``body`` if either is given: the batched step runs no kicks,
-    no servo delay and no observation noise (only the single env does)."""
-    given = [name for name, value in (("pushes", pushes), ("body", body)) if value is not None]
-    if given:
-        raise ValueError(
-            f"CPGQuadVectorEnv does not run the {kind}s {given} (perturbations); the single env takes "
-            "them: use gym.make('CPGQuad-v0', ...) or gym.make_vec(..., vectorization_mode='sync')"
-        )
 
 
 class CPGQuadVectorEnv(VectorEnv):
@@ -62,11 +52,16 @@ class CPGQuadVectorEnv(VectorEnv):
     :class:`cpg_env.core.rewards.RewardBatch`'s batched form), the ``"sine"`` and ``"cpg_reset"`` generators
     (advanced, and fed the contacts, one by one), and a step in which MuJoCo warned.
 
-    Refused, with an error naming it: the ``pushes`` and ``body`` settings and reset options (the
-    batched step runs no kicks, servo delay or observation noise: the single env takes them), the
-    ``schedule`` reset option (a mid-episode switch changes a network's operator in the middle of
-    an episode; run schedules on ``gym.make`` or a sync vector env), a render mode, and, in :meth:`from_envs`, wrappers that change ``step``. Every
-    env needs the same action mode, ``control_dt`` and ``xml_file`` (one step shape, one model).
+    Perturbations and terrain (``pushes``, ``body``, ``terrain``: settings and reset options) run
+    as in the single env, from each env's own objects (:mod:`cpg_env.core.vector_perturbations`):
+    its reset draws the body and ground into its own MjModel, which the batch then runs it on; its
+    kicks, servo delay, noise and ground height are applied to its rows. None costs nothing.
+
+    Refused, with an error naming it: the ``schedule`` reset option (a mid-episode switch changes a
+    network's operator in the middle of an episode; run schedules on ``gym.make`` or a sync vector
+    env), a render mode, and, in :meth:`from_envs`, wrappers that change ``step``. Every env needs
+    the same action mode, ``control_dt`` and ``xml_file``, and terrain in all or none (one step
+    shape, one model layout).
 
     ## Arguments
     ``CPGQuadVectorEnv(num_envs=None, config=None, *, configs=None, max_episode_steps=None,
@@ -79,7 +74,8 @@ class CPGQuadVectorEnv(VectorEnv):
     ``num_threads`` defaults to :func:`default_num_threads`.
 
     ``reset(seed=..., options=...)``: ``seed`` an int (env i gets seed + i) or one per env;
-    ``options`` go to every env's reset (``gait``, ``frequency_hz``), and ``reset_mask`` resets only
+    ``options`` go to every env's reset (``gait``, ``frequency_hz``, ``pushes``, ``body``,
+    ``terrain``), and ``reset_mask`` resets only
     the envs it marks, as in Gymnasium's vector envs.
     """
 
@@ -148,7 +144,6 @@ class CPGQuadVectorEnv(VectorEnv):
             raise ValueError("a vector env needs at least one env")
         for env in envs:
             conventions.check_reset_only_wrappers(env, CPGQuadEnv)
-            _refuse_perturbations(env.unwrapped.config.pushes, env.unwrapped.config.body, "setting")
         self.envs = tuple(envs)
         """The envs, as given (wrappers included): their ``reset`` starts each episode."""
         bases: tuple[CPGQuadEnv, ...] = tuple(env.unwrapped for env in envs)
@@ -156,13 +151,6 @@ class CPGQuadVectorEnv(VectorEnv):
         first = bases[0]
         for i, base in enumerate(bases):
             conventions.check_same_step(i, base, first)
-        with_terrain = [i for i, base in enumerate(bases) if base.terrain is not None]
-        if with_terrain:
-            raise ValueError(
-                f"CPGQuadVectorEnv does not run terrain (envs {with_terrain} were made with terrain="
-                f"{bases[with_terrain[0]].config.terrain!r}): its batched step has no heightfield "
-                "ground heights; use gym.make_vec(..., vectorization_mode='sync') for terrain"
-            )
         n = len(bases)
         self.autoreset_mode, num_threads = conventions.check_vector_settings(
             autoreset_mode, max_episode_steps, num_threads, n
@@ -177,6 +165,7 @@ class CPGQuadVectorEnv(VectorEnv):
         self.action_mode = first.config.action_mode
 
         self._physics = GhostDogBatch([base.robot for base in bases], self.n_substeps, num_threads)
+        self._perturbations = VectorPerturbations(bases, self._physics)
         kinds = [base.generator_kind for base in bases]
         self._cpg_rows = np.array([i for i, kind in enumerate(kinds) if kind == "cpg"], dtype=np.intp)
         self._own_rows = [i for i, kind in enumerate(kinds) if kind not in (None, "cpg")]
@@ -221,12 +210,6 @@ class CPGQuadVectorEnv(VectorEnv):
             raise ValueError(f"reset options must be a mapping such as {{'gait': 'trot'}}, got {options!r}")
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
-        _refuse_perturbations(options.get("pushes"), options.get("body"), "reset option")
-        if options.get("terrain") is not None:
-            raise ValueError(
-                "CPGQuadVectorEnv does not run the reset option 'terrain' (its envs have the MJCF's flat "
-                "floor); use gym.make_vec(..., vectorization_mode='sync') for terrain"
-            )
         if options.get("schedule") is not None:
             raise ValueError(
                 "CPGQuadVectorEnv does not run the reset option 'schedule' (a mid-episode switch changes "
@@ -251,9 +234,8 @@ class CPGQuadVectorEnv(VectorEnv):
         base = self._bases[i]
         if base.drive.schedule:  # (a wrapper could have passed one on)
             raise ValueError("CPGQuadVectorEnv does not run reset schedules; use gym.make('CPGQuad-v0')")
-        if base.perturbations.active:
-            _refuse_perturbations(base.perturbations.pushes, base.perturbations.body_values, "reset option")
         self._physics.load(i)
+        self._perturbations.start(i)
         row = self._cpg_row_of.get(i)
         if row is not None:
             self._cpg.load(row, base.generator.network)
@@ -267,6 +249,7 @@ class CPGQuadVectorEnv(VectorEnv):
         self._hip_targets[i] = info["hip_targets"]
         # what the episode's step infos repeat, batched by Gymnasium's own rule
         keys = ("gait", "gait_table", "frequency_hz", "mapping") if self._rhythm else ("gait", "gait_table")
+        keys += (*base.ground.info(), *(("body",) if "body" in info else ()))
         self._episode_infos.add(self, {key: info[key] for key in keys}, i)
         return obs, info
 
@@ -286,7 +269,7 @@ class CPGQuadVectorEnv(VectorEnv):
         resetting = ended if mode == AutoresetMode.NEXT_STEP else np.zeros_like(ended)
         actions = self._check_actions(actions, resetting)
         stepped = ~resetting
-        step = self._step_all(actions)
+        step = self._step_all(actions, stepped)
         rewards, terminated, truncated = step["reward"], step["terminated"], step["truncated"]
         rewards[resetting], terminated[resetting], truncated[resetting] = 0.0, False, False
         done = (terminated | truncated) & stepped
@@ -327,10 +310,13 @@ class CPGQuadVectorEnv(VectorEnv):
                     raise ValueError(f"env {i}: {error}") from error
         return a
 
-    def _step_all(self, actions: np.ndarray) -> dict[str, Any]:
-        """Every env's control step, as CPGQuadEnv.step computes it; its results by name."""
-        physics, n = self._physics, self.num_envs
+    def _step_all(self, actions: np.ndarray, stepped: np.ndarray) -> dict[str, Any]:
+        """Every env's control step, as CPGQuadEnv.step computes it; its results by name (the
+        perturbations only for the ``stepped`` envs: the others are reset after it)."""
+        physics, n, perturbed = self._physics, self.num_envs, self._perturbations.any
         x_before, y_before = physics.torso_xpos[:, 0].copy(), physics.torso_xpos[:, 1].copy()
+        if perturbed:
+            self._perturbations.kick(self._t, stepped)
         legs_now = None
         if self._rhythm:
             mapped = actions * self._residual_gain
@@ -342,10 +328,12 @@ class CPGQuadVectorEnv(VectorEnv):
             targets += mapped[:, None, :4]
         else:
             targets = np.broadcast_to((actions * HIP_RANGE_RAD[1])[:, None, :], (n, self.n_substeps, 4))
-        energy_j = physics.step_hip_targets(targets)
+        energy_j = physics.step_hip_targets(self._perturbations.delayed(targets) if perturbed else targets)
         self._t += self.control_dt
         self._elapsed += 1
         x, y, height, upright, heading = physics.torso_pose()
+        if perturbed:  # above the ground under the torso
+            height = self._perturbations.heights(x, y, height)
         # MuJoCo warned in these robots' steps: only then can the state be non-finite (as the single env)
         non_finite = np.zeros(n, dtype=bool)
         for i in np.flatnonzero(physics.last_step_warned).tolist():
@@ -383,6 +371,8 @@ class CPGQuadVectorEnv(VectorEnv):
         else:
             self._observe(actions, contacts, height, heading, legs_now)
             self._hip_targets[...] = targets[:, -1]
+        if perturbed:
+            self._perturbations.add_noise(self._obs, fine & stepped)
         fallen = reason != 0
         terminated = (fallen & self._terminates) | non_finite
         truncated = (self._t >= self._time_limits - 1e-9) & ~terminated
@@ -468,7 +458,7 @@ class CPGQuadVectorEnv(VectorEnv):
             "mechanical_power_w": step["power_w"],
             "fallen": step["fallen"],
         }
-        infos = self._episode_infos.copy_for(present)
+        infos = self._perturbations.add_infos(self._episode_infos.copy_for(present), present)
         if present.all() and not step["non_finite"].any():  # the usual step: every column, every env
             return conventions.add_every_column(infos, every_env | moved)
         infos = conventions.add_columns(infos, every_env, present)
