@@ -368,7 +368,13 @@ def test_ended_envs_must_be_reset_before_they_step_again_when_autoreset_is_off()
 
 
 @pytest.mark.parametrize(
-    "settings", [{}, {"multi_gait": ("trot", "pace", "bound")}, {"action_mode": "direct"}]
+    "settings",
+    [
+        {},
+        {"multi_gait": ("trot", "pace", "bound")},
+        {"action_mode": "direct"},
+        {"pushes": RANDOM_PUSHES, "body": RANDOM_BODY, "terrain": {"kind": "rough"}},  # robust training
+    ],
 )
 def test_the_sb3_adapter_hands_ppo_what_dummy_vec_env_does(settings):
     env_cfg = EnvConfig(time_limit_s=1.0, n_envs=3, **settings)
