@@ -44,3 +44,8 @@ html_theme = "furo"
 html_title = f"CPGQuad {release}"
 html_static_path: list[str] = []
 html_theme_options = {"navigation_with_keys": True}
+
+# Two dataclasses document a field named ``seeds`` (EvalConfig, EpisodeFlags), and Sphinx's python
+# domain warns when a bare name in an autodoc'd signature could mean either; the API pages name
+# both fully, so the ambiguity is only in that fuzzy lookup (no link is wrong or missing).
+suppress_warnings = ["ref.python"]
