@@ -158,6 +158,8 @@ def ppo_config(
 ) -> Config:
     """The shipped trot config (``settings`` None: as shipped), sized for the benchmark."""
     overrides = {section: dict(values) for section, values in (settings or {}).items()}
+    # training's own speed: the periodic evaluations (the same episodes for either) are left out
+    overrides["eval"] = {"every_steps": 0}
     overrides.setdefault("train", {}).update(
         total_timesteps=total_steps,
         checkpoint_every_steps=checkpoint_every,

@@ -247,6 +247,19 @@ def test_observation_noise_has_the_asked_std_on_the_asked_part_only():
     assert abs(np.mean(difference[:, rows])) < 0.01
 
 
+def test_noise_on_the_gait_encoding_does_not_build_up_over_an_episode():
+    # the encoding's rows change only at gait switches; noise must not ride on from step to step
+    std = 0.1
+    plain = cpg_env.make()
+    noisy = cpg_env.make(body={"observation_noise": {"gait_encoding": std}})
+    clean = np.array([plain.reset(seed=4)[0], *zero_steps(plain, 400)[0]], dtype=float)
+    dirty = np.array([noisy.reset(seed=4)[0], *zero_steps(noisy, 400)[0]], dtype=float)
+    rows = OBSERVATION_SLICES["gait_encoding"]
+    late = dirty[300:, rows] - clean[300:, rows]
+    assert np.std(late) == pytest.approx(std, rel=0.15)  # one step's noise, not 300 steps' sum
+    assert abs(np.mean(late)) < 0.02
+
+
 def test_one_observation_noise_std_covers_the_sensed_rows_and_not_the_rhythms():
     plain, noisy = cpg_env.make(), cpg_env.make(body={"observation_noise": 0.01})
     difference = noisy.reset(seed=0)[0] - plain.reset(seed=0)[0]

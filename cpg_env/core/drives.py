@@ -216,8 +216,10 @@ class ResidualDrive:
         obs[:38] = sources.read(height, heading, contacts, phase, self.legs_now, self.config.r0)
         gait = self.generator.gait
         if self._encoded is not gait:  # the encoding changes only at gait switches
-            obs[38:46] = gait_encoding(gait)
-            self._encoded = gait
+            self._encoding, self._encoded = gait_encoding(gait), gait
+        # written every step all the same: observation noise is added to the rows in place, and
+        # rows left from the last step would carry it on and on
+        obs[38:46] = self._encoding
 
     def info(self, phase: float) -> dict[str, Any]:
         """The rhythm's part of ``info``."""

@@ -18,7 +18,7 @@ from cpg_env.core import vector_conventions as conventions
 from cpg_env.core.batched import CPGBatch, GhostDogBatch
 from cpg_env.core.env import OBSERVATION_SLICES, CPGQuadEnv
 from cpg_env.core.env_config import CPGQuadConfig
-from cpg_env.core.observation import cos_sin_columns
+from cpg_env.core.observation import cos_sin_columns, gait_encoding
 from cpg_env.core.rewards import RewardBatch
 from cpg_env.core.robot import HIP_RANGE_RAD
 from cpg_env.core.vector_conventions import AUTORESET_MODES, default_num_threads, info_row
@@ -37,8 +37,7 @@ class CPGQuadVectorEnv(VectorEnv):
     exactly as :class:`gymnasium.vector.SyncVectorEnv` would batch them).
 
     How: env i is a plain :class:`cpg_env.core.env.CPGQuadEnv`, whose own ``reset`` starts each
-    episode as it is. Each step batches what is the same operation for every robot, in the single
-    env's order:
+    episode. Each step batches what is the same operation for every robot, in the single env's order:
 
     * the residual on each env's offsets and scales, and the hip targets, as array operations;
     * every ``generator="cpg"`` network advanced by one stacked product (:class:`CPGBatch`);
@@ -46,11 +45,10 @@ class CPGQuadVectorEnv(VectorEnv):
       (:class:`GhostDogBatch`), and the torso, contact and energy readings off it;
     * the observation rows, filled by name (:data:`cpg_env.core.env.OBSERVATION_SLICES`).
 
-    Per env, with that env's own objects: the action check where an action needs clipping or is
-    refused (the single env's errors, naming the env), a tracked speed's kernel and the gait-keeping
-    score (each env's :class:`cpg_env.core.rewards.Reward`; the other terms and the sums in
-    :class:`cpg_env.core.rewards.RewardBatch`'s batched form), the ``"sine"`` and ``"cpg_reset"`` generators
-    (advanced, and fed the contacts, one by one), and a step in which MuJoCo warned.
+    Per env, with its own objects: a refused or clipped action's check, a tracked speed's kernel and
+    the gait-keeping score (the other reward terms in :class:`cpg_env.core.rewards.RewardBatch`'s
+    batched form), generators other than ``"cpg"`` (advanced and fed the contacts one by one), and
+    a step in which MuJoCo warned.
 
     Perturbations and terrain (``pushes``, ``body``, ``terrain``: settings and reset options) run
     as in the single env, from each env's own objects (:mod:`cpg_env.core.vector_perturbations`):
@@ -58,10 +56,9 @@ class CPGQuadVectorEnv(VectorEnv):
     kicks, servo delay, noise and ground height are applied to its rows. None costs nothing.
 
     Refused, with an error naming it: the ``schedule`` reset option (a mid-episode switch changes a
-    network's operator in the middle of an episode; run schedules on ``gym.make`` or a sync vector
-    env), a render mode, and, in :meth:`from_envs`, wrappers that change ``step``. Every env needs
-    the same action mode, ``control_dt`` and ``xml_file``, and terrain in all or none (one step
-    shape, one model layout).
+    network's operator; run schedules on ``gym.make`` or a sync vector env), a render mode, and in
+    :meth:`from_envs` wrappers that change ``step``. Every env needs the same action mode,
+    ``control_dt`` and ``xml_file``, and terrain in all or none (one step shape, one model layout).
 
     ## Arguments
     ``CPGQuadVectorEnv(num_envs=None, config=None, *, configs=None, max_episode_steps=None,
@@ -189,6 +186,7 @@ class CPGQuadVectorEnv(VectorEnv):
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._obs = np.zeros((n, *self.single_observation_space.shape), np.float32)
         self._hip_targets = np.zeros((n, 4))
+        self._encoding = np.zeros((n, 8))
         self._legs = np.zeros((n, self.n_substeps, 4))
         self._phase = np.full(n, math.nan)
         self._episode_infos = conventions.EpisodeInfos()
@@ -246,6 +244,8 @@ class CPGQuadVectorEnv(VectorEnv):
             self._phase[i] = info["oscillator_phase"]
         self._t[i], self._elapsed[i], self._ended[i] = base.t, 0, False
         self._obs[i] = obs
+        if base.generator is not None:  # the episode's own (clean) encoding: schedules are refused
+            self._encoding[i] = gait_encoding(base.generator.gait)
         self._hip_targets[i] = info["hip_targets"]
         # what the episode's step infos repeat, batched by Gymnasium's own rule
         keys = ("gait", "gait_table", "frequency_hz", "mapping") if self._rhythm else ("gait", "gait_table")
@@ -436,6 +436,7 @@ class CPGQuadVectorEnv(VectorEnv):
         if legs_now is not None:
             obs[:, rows["oscillator_phase_cos_sin"]] = cos_sin_columns(self._phase.tolist())
             obs[:, rows["leg_outputs"]] = legs_now / self._r0
+            obs[:, rows["gait_encoding"]] = self._encoding  # as the drive writes it, every step
         obs[:, self._action_rows] = actions
 
     # --- info ---------------------------------------------------------------------------------
