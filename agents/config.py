@@ -1,6 +1,6 @@
 """Typed configuration of a residual-PPO run, loaded from layered YAML.
 
-A config file (``agents/configs/ppo_residual.yaml``, :data:`DEFAULT_CONFIG`) has three layers, applied in this order::
+A config file (``agents/configs/ppo_residual.yaml``, :data:`DEFAULT_CONFIG`) has these layers, applied in this order::
 
     defaults:            # env / ppo / train / eval sections, shared by every run
       env: {...}
@@ -11,6 +11,8 @@ A config file (``agents/configs/ppo_residual.yaml``, :data:`DEFAULT_CONFIG`) has
       trot: {env: {...}, ppo: {...}}
     direct:              # overrides for PPO from scratch (env.action_mode == "direct")
       ppo: {...}
+    robust:              # overrides for robust residuals (train.variant == "robust")
+      env: {...}
 
 then the caller's ``overrides`` (the command line) on top of everything. A resolved
 ``config.yaml`` from a run folder (plain ``env`` / ``ppo`` / ``train`` / ``eval`` sections) is accepted too,
@@ -46,7 +48,7 @@ DEFAULT_CONFIG = CONFIG_DIR / "ppo_residual.yaml"
 ``--config`` unless given)."""
 
 SECTIONS: tuple[str, ...] = ("env", "ppo", "train", "eval")
-LAYERS: tuple[str, ...] = ("defaults", "gaits", "multi_gait", "direct")
+LAYERS: tuple[str, ...] = ("defaults", "gaits", "multi_gait", "direct", "robust")
 
 
 # --- YAML -------------------------------------------------------------------------------------
@@ -96,7 +98,7 @@ def resolve_config(
 
     Layers: ``defaults``, then ``gaits[gait]`` for a single-gait run or ``multi_gait`` for a run
     whose gaits share one policy, then ``direct`` if the resulting ``env.action_mode`` is
-    ``"direct"``, then ``overrides`` (nested ``{"train": {"seed": 1}, ...}``), which always win.
+    ``"direct"``, then ``robust`` if ``train.variant`` is ``"robust"``, then ``overrides`` (nested ``{"train": {"seed": 1}, ...}``), which always win.
     """
     where = str(path)
     data = read_yaml(path)
@@ -125,6 +127,8 @@ def resolve_config(
     _check_keys(direct, Config, f"{where}: direct")
     multi = _mapping(layered.get("multi_gait"), f"{where}: multi_gait")
     _check_keys(multi, Config, f"{where}: multi_gait")
+    robust = _mapping(layered.get("robust"), f"{where}: robust")
+    _check_keys(robust, Config, f"{where}: robust")
 
     layers = [defaults]
     if gait is not None:
@@ -138,6 +142,8 @@ def resolve_config(
         layers.append(per_gait.get(chosen) or {})
     if _merge(*layers, overrides).get("env", {}).get("action_mode") == "direct":
         layers.append(direct)
+    if _merge(*layers, overrides).get("train", {}).get("variant") == "robust":
+        layers.append(robust)
     return Config.from_dict(_merge(*layers, overrides), where=where)
 
 

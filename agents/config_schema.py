@@ -47,6 +47,9 @@ class EnvConfig(CPGQuadConfig):
     """Scale rewards by the running std of the discounted return (VecNormalize)."""
     clip_obs: float = 10.0
     """Clip normalised observations to +-clip_obs."""
+    terrain_curriculum: bool = False
+    """Draw each episode's ground at reset (:class:`agents.curriculum.TerrainCurriculum`), each env
+    climbing to harder ground while its robot keeps its feet; needs ``terrain`` set (its grid)."""
 
     def __post_init__(self) -> None:
         own = [f for f in dataclasses.fields(self) if f.name == "gait" or f.name not in _ENV_SETTINGS]
@@ -55,6 +58,11 @@ class EnvConfig(CPGQuadConfig):
         for name in (self.gait, *self.multi_gait):
             if name not in known:
                 raise ConfigError(f"env: unknown gait {name!r}; valid gaits are {list(known)}")
+        if self.terrain_curriculum and self.terrain is None:
+            raise ConfigError(
+                "env.terrain_curriculum needs env.terrain (e.g. {kind: flat}): the heightfield grid whose "
+                "ground each episode the curriculum draws"
+            )
         try:
             super().__post_init__()
         except ValueError as error:
@@ -157,6 +165,10 @@ class TrainConfig:
     """Episodes averaged for the logged episode reward and speed."""
     torch_threads: int = 1
     """Torch CPU threads: 1 leaves the other cores to the environments."""
+    variant: Literal["flat", "robust"] = "flat"
+    """What the run trains: ``flat`` (the perfect world) or ``robust`` (the config file's ``robust``
+    layer: pushes, a randomised body and the terrain curriculum); ``install_pretrained`` files it
+    under that variant."""
 
     def __post_init__(self) -> None:
         _check_types(self, dataclasses.fields(self), "train")

@@ -29,25 +29,29 @@ LEVEL_STEP = 0.05
 
 class TerrainCurriculum(gym.Wrapper):
     """Each episode on ground drawn at reset: a kind of :data:`HARDEST`, its strength uniform in
-    [0, level] times the hardest (slopes up or down), from ``np.random.default_rng(seed)``.
+    [0, level] times the hardest (slopes up or down).
 
-    The env must be made with terrain (``terrain={"kind": "flat"}`` builds its heightfield); a
-    ``terrain`` reset option given by the caller wins over the draw.
+    The draws come from the wrapper's own generator, seeded by a seeded reset with that seed (as
+    Gymnasium seeds ``np_random``; unseeded, it is seeded from fresh entropy), so the env's own
+    draws stay as they are. The env must be made with terrain (``terrain={"kind": "flat"}`` builds
+    its heightfield); a ``terrain`` reset option given by the caller wins over the draw.
     """
 
-    def __init__(self, env: gym.Env, seed: int, level: float = 0.0) -> None:
+    def __init__(self, env: gym.Env, level: float = 0.0) -> None:
         super().__init__(env)
         if getattr(env.unwrapped.config, "terrain", None) is None:
             raise ValueError(
                 "TerrainCurriculum needs an env made with terrain (e.g. terrain={'kind': 'flat'}), "
                 "whose heightfield each episode reshapes"
             )
-        self._rng = np.random.default_rng(seed)
+        self._rng: np.random.Generator | None = None
         self.level = check_level(level)
         """The hardest ground this env draws, as a share of :data:`HARDEST` (0: flat)."""
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Draw this episode's ground, then reset on it."""
+        if seed is not None or self._rng is None:
+            self._rng = np.random.default_rng(seed)
         options = dict(options or {})
         kind = str(self._rng.choice(list(HARDEST)))
         strength = float(self._rng.uniform(0.0, self.level))

@@ -4,7 +4,7 @@ every one handing SB3 float32 rewards, then VecNormalize.
 
 The wrapper stack, innermost first::
 
-    CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> EpisodeStats -> Monitor      (one per env)
+    CPGQuad-v0 -> [GaitSampler] -> [TerrainCurriculum] -> EpisodeSpeed -> EpisodeStats -> Monitor
     -> DummyVecEnv | Float32RewardSubprocVecEnv (env.vec_env) -> VecNormalize
 
 or, with ``env.vec_env: native``, every env in one :class:`cpg_env.core.vector_env.CPGQuadVectorEnv`
@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 import cpg_env  # registers CPGQuad-v0 (also in subprocess workers); cpg_env.make builds the envs
 from agents.config import Config, EnvConfig
+from agents.curriculum import TerrainCurriculum
 from agents.episode_stats import EPISODE_STATS_KEYS, EpisodeStats
 from agents.native_vec_env import NativeVecEnv
 from agents.wrappers import SPEED_KEY, EpisodeSpeed, GaitSampler
@@ -50,8 +51,11 @@ def make_env_fn(env_cfg: EnvConfig, ignore_sigint: bool = False) -> Callable[[],
             # Ctrl-C reaches the whole process group; the workers must outlive it so that the
             # main process can save its final checkpoint and then close them cleanly.
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+        env = make_env(env_cfg)
+        if env_cfg.terrain_curriculum:  # training's own draw of each episode's ground
+            env = TerrainCurriculum(env)
         return Monitor(
-            EpisodeStats(EpisodeSpeed(make_env(env_cfg))),
+            EpisodeStats(EpisodeSpeed(env)),
             info_keywords=(SPEED_KEY, "gait", *EPISODE_STATS_KEYS),
         )
 

@@ -3,7 +3,7 @@
 ``env.vec_env: native`` (``python -m agents.train --vec-env native``) trains on it. It stands in
 for the per-env stack of :func:`agents.residual_ppo.make_env_fn` behind a ``DummyVecEnv``::
 
-    CPGQuad-v0 -> [GaitSampler] -> EpisodeSpeed -> EpisodeStats -> Monitor   (one per env)
+    CPGQuad-v0 -> [GaitSampler] -> [TerrainCurriculum] -> EpisodeSpeed -> EpisodeStats -> Monitor
     -> DummyVecEnv
 
 and hands SB3 the same numbers for the same seeds: observations, float32 rewards (as
@@ -33,6 +33,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from agents.config import ConfigError, EnvConfig
+from agents.curriculum import TerrainCurriculum
 from agents.episode_stats import ENTRAINED_KEY, EPISODE_STATS_KEYS, FELL_KEY, EpisodeStats, footfall_entrained
 from agents.wrappers import SPEED_KEY, EpisodeSpeed, GaitSampler
 from cpg_env import ENV_ID
@@ -51,7 +52,8 @@ class NativeVecEnv(VecEnv):
         envs: list[gym.Env] = []
         for _ in range(n_envs):
             env: gym.Env = CPGQuadEnv(env_cfg.settings())
-            envs.append(GaitSampler(env, env_cfg.multi_gait) if env_cfg.multi_gait else env)
+            env = GaitSampler(env, env_cfg.multi_gait) if env_cfg.multi_gait else env
+            envs.append(TerrainCurriculum(env) if env_cfg.terrain_curriculum else env)
         # disabled autoreset: each step's infos are all steps' (none is a reset's), and the envs
         # that ended are reset right after, as DummyVecEnv resets them
         self.vector_env = CPGQuadVectorEnv.from_envs(

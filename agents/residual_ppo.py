@@ -25,6 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from agents.agent import ResidualPolicyAgent
 from agents.callbacks import CheckpointCallback, EvalCallback, ProgressCallback, StopOnRequest, StopRequest
 from agents.config import Config, ConfigError, load_config, pin_gait_settings
+from agents.curriculum import TerrainCurriculumCallback
 from agents.envs import Float32RewardSubprocVecEnv, make_env, make_env_fn, make_vec_env, normalize
 from agents.policy import zero_action_head
 from agents.runs import (
@@ -193,6 +194,8 @@ def train(
     ]
     if config.eval.enabled:
         callbacks.insert(1, EvalCallback(run_dir, config, vec_normalize, label, stop))
+    if config.env.terrain_curriculum:
+        callbacks.append(TerrainCurriculumCallback())
     print(
         f"[{label}] {'resuming at' if resume else 'starting at'} {start_steps:,} steps; training "
         f"{remaining:,} more with {config.env.n_envs} env(s)"

@@ -66,6 +66,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="W",
         help="weight of the gait-keeping reward term (env.reward_weights.gait)",
     )
+    parser.add_argument(
+        "--variant",
+        choices=("flat", "robust"),
+        default=None,
+        help="robust: train with pushes, a randomised body and a terrain curriculum (the config's robust layer)",
+    )
     parser.add_argument("--total-timesteps", type=int, default=None, help="env steps of the whole run")
     parser.add_argument("--seed", type=int, default=None)
     parser.add_argument(
@@ -123,7 +129,7 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
         env["reward_weights"] = {"gait": args.gait_weight}
     if args.vec_env is not None:
         env["vec_env"] = args.vec_env
-    for key in ("total_timesteps", "seed", "checkpoint_every_steps", "run_root", "exp_name"):
+    for key in ("total_timesteps", "seed", "checkpoint_every_steps", "run_root", "exp_name", "variant"):
         if getattr(args, key) is not None:
             train_[key] = getattr(args, key)
     if args.no_progress_bar:

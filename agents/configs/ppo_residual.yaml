@@ -97,3 +97,29 @@ direct:
     zero_init_action_mean: false  # SB3's ortho init (gain 0.01) is near zero anyway
   train:
     exp_name: ppo_direct
+
+# Robust residuals (`--variant robust`, train.variant: robust): the same policy and PPO, trained
+# off the perfect world as legged_gym and MuJoCo Playground's Go1 are: random kicks (legged_gym
+# pushes up to 1 m/s), a body drawn at every reset within the robustness benchmark's ranges, and
+# ground from a terrain curriculum (agents/curriculum.py: each env climbs from flat ground to 10
+# degree slopes, 4 cm roughness and 4 cm steps while it keeps its feet). Installed as
+# load_pretrained(gait, variant="robust").
+robust:
+  env:
+    pushes:
+      interval_s: [2.0, 4.0]
+      size_m_s: [0.0, 1.0]
+    body:
+      mass_scale: [0.7, 1.3]
+      com_offset_m: [-0.02, 0.02]
+      friction_scale: [0.4, 1.5]
+      knee_stiffness_scale: [0.8, 1.2]
+      knee_damping_scale: [0.8, 1.2]
+      hip_gain_scale: [0.8, 1.2]
+      latency_s: [0.0, 0.02]
+    terrain:
+      kind: flat
+    terrain_curriculum: true
+  train:
+    exp_name: ppo_robust
+    total_timesteps: 2000000
