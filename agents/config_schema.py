@@ -37,8 +37,10 @@ class EnvConfig(CPGQuadConfig):
     ``native``: every robot in one :class:`cpg_env.core.vector_env.CPGQuadVectorEnv` (one MuJoCo call a step,
     on every CPU; the same numbers as ``dummy`` for the same seeds).
 
-    One env step takes ~0.3 ms, less than a SubprocVecEnv round trip, so on few cores ``dummy``
-    is faster (2 cores: 1,400 vs 710 env steps/s with 2 envs). The choice is one of speed only:
+    One env step takes ~0.2 ms, less than a SubprocVecEnv round trip, so on few cores ``dummy``
+    is faster than ``subproc`` (2 cores: 1,400 vs 710 env steps/s with 2 envs), and ``native``
+    faster than both (2 cores, residual PPO on trot: 4,499 env steps/s with 32 envs against 1,797
+    for 4 in ``dummy``; docs/results/speed.md). The choice is one of speed only:
     both hand the policy float32 rewards (agents.residual_ppo.Float32RewardSubprocVecEnv), so the
     same seed trains the same weights, bit for bit, with either (tested)."""
     norm_obs: bool = True

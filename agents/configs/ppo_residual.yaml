@@ -7,13 +7,13 @@
 #
 # Budget: 300k env steps, the budget of the shipped per-gait policies (agents/pretrained/; the
 # multi-gait one had 2M). Speed on the 2-core dev machine, trot, seed 0, the machine otherwise idle
-# (python scripts/bench_vector_env.py --ppo --sizes 32 --threads 2): 3,959 env steps/s end to end
-# including the PPO updates (76 s per 300k run), against 1,675 for the settings before the native
-# vector env (4 envs x 512 steps in a DummyVecEnv, in the same run); +20 % over the hand-tuned
-# CPG with the gait kept after 225,280 steps, 58 s (before: 245,760 steps, 147 s). The updates are
-# now about half the time; they cost per minibatch (80 a rollout), hardly per sample, and fewer
-# minibatches learned slower (batch 512, 10 epochs: not within 300k; batch 512, 5 epochs: not
-# within 400k).
+# (python scripts/bench_vector_env.py --ppo ..., docs/results/speed.md): 4,499 env steps/s end to end
+# including the PPO updates (67 s per 300k run), 2.50x the 1,797 of the settings before the native
+# vector env (4 envs x 512 steps in a DummyVecEnv, in the same run); +20 % over the hand-tuned CPG
+# with the gait kept after 225,280 steps, 50 s (before: 245,760 steps, 135 s). 64 envs x 32 steps
+# ran faster (5,036/s) but learned slower (0.99 m/s at 300k against 1.07). The updates cost per
+# minibatch (80 a rollout), hardly per sample, and fewer minibatches learned slower (batch 512,
+# 10 epochs: not within 300k; batch 512, 5 epochs: not within 400k).
 
 defaults:
   env:                            # the env's own defaults (cpg_env/core/env_config.py) unless set here
