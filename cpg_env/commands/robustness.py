@@ -9,7 +9,8 @@ agents of the installed sources (``--pretrained``: the flat-ground residuals; ``
 robust ones; ``--ppo RUN``), each policy on its own gait. Writes into ``--out`` (default
 ``results/robustness/``): ``robustness.csv`` (one row per episode), ``summary.csv``,
 ``robustness.md`` (fall rate with its 95 % interval, speed, share entrained, kicks recovered
-within two cycles, per rung, gait and agent), ``falls_<gait>.png`` and ``recovery.png``.
+within two cycles, per rung, gait and agent), ``falls_<gait>.png``, ``recovery.png`` and
+``kicked_<gait>.png`` (each agent's footfalls through 1 m/s kicks, the first seed).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from cpg_env.lab.recovery import FIRST_KICK_S, KICK_EVERY_S, RECOVERED_WITHIN_CY
 from cpg_env.lab.robustness import (
     LADDERS,
     breaking_kick,
+    kicked_episodes,
     robustness_markdown,
     robustness_summary,
     run_robustness,
@@ -43,6 +45,8 @@ FULL = {"seeds": 10, "first_seed": 3000, "episode_s": 20.0, "gaits": ("trot", "p
 """``--full``: seeds 3000-3009, which neither the tuner (0..., 1000...) nor the gait benchmark
 (2000...) has used; the issue's four gaits."""
 FEEDBACK_CPG = "cpg_feedback"
+KICKED_DIAGRAM_M_S = 1.0
+"""The kick of the footfall diagrams (``kicked_<gait>.png``): legged_gym's largest push."""
 FLAGS = EpisodeFlags(seeds=None, first_seed=None, episode_s=None, out=Path("results/robustness"))
 
 
@@ -141,13 +145,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     report += ["", f"Wall time: {elapsed_s:.1f} s."]
     (out / "robustness.md").write_text("\n".join(report) + "\n")
     if not args.no_plots:
-        from cpg_env.viz.plots import save_figure
+        from cpg_env.viz.plots import gait_diagram, save_figure
         from cpg_env.viz.robustness_plots import fall_rate_figure, recovery_figure
 
         for gait in args.gaits:
             save_figure(fall_rate_figure(summary, gait), out / f"falls_{gait}.png")
         if "kick" in rungs:
             save_figure(recovery_figure(summary), out / "recovery.png")
+            for gait in args.gaits:  # how each agent's feet take the kicks, on the first seed
+                episodes = kicked_episodes(
+                    [*agents, *own_gait.get(gait, ())], gait, KICKED_DIAGRAM_M_S, seeds[0], args.episode_s
+                )
+                start_s = FIRST_KICK_S - 1.0
+                figure = gait_diagram(
+                    episodes, gait, start_s=start_s, span_s=min(7.0, args.episode_s - start_s)
+                )
+                save_figure(figure, out / f"kicked_{gait}.png")
     print("\n".join(report[2:]))
     print(f"\nwrote {out}/ in {elapsed_s:.1f} s", file=sys.stderr)
     return 0

@@ -170,6 +170,18 @@ def run_robustness(
     return rows
 
 
+def kicked_episodes(
+    agents: Sequence[Agent], gait: str, size_m_s: float, seed: int, episode_s: float
+) -> dict[str, tuple]:
+    """Agent name -> one kicked episode's (trace, extras) on ``gait`` (the kick ladder's rung
+    ``size_m_s``, seed ``seed``), for the footfall diagram of how each agent's feet take the kicks."""
+    rung = ladder("kick").env_kwargs(size_m_s) | {"gait": gait, "time_limit_s": float(episode_s)}
+    return {
+        agent_name(agent): evaluate(agent, rung, 1, [seed], keep_episodes=True).episodes[0]
+        for agent in agents
+    }
+
+
 def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """The Wilson score interval of a rate k/n (95 % at z = 1.96); (nan, nan) for n = 0."""
     if n == 0:
@@ -268,6 +280,7 @@ __all__ = [
     "Ladder",
     "RobustnessEpisode",
     "breaking_kick",
+    "kicked_episodes",
     "ladder",
     "robustness_episode",
     "robustness_markdown",

@@ -25,8 +25,12 @@ def fall_rate_figure(summary: Summary, gait: str) -> Figure:
     Wilson interval as a band."""
     rows = [r for r in summary if r["gait"] == gait]
     ladders, agents = _ordered(rows, "ladder"), _ordered(rows, "agent")
-    fig = new_figure(figsize=(3.2 * max(1, len(ladders)), 3.2), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, max(1, len(ladders)), sharey=True))
+    columns = min(3, max(1, len(ladders)))
+    n_rows = -(-max(1, len(ladders)) // columns)
+    fig = new_figure(figsize=(4.0 * columns, 3.0 * n_rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(n_rows, columns, sharey=True, squeeze=False).ravel())
+    for ax in axes[len(ladders) :]:
+        ax.set_visible(False)
     for ax, name in zip(axes, ladders, strict=False):
         for agent in agents:
             points = sorted((r["value"], r) for r in rows if r["ladder"] == name and r["agent"] == agent)
@@ -38,7 +42,8 @@ def fall_rate_figure(summary: Summary, gait: str) -> Figure:
             ax.fill_between(x, low, high, alpha=0.15)
         ax.set_xlabel(f"{name} ({ladder(name).unit})")
         ax.set_ylim(-0.03, 1.03)
-    axes[0].set_ylabel("fall rate (95 % interval)")
+    for ax in axes[::columns]:
+        ax.set_ylabel("fall rate (95 % interval)")
     axes[0].legend(fontsize=7)
     fig.suptitle(f"{gait}: falls up each ladder")
     return fig
