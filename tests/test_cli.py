@@ -24,6 +24,7 @@ COMMANDS = (
     "distill",
     "evaluate",
     "gait-tradeoff",
+    "robustness",
     "sweep",
     "train",
     "tune",

@@ -279,6 +279,6 @@ def test_a_shipped_policy_folder_without_its_statistics_says_which_file_is_missi
     ):
         load_pretrained("trot", root=tmp_path / "pretrained")
     with pytest.raises(
-        PretrainedNotFoundError, match=r"no pretrained policy for gait 'pace' .* available gaits: none"
+        PretrainedNotFoundError, match=r"no flat pretrained policy for gait 'pace' .* available gaits: none"
     ):
         load_pretrained("pace", root=tmp_path / "pretrained")
