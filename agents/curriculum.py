@@ -17,6 +17,8 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from cpg_env.core.checks import real_number
+
 HARDEST: dict[str, dict[str, float]] = {
     "slope": {"slope_deg": 10.0},
     "rough": {"roughness_m": 0.04},
@@ -68,11 +70,10 @@ class TerrainCurriculum(gym.Wrapper):
 
 def check_level(level: object) -> float:
     """``level`` as a float in [0, 1], or a ValueError naming it."""
-    if isinstance(level, bool) or not isinstance(level, int | float | np.floating | np.integer):
+    number = real_number("a curriculum level", level, "a number in [0, 1]")
+    if not (math.isfinite(number) and 0.0 <= number <= 1.0):
         raise ValueError(f"a curriculum level must be a number in [0, 1], got {level!r}")
-    if not (math.isfinite(level) and 0.0 <= level <= 1.0):
-        raise ValueError(f"a curriculum level must be a number in [0, 1], got {level!r}")
-    return float(level)
+    return number
 
 
 class TerrainCurriculumCallback(BaseCallback):

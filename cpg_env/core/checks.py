@@ -9,8 +9,13 @@ refuse them with the setting's name instead.
 from __future__ import annotations
 
 import numbers
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import TypeVar
 
 import numpy as np
+
+T = TypeVar("T")
 
 
 def is_real_number(value: object) -> bool:
@@ -44,4 +49,23 @@ def real_array(name: str, value: object) -> np.ndarray:
     return np.array(array, dtype=np.float64)
 
 
-__all__ = ["is_real_number", "real_array", "real_number"]
+def dataclass_from(name: str, value: object, cls: type[T], example: str = "") -> T:
+    """``value`` as a ``cls``: itself, or a plain mapping of its fields (an unknown key is a
+    ValueError naming it and the valid ones); anything else a ValueError naming ``name``, the
+    value and, where given, an ``example`` mapping. Every settings dataclass that also takes a
+    plain mapping (the env's, the perturbations', the terrain's) comes through here."""
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        valid = [f.name for f in fields(cls)]
+        unknown = sorted(set(value) - set(valid))
+        if unknown:
+            raise ValueError(f"{name}: unknown keys {unknown}; valid keys are {valid}")
+        return cls(**value)
+    such_as = f" such as {example}" if example else ""
+    raise ValueError(
+        f"{name} must be a {cls.__name__}, a mapping of its fields{such_as} or None, got {value!r}"
+    )
+
+
+__all__ = ["dataclass_from", "is_real_number", "real_array", "real_number"]

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
 import numpy as np
 
-from cpg_env.core.checks import is_real_number, real_number
+from cpg_env.core.checks import dataclass_from, is_real_number, real_number
 from cpg_env.core.cpg import (
     MAX_FREQUENCY_HZ,
     ZERO_LAG_MODES,
@@ -318,15 +318,7 @@ def _dataclass_arg(name: str, value: object, cls: type, none_ok: bool = False):
     """``value`` as a ``cls``: None gives the defaults (or stays None), a plain mapping its fields."""
     if value is None:
         return None if none_ok else cls()
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, Mapping):
-        valid = [f.name for f in fields(cls)]
-        unknown = sorted(set(value) - set(valid))
-        if unknown:
-            raise ValueError(f"{name}: unknown keys {unknown}; valid keys are {valid}")
-        return cls(**value)
-    raise ValueError(f"{name} must be a {cls.__name__}, a mapping of its fields or None, got {value!r}")
+    return dataclass_from(name, value, cls)
 
 
 __all__ = [

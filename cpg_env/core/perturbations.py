@@ -24,7 +24,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from cpg_env.core.checks import is_real_number
+from cpg_env.core.checks import dataclass_from, is_real_number
 from cpg_env.core.gaits import LEGS
 from cpg_env.core.ghostdog_model import TORSO_BODY
 from cpg_env.core.observation import DIRECT_OBSERVATION_PARTS, OBSERVATION_PARTS
@@ -75,19 +75,6 @@ def _range(where: str, value: object, low_bound: float, *, open_low: bool = Fals
 
 def _is_pair(value: object) -> bool:
     return isinstance(value, Sequence) and not isinstance(value, str | bytes) and len(value) == 2
-
-
-def _fields_from(cls: type, where: str, value: object) -> Any:
-    """``value`` as a ``cls``: itself, or a plain mapping of its fields (unknown keys named)."""
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, Mapping):
-        valid = [f.name for f in fields(cls)]
-        unknown = sorted(set(value) - set(valid))
-        if unknown:
-            raise ValueError(f"{where}: unknown keys {unknown}; valid keys are {valid}")
-        return cls(**value)
-    raise ValueError(f"{where} must be a {cls.__name__}, a mapping of its fields or None, got {value!r}")
 
 
 def draw(np_random: np.random.Generator, bounds: Range) -> float:
@@ -148,7 +135,7 @@ class PushSettings:
             raise ValueError(
                 f"PushSettings.kicks must be a list of kicks such as [{{'time_s': 4, 'dv_xy_m_s': [0, 1]}}], got {kicks!r}"
             )
-        kicks = tuple(_fields_from(Kick, "PushSettings.kicks entry", k) for k in kicks)
+        kicks = tuple(dataclass_from("PushSettings.kicks entry", k, Kick) for k in kicks)
         for before, after in itertools.pairwise(kicks):
             if not after.time_s > before.time_s:
                 raise ValueError(
@@ -570,7 +557,7 @@ class Perturbations:
 
 def settings_from(name: str, value: object, cls: type) -> Any:
     """``value`` as a ``cls`` (None stays None, a plain mapping gives its fields)."""
-    return None if value is None else _fields_from(cls, name, value)
+    return None if value is None else dataclass_from(name, value, cls)
 
 
 __all__ = [

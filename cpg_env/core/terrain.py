@@ -31,7 +31,7 @@ from typing import Any, Literal
 import mujoco
 import numpy as np
 
-from cpg_env.core.checks import real_number
+from cpg_env.core.checks import dataclass_from, real_number
 from cpg_env.core.ghostdog_model import FLOOR_GEOM, FOOT_RADIUS_M, load_model, resolve_xml
 
 TerrainKind = Literal["flat", "slope", "rough", "steps"]
@@ -132,21 +132,9 @@ class TerrainSettings:
     def from_value(cls, value: object, name: str = "terrain", cell_m: float | None = None) -> TerrainSettings:
         """``value`` as settings: a TerrainSettings, or a mapping of its fields (``cell_m``, when
         left out, is ``cell_m`` if given: the env's grid); anything else is a ValueError."""
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, Mapping):
-            valid = [f.name for f in fields(cls)]
-            unknown = sorted(set(value) - set(valid))
-            if unknown:
-                raise ValueError(f"{name}: unknown keys {unknown}; valid keys are {valid}")
-            given = dict(value)
-            if cell_m is not None:
-                given.setdefault("cell_m", cell_m)
-            return cls(**given)
-        raise ValueError(
-            f"{name} must be a TerrainSettings, a mapping of its fields such as {{'kind': 'slope', "
-            f"'slope_deg': 5}}, or None, got {value!r}"
-        )
+        if isinstance(value, Mapping) and cell_m is not None:
+            value = {"cell_m": cell_m} | dict(value)
+        return dataclass_from(name, value, cls, example="{'kind': 'slope', 'slope_deg': 5}")
 
 
 _USED_FIELDS: dict[str, frozenset[str]] = {
