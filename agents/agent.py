@@ -12,6 +12,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.config import Config
 from agents.envs import make_env
+from cpg_env.core.env_config import WORLD_SETTINGS
 
 
 class ResidualPolicyAgent:
@@ -65,6 +66,14 @@ class ResidualPolicyAgent:
             normalizer.venv = None
             state = state | {"obs_normalizer": normalizer}
         self.__dict__.update(state)
+
+    def task_env_kwargs(self) -> dict[str, Any]:
+        """The env settings the policy is tied to (gait, mapping, drive, reward...) without the world
+        it trained in (:data:`~cpg_env.core.env_config.WORLD_SETTINGS`: kicks, body, ground), for an
+        evaluation agent that is judged in the world the evaluation sets; {} without a config."""
+        if self.config is None:
+            return {}
+        return {k: v for k, v in self.config.env.env_kwargs().items() if k not in WORLD_SETTINGS}
 
     def make_env(self, **env_overrides: Any) -> gym.Env:
         """A raw env as in training (``env_overrides`` replace keyword arguments, e.g. ``gait``)."""

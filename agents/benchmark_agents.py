@@ -25,8 +25,7 @@ def load_ppo(run_dir: Path) -> NamedAgent:
         policy = load_agent(run_dir)
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"--ppo {run_dir}: {err}") from err
-    env_kwargs = policy.config.env.env_kwargs() if policy.config is not None else {}
-    return NamedAgent(policy, name=f"ppo:{run_dir.resolve().name}", env_kwargs=env_kwargs)
+    return NamedAgent(policy, name=f"ppo:{run_dir.resolve().name}", env_kwargs=policy.task_env_kwargs())
 
 
 class PPORuns:

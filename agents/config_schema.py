@@ -171,6 +171,10 @@ class TrainConfig:
     """What the run trains: ``flat`` (the perfect world) or ``robust`` (the config file's ``robust``
     layer: pushes, a randomised body and the terrain curriculum); ``install_pretrained`` files it
     under that variant."""
+    init_from: str | None = None
+    """Start from this policy's weights and VecNormalize statistics instead of a fresh policy
+    (fine-tuning; the run still counts its steps from 0): a run folder, a checkpoint folder, or
+    ``"pretrained"`` for the shipped flat policy of the run's gait. A resumed run ignores it."""
 
     def __post_init__(self) -> None:
         _check_types(self, dataclasses.fields(self), "train")
@@ -190,6 +194,12 @@ class TrainConfig:
             self.stats_window_episodes,
         )
         _check("train.torch_threads", self.torch_threads >= 1, "must be >= 1", self.torch_threads)
+        _check(
+            "train.init_from",
+            self.init_from is None or self.init_from.strip() != "",
+            "must be a run or checkpoint folder, 'pretrained', or null",
+            self.init_from,
+        )
         if not re.fullmatch(r"[A-Za-z0-9_.\-]+", self.exp_name):
             raise ConfigError(
                 f"train.exp_name must be letters, digits, '_', '-' or '.', got {self.exp_name!r}"

@@ -26,8 +26,8 @@ import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
+from agents.agent import ResidualPolicyAgent
 from agents.config import load_config
-from agents.residual_ppo import ResidualPolicyAgent
 from agents.runs import (
     COMMAND_FILE,
     CONFIG_FILE,
@@ -117,9 +117,10 @@ def load_pretrained(
 
 
 def as_agent(policy: ResidualPolicyAgent, name: str) -> NamedAgent:
-    """A loaded policy as a named evaluation agent, pinned to the env settings it was trained in."""
-    env_kwargs = policy.config.env.env_kwargs() if policy.config is not None else {}
-    return NamedAgent(policy, name=name, env_kwargs=env_kwargs)
+    """A loaded policy as a named evaluation agent, pinned to the task settings it was trained with
+    (its gait's mapping, drive, reward...) but not to the world it trained in: a robust policy's
+    kicks, random body and ground are the evaluation's to set (:meth:`ResidualPolicyAgent.task_env_kwargs`)."""
+    return NamedAgent(policy, name=name, env_kwargs=policy.task_env_kwargs())
 
 
 def pretrained_agents(

@@ -72,6 +72,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="robust: train with pushes, a randomised body and a terrain curriculum (the config's robust layer)",
     )
+    parser.add_argument(
+        "--init-from",
+        default=None,
+        metavar="RUN|CHECKPOINT|pretrained|none",
+        help="start from this policy (fine-tuning): a run or checkpoint folder, 'pretrained' for the "
+        "shipped flat policy of the gait, or 'none' for a fresh policy (default: the config's train.init_from)",
+    )
     parser.add_argument("--total-timesteps", type=int, default=None, help="env steps of the whole run")
     parser.add_argument("--seed", type=int, default=None)
     parser.add_argument(
@@ -132,6 +139,8 @@ def overrides_from(args: argparse.Namespace) -> dict[str, Any]:
     for key in ("total_timesteps", "seed", "checkpoint_every_steps", "run_root", "exp_name", "variant"):
         if getattr(args, key) is not None:
             train_[key] = getattr(args, key)
+    if args.init_from is not None:
+        train_["init_from"] = None if args.init_from == "none" else args.init_from
     if args.no_progress_bar:
         train_["progress_bar"] = False
     eval_: dict[str, Any] = {}

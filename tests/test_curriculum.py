@@ -1,5 +1,6 @@
 """The terrain curriculum and robust residual training: the ground each episode gets, how the
-level moves, and a tiny robust run that trains, installs and loads as the ``robust`` variant."""
+level moves, a robust run's start from the flat policy, and a tiny robust run that trains,
+installs and loads as the ``robust`` variant."""
 
 from __future__ import annotations
 
@@ -8,11 +9,22 @@ import pytest
 from stable_baselines3 import PPO
 
 import cpg_env
-from agents.config import DEFAULT_CONFIG, ConfigError, resolve_config
+from agents.config import DEFAULT_CONFIG, ConfigError, load_config, resolve_config
 from agents.curriculum import HARDEST, TerrainCurriculum, TerrainCurriculumCallback, check_level
 from agents.envs import make_vec_env
-from agents.pretrained import PretrainedNotFoundError, install_pretrained, load_pretrained
-from agents.residual_ppo import train
+from agents.pretrained import (
+    PRETRAINED_DIR,
+    PretrainedNotFoundError,
+    as_agent,
+    install_pretrained,
+    load_pretrained,
+)
+from agents.residual_ppo import build_model, normalize, train
+from agents.runs import load_checkpoint
+from agents.train import overrides_from, parse_args
+from agents.warm_start import init_checkpoint, warm_start
+from cpg_env.core.env_config import WORLD_SETTINGS
+from cpg_env.lab.rollout import make_env as make_agent_env
 
 
 def curriculum_env(level: float) -> TerrainCurriculum:
@@ -77,10 +89,10 @@ def test_the_robust_variant_layers_pushes_a_body_and_the_curriculum_on_the_gaits
     flat = resolve_config(DEFAULT_CONFIG, gait="trot")
     robust = resolve_config(DEFAULT_CONFIG, gait="trot", overrides={"train": {"variant": "robust"}})
     assert flat.env.pushes is None and flat.env.body is None and not flat.env.terrain_curriculum
-    assert robust.env.pushes.size_m_s == (0.0, 1.0)
+    assert robust.env.pushes.size_m_s == (0.0, 2.0)
     assert robust.env.body.mass_scale == (0.7, 1.3) and robust.env.body.latency_s == (0.0, 0.02)
     assert robust.env.terrain.kind == "flat" and robust.env.terrain_curriculum
-    assert robust.train.exp_name == "ppo_robust"
+    assert robust.train.exp_name == "ppo_robust" and robust.train.init_from == "pretrained"
     assert robust.env.frequency_hz == flat.env.frequency_hz  # the gait's own tuned settings, kept
     with pytest.raises(ConfigError, match=r"env\.terrain_curriculum needs env\.terrain"):
         resolve_config(DEFAULT_CONFIG, gait="trot", overrides={"env": {"terrain_curriculum": True}})
@@ -94,6 +106,7 @@ def robust_run(tmp_path_factory):
         "eval": {"every_steps": 0},
         "train": {
             "variant": "robust",
+            "init_from": None,  # a fresh policy: the start from the flat one is tested below
             "total_timesteps": 512,
             "checkpoint_every_steps": 256,
             "log_every_steps": 256,
@@ -111,7 +124,7 @@ def test_the_callback_raises_each_envs_level_after_episodes_that_run_to_their_ti
         DEFAULT_CONFIG,
         gait="trot",
         overrides={
-            "train": {"variant": "robust"},
+            "train": {"variant": "robust", "init_from": None},
             "env": {"n_envs": 2, "vec_env": vec_env, "time_limit_s": 0.3},
             "ppo": {"batch_size": 64},
         },
@@ -141,3 +154,92 @@ def test_a_tiny_robust_run_trains_installs_and_loads_as_the_robust_variant(tmp_p
     env.close()
     with pytest.raises(PretrainedNotFoundError, match="no flat pretrained policy"):
         load_pretrained("trot", root=dest)
+
+
+def test_an_evaluation_agent_of_a_robust_policy_runs_in_the_evaluations_world_not_its_training_one(
+    tmp_path, robust_run
+):
+    install_pretrained(robust_run, dest=tmp_path, variant="robust")
+    agent = as_agent(load_pretrained("trot", root=tmp_path, variant="robust"), "robust")
+    assert not set(WORLD_SETTINGS) & set(agent.env_kwargs)
+    assert agent.env_kwargs["frequency_hz"] == robust_run_config(robust_run).env.frequency_hz
+    assert load_config(robust_run / "config.yaml").env.pushes is not None  # it trained kicked
+    env = make_agent_env(agent, {"gait": "trot"})
+    config = env.unwrapped.config
+    assert config.pushes is None and config.body is None and config.terrain is None
+    _, info = env.reset(seed=0)
+    assert "push_dv" not in info and "body" not in info
+    env.close()
+    kicked = make_agent_env(
+        agent, {"gait": "trot", "pushes": {"kicks": [{"time_s": 0.5, "dv_xy_m_s": [0.0, 1.0]}]}}
+    )
+    assert kicked.unwrapped.config.pushes.kicks[0].time_s == 0.5 and kicked.unwrapped.config.body is None
+    kicked.close()
+
+
+def robust_run_config(run):
+    return load_config(run / "config.yaml")
+
+
+def robust_config(**train_section) -> object:
+    overrides = {"env": {"n_envs": 4}, "train": {"variant": "robust", **train_section}}
+    return resolve_config(DEFAULT_CONFIG, gait="trot", overrides=overrides)
+
+
+def test_a_robust_run_starts_from_the_flat_policy_acting_exactly_as_it_does():
+    config = robust_config()
+    assert init_checkpoint(config) == PRETRAINED_DIR / "trot"
+    source, source_normalize = load_checkpoint(PRETRAINED_DIR / "trot")
+    venv = normalize(make_vec_env(config.env, seed=0), config)
+    model = build_model(config, venv, seed=0)
+    obs = venv.reset()
+    fresh_action, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(fresh_action, 0.0)  # a fresh residual policy starts at the CPG
+    warm_start(model, venv, PRETRAINED_DIR / "trot")
+    np.testing.assert_array_equal(venv.obs_rms.mean, source_normalize.obs_rms.mean)
+    np.testing.assert_array_equal(venv.obs_rms.var, source_normalize.obs_rms.var)
+    raw = venv.get_original_obs()
+    ours, _ = model.predict(venv.normalize_obs(raw), deterministic=True)
+    theirs, _ = source.predict(source_normalize.normalize_obs(raw), deterministic=True)
+    np.testing.assert_array_equal(ours, theirs)
+    assert np.abs(ours).max() > 0.05  # the flat policy's residual, not the fresh one's zero
+    assert model.num_timesteps == 0
+    venv.close()
+
+
+def test_init_from_refuses_a_gait_without_a_flat_policy_a_direct_run_and_a_missing_folder(tmp_path):
+    bound = resolve_config(DEFAULT_CONFIG, gait="bound", overrides={"train": {"variant": "robust"}})
+    with pytest.raises(
+        ConfigError, match=r"no flat pretrained policy for gait 'bound'.*gaits that have one: .*trot"
+    ):
+        init_checkpoint(bound)
+    direct = resolve_config(
+        DEFAULT_CONFIG,
+        gait="trot",
+        overrides={"env": {"action_mode": "direct"}, "train": {"variant": "robust"}},
+    )
+    with pytest.raises(ConfigError, match=r"action_mode='direct'.*--init-from none"):
+        init_checkpoint(direct)
+    missing = robust_config(init_from=str(tmp_path / "nope"))
+    with pytest.raises(ConfigError, match=r"train.init_from='.*nope': no checkpoint at"):
+        init_checkpoint(missing)
+    with pytest.raises(ConfigError, match=r"train.init_from must be a run or checkpoint folder"):
+        robust_config(init_from=" ")
+    assert init_checkpoint(robust_config(init_from=None)) is None
+
+
+def test_init_from_refuses_a_policy_of_another_network_shape():
+    config = resolve_config(
+        DEFAULT_CONFIG, gait="trot", overrides={"env": {"n_envs": 4}, "ppo": {"net_arch": [32, 32]}}
+    )
+    venv = normalize(make_vec_env(config.env, seed=0), config)
+    model = build_model(config, venv, seed=0)
+    with pytest.raises(ConfigError, match=r"policy network differs .*\(64, 54\).*\(32, 54\)"):
+        warm_start(model, venv, PRETRAINED_DIR / "trot")
+    venv.close()
+
+
+def test_the_command_line_sets_or_clears_init_from():
+    assert overrides_from(parse_args(["--init-from", "none"]))["train"]["init_from"] is None
+    assert overrides_from(parse_args(["--init-from", "pretrained"]))["train"]["init_from"] == "pretrained"
+    assert "train" not in overrides_from(parse_args([]))

@@ -121,7 +121,7 @@ def checkpoint_curve(
     for env_steps, path in checkpoints:
         agent = load_agent(path, device, action_mode=mode)
         result = evaluate(
-            NamedAgent(agent, name, agent.config.env.env_kwargs()),
+            NamedAgent(agent, name, agent.task_env_kwargs()),
             episode,
             len(seeds),
             seeds,

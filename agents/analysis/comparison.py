@@ -382,7 +382,7 @@ def compare(
     if direct_run is not None:
         direct_run = Path(direct_run)
         direct = load_agent(direct_run, device, action_mode="direct")
-        runs.append((NamedAgent(direct, DIRECT, direct.config.env.env_kwargs()), episode, None))
+        runs.append((NamedAgent(direct, DIRECT, direct.task_env_kwargs()), episode, None))
         trained[DIRECT] = direct_run
         trained_on[DIRECT] = _trained_label(direct)
 

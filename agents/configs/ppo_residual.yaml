@@ -108,7 +108,7 @@ robust:
   env:
     pushes:
       interval_s: [2.0, 4.0]
-      size_m_s: [0.0, 1.0]
+      size_m_s: [0.0, 2.0]        # past the kick where the open loop falls (0.75-1.5 m/s by gait)
     body:
       mass_scale: [0.7, 1.3]
       com_offset_m: [-0.02, 0.02]
@@ -122,4 +122,5 @@ robust:
     terrain_curriculum: true
   train:
     exp_name: ppo_robust
+    init_from: pretrained         # the gait's flat policy: from a fresh one, robust runs learnt to walk slower
     total_timesteps: 2000000

@@ -112,6 +112,12 @@ class HealthLimits:
         return "body_contact" if body_touches_floor() else None
 
 
+WORLD_SETTINGS: tuple[str, ...] = ("pushes", "body", "terrain")
+"""The :class:`CPGQuadConfig` fields that set the world the robot is in (kicks, the wrong body, the
+ground) rather than its task: a policy trained in one world is judged in the world an evaluation
+chooses, so the evaluation agents of trained runs leave these out of the settings they pin."""
+
+
 @dataclass(frozen=True)
 class CPGQuadConfig:
     """The settings of a ``CPGQuad-v0`` env (everything but rendering); see :class:`CPGQuadEnv`.
@@ -326,6 +332,7 @@ __all__ = [
     "MAX_FREQUENCY_HZ",
     "MAX_OFFSET_RAD",
     "R0_RANGE",
+    "WORLD_SETTINGS",
     "CPGQuadConfig",
     "HealthLimits",
     "RewardWeights",
