@@ -1,9 +1,11 @@
 """A terrain curriculum for robust residual training, as legged_gym's: each env climbs to harder
-ground while its robot keeps its feet, and steps down when it falls.
+ground and harder kicks while its robot keeps its feet, and steps down when it falls.
 
 :class:`TerrainCurriculum` wraps one env and draws each episode's ground at reset (a slope, rough
 ground or steps, the strength at most its ``level`` times the hardest), from a generator seeded
-once; it changes nothing but ``reset``, so it runs inside the native vector env too.
+once, and, where the env has random kicks, caps their size at the same share of the largest
+(kicks of up to 2 m/s from the first episode taught a warm-started pace to fall: its open loop
+falls at 1 m/s); it changes nothing but ``reset``, so it runs inside the native vector env too.
 :class:`TerrainCurriculumCallback` moves each env's level after each of its episodes (up when
 the episode ran to its time limit, down when it fell) and logs the mean as ``curriculum/level``.
 """
@@ -31,12 +33,13 @@ LEVEL_STEP = 0.05
 
 class TerrainCurriculum(gym.Wrapper):
     """Each episode on ground drawn at reset: a kind of :data:`HARDEST`, its strength uniform in
-    [0, level] times the hardest (slopes up or down).
+    [0, level] times the hardest (slopes up or down); random kicks, if the env has them, of sizes
+    within the env's range shrunk to ``low + level * (high - low)``.
 
     The draws come from the wrapper's own generator, seeded by a seeded reset with that seed (as
     Gymnasium seeds ``np_random``; unseeded, it is seeded from fresh entropy), so the env's own
     draws stay as they are. The env must be made with terrain (``terrain={"kind": "flat"}`` builds
-    its heightfield); a ``terrain`` reset option given by the caller wins over the draw.
+    its heightfield); a ``terrain`` or ``pushes`` reset option given by the caller wins.
     """
 
     def __init__(self, env: gym.Env, level: float = 0.0) -> None:
@@ -61,6 +64,17 @@ class TerrainCurriculum(gym.Wrapper):
         if kind == "slope" and self._rng.uniform() < 0.5:
             terrain["slope_deg"] = -terrain["slope_deg"]
         options.setdefault("terrain", terrain)
+        pushes = self.env.unwrapped.config.pushes
+        if pushes is not None and not pushes.kicks:
+            low, high = pushes.size_m_s
+            options.setdefault(
+                "pushes",
+                {
+                    "interval_s": pushes.interval_s,
+                    "size_m_s": (low, low + self.level * (high - low)),
+                    "first_s": pushes.first_s,
+                },
+            )
         return self.env.reset(seed=seed, options=options)
 
     def set_level(self, level: float) -> None:

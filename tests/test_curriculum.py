@@ -69,6 +69,28 @@ def test_the_same_seed_draws_the_same_ground_and_another_seed_other_ground():
     assert first != other
 
 
+def kick_sizes(level: float, seed: int) -> list[float]:
+    pushes = {"interval_s": 0.1, "size_m_s": [0.0, 2.0], "first_s": 0.0}
+    env = TerrainCurriculum(cpg_env.make(terrain={"kind": "flat"}, pushes=pushes, time_limit_s=1.0), level=level)
+    env.reset(seed=seed)
+    sizes = []
+    for _ in range(50):
+        _, _, terminated, truncated, info = env.step(np.zeros(8))
+        if np.any(info["push_dv"]):
+            sizes.append(float(np.hypot(*info["push_dv"])))
+        if terminated or truncated:
+            break
+    return sizes
+
+
+def test_the_kicks_grow_with_the_level_within_the_envs_range():
+    low, high = kick_sizes(0.25, seed=7), kick_sizes(1.0, seed=7)
+    assert len(low) >= 5 and len(high) >= 5
+    assert max(low) <= 0.25 * 2.0 + 1e-12
+    assert max(high) > 0.5 and max(high) <= 2.0 + 1e-12
+    assert kick_sizes(0.0, seed=7) == [] or max(kick_sizes(0.0, seed=7)) == 0.0
+
+
 def test_a_terrain_option_given_by_the_caller_wins_over_the_draw():
     env = curriculum_env(1.0)
     _, info = env.reset(seed=0, options={"terrain": {"kind": "slope", "slope_deg": 3.0}})

@@ -101,8 +101,8 @@ direct:
 # Robust residuals (`--variant robust`, train.variant: robust): the same policy and PPO, trained
 # off the perfect world as legged_gym and MuJoCo Playground's Go1 are: random kicks (legged_gym
 # pushes up to 1 m/s), a body drawn at every reset within the robustness benchmark's ranges, and
-# ground from a terrain curriculum (agents/curriculum.py: each env climbs from flat ground to 10
-# degree slopes, 4 cm roughness and 4 cm steps while it keeps its feet). Installed as
+# a curriculum (agents/curriculum.py: each env climbs from flat ground and no kicks to 10 degree
+# slopes, 4 cm roughness and 4 cm steps and kicks of up to 2 m/s while it keeps its feet). Installed as
 # load_pretrained(gait, variant="robust").
 robust:
   env:
@@ -123,4 +123,4 @@ robust:
   train:
     exp_name: ppo_robust
     init_from: pretrained         # the gait's flat policy: from a fresh one, robust runs learnt to walk slower
-    total_timesteps: 2000000
+    total_timesteps: 1000000
