@@ -7,7 +7,10 @@ Env throughput: env steps per second against the number of envs N and of threads
 vector env (:class:`cpg_env.core.vector_env.CPGQuadVectorEnv`), Gymnasium's sync and async vector envs
 over ``gym.make`` envs, one single env (one core), and the physics alone (every robot's control
 step in one ``mujoco.batch`` call on its gait's hip targets, no env around it: the limit the
-native env can reach). Each repeat times every configuration in turn, so that a slowdown of the
+native env can reach), beside a bare ``mj_step`` loop on one robot (scripts/bench_env.py's). The
+last two bound the native env: it cannot beat the physics alone, which is the bare loop times the
+cores' share of the physics, so against the single env it is bounded by that share times the
+single env's own overhead over the bare loop (printed as the ceiling). Each repeat times every configuration in turn, so that a slowdown of the
 shared machine hits them alike; the figures are each configuration's best repeat, and the ratios
 are against the single env's best in the same run. The envs run the shipped trot training settings, with the initial
 policy's exploration as actions (Gaussian, std 0.2).
@@ -34,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 import cpg_env  # noqa: F401  (registers CPGQuad-v0)
@@ -115,6 +119,28 @@ def time_physics(n_envs: int, threads: int, n_steps: int) -> float:
     return n_steps * n_envs / elapsed
 
 
+def time_bare_loop(n_steps: int) -> float:
+    """Env steps per second of a bare ``mujoco.mj_step`` loop on one robot on this core, writing
+    its CPG gait's hip targets (zero residual, computed beforehand) at every substep, as
+    scripts/bench_env.py's bare loop: the physics a single env cannot go below."""
+    env = CPGQuadEnv(**env_settings())
+    env.reset(seed=0)
+    no_residual = np.zeros(env.action_space.shape)
+    targets = []
+    for _ in range(n_steps):
+        offsets, scales = env.drive.residual(no_residual)
+        targets.append(offsets + scales * env.generator.advance(env.dt, env.frame_skip))
+    model, data, hips = env.model, env.data, env.robot.hip_actuator_ids
+    start = time.perf_counter()
+    for step_targets in targets:
+        for substep_targets in step_targets:
+            data.ctrl[hips] = substep_targets
+            mujoco.mj_step(model, data)
+    elapsed = time.perf_counter() - start
+    env.close()
+    return n_steps / elapsed
+
+
 def env_throughput(
     sizes: Sequence[int], threads: Sequence[int], env_steps: int, repeats: int, async_max: int
 ) -> list[dict[str, Any]]:
@@ -139,6 +165,7 @@ def env_throughput(
             )
     single_actions = actions_for(1, n_actions, env_steps)
     jobs["single env", 1, 1] = lambda: time_single_env(single_actions)
+    jobs["bare mj_step loop", 1, 1] = lambda: time_bare_loop(env_steps)
     best = dict.fromkeys(jobs, 0.0)
     for _ in range(repeats):
         for key, job in jobs.items():
@@ -240,10 +267,10 @@ def end_to_end(
 
 def print_env_table(rows: Sequence[dict[str, Any]]) -> None:
     """The throughput table, by vectoriser, N and threads."""
-    print(f"{'vectoriser':15s} {'N':>4s} {'threads':>8s} {'env steps/s':>12s} {'x single env':>13s}")
+    print(f"{'vectoriser':17s} {'N':>4s} {'threads':>8s} {'env steps/s':>12s} {'x single env':>13s}")
     for row in rows:
         print(
-            f"{row['vectoriser']:15s} {row['n_envs']:4d} {row['threads']:8d} "
+            f"{row['vectoriser']:17s} {row['n_envs']:4d} {row['threads']:8d} "
             f"{row['env_steps_per_s']:12,.0f} {row['vs_single_env']:13.2f}"
         )
 
@@ -286,6 +313,23 @@ def print_physics_limit(env_rows: Sequence[dict[str, Any]], new: dict[str, Any])
             f"physics alone, {new['n_envs']} robots on {threads} threads: {limit[0]:,.0f} env steps/s; "
             f"the new training runs at {new['env_steps_per_s'] / limit[0]:.0%} of it"
         )
+
+
+def print_two_core_ceiling(env_rows: Sequence[dict[str, Any]], n_envs: int = 16, threads: int = 2) -> None:
+    """What the physics allows the native env against the single env: the physics alone of
+    ``n_envs`` robots on ``threads`` threads over the bare loop on one core (the cores' share of
+    the physics), times the single env's own overhead over that bare loop."""
+    rate = {(r["vectoriser"], r["n_envs"], r["threads"]): r["env_steps_per_s"] for r in env_rows}
+    physics, bare = rate.get(("physics alone", n_envs, threads)), rate.get(("bare mj_step loop", 1, 1))
+    single, native = rate.get(("single env", 1, 1)), rate.get(("native", n_envs, threads))
+    if None in (physics, bare, single, native):
+        return
+    print(
+        f"ceiling at {n_envs} robots on {threads} threads: the physics alone runs {physics / bare:.2f}x the "
+        f"bare loop on one core; the single env costs {bare / single:.3f}x that bare loop; so the native env "
+        f"can reach at most {physics / bare:.2f} x {bare / single:.3f} = {physics / single:.2f}x the single env, "
+        f"and reaches {native / single:.2f}x ({native / physics:.0%} of the physics alone)"
+    )
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -336,6 +380,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     figures["env_load_1min"] = [load, os.getloadavg()[0]]
     print_env_table(figures["env"])
     print(f"(1-minute load {load:.2f} before, {os.getloadavg()[0]:.2f} after)")
+    print_two_core_ceiling(figures["env"])
     if args.ppo:
         root = args.run_root or Path(tempfile.mkdtemp(prefix="bench_vector_env_"))
         figures["ppo"] = end_to_end(
