@@ -451,6 +451,7 @@ def test_bench_script_times_every_vectoriser_and_trains_old_and_new_settings(loa
     assert set(rows) == {
         ("native", 1, 1), ("physics alone", 1, 1), ("sync", 1, 1),
         ("native", 2, 1), ("physics alone", 2, 1), ("sync", 2, 1), ("single env", 1, 1),
+        ("bare mj_step loop", 1, 1),
     }  # fmt: skip
     assert rows["single env", 1, 1]["vs_single_env"] == 1.0 and all(
         r["env_steps_per_s"] > 0 for r in rows.values()
@@ -466,3 +467,20 @@ def test_bench_script_times_every_vectoriser_and_trains_old_and_new_settings(loa
         )
         assert result["steps_to_target"] in (None, *(p["env_steps"] for p in result["curve"][1:]))
     assert (tmp_path / "bench.json").is_file()
+
+
+def test_the_bench_ceiling_is_the_cores_share_of_the_physics_times_the_single_envs_overhead(
+    load_script, capsys
+):
+    bench = load_script("bench_vector_env")
+    rows = [
+        {"vectoriser": name, "n_envs": n, "threads": t, "env_steps_per_s": sps}
+        for name, n, t, sps in (
+            ("physics alone", 16, 2, 18000.0), ("bare mj_step loop", 1, 1, 9000.0),
+            ("single env", 1, 1, 6000.0), ("native", 16, 2, 12000.0),
+        )
+    ]  # fmt: skip
+    bench.print_two_core_ceiling(rows)
+    out = capsys.readouterr().out
+    assert "physics alone runs 2.00x the bare loop" in out and "1.500x that bare loop" in out
+    assert "at most 2.00 x 1.500 = 3.00x the single env, and reaches 2.00x (67% of the physics alone)" in out
