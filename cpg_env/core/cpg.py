@@ -231,7 +231,8 @@ class CPG:
                 return self.legs(self._advance_rk45(dt, n_substeps))
             operator = _step_operator(self.params, dt, n_substeps)
             self._step_operators = (self.params, duration, n_substeps, operator)
-        legs_and_state = operator @ self._x
+        # ndarray.dot: the BLAS call of ``@`` (the same dgemv, the same bits) at half the dispatch cost
+        legs_and_state = operator.dot(self._x)
         n_legs = 4 * n_substeps
         self._x = legs_and_state[n_legs:]
         self.t += duration

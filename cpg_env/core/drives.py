@@ -79,7 +79,11 @@ class FastResidual:
     """:meth:`HipMapping.with_residual` for one episode's mapping, as three in-place 8-vector
     operations, ``(a * gain + base) * factor``: the same IEEE operations (the factor 1.0 on the
     offsets is exact), bit-identical (tests/test_env.py checks it), into one (2, 4) buffer whose
-    rows are the offsets and the scales (read them before the next call)."""
+    rows are the offsets and the scales (read them before the next call).
+
+    Written for speed (the env calls it every step): the ``out`` arrays are passed by position,
+    which numpy parses faster than the keyword, and :meth:`tiled` repeats the rows for a
+    control step's substeps."""
 
     def __init__(self, mapping: HipMapping, max_offset_rad: float, max_scale_frac: float) -> None:
         self.gain = np.repeat([max_offset_rad, max_scale_frac], 4)
@@ -89,15 +93,28 @@ class FastResidual:
 
     def _views(self) -> None:
         buffer = np.empty((2, 4))
-        self._flat, self._rows = buffer.reshape(8), tuple(buffer)
+        self._flat, self._rows, self._column = buffer.reshape(8), tuple(buffer), buffer[:, None, :]
+        self._tiles: dict[int, np.ndarray] = {}
 
     def __call__(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The offsets and scales under ``action`` (views into the buffer)."""
         mapped = self._flat
-        np.multiply(action, self.gain, out=mapped)
-        np.add(mapped, self.base, out=mapped)
-        np.multiply(mapped, self.factor, out=mapped)
+        np.multiply(action, self.gain, mapped)
+        np.add(mapped, self.base, mapped)
+        np.multiply(mapped, self.factor, mapped)
         return self._rows
+
+    def tiled(self, action: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The offsets and scales under ``action``, each repeated in n rows, (n, 4) (read them
+        before the next call): a product with the (n, 4) leg outputs of the same shape runs
+        numpy's plain loop, not its broadcasting, a third of the cost (measured: 0.5 against
+        1.6 us for each of the two, the tiling 0.6)."""
+        self(action)
+        tiles = self._tiles.get(n)
+        if tiles is None:
+            tiles = self._tiles[n] = np.empty((2, n, 4))
+        tiles[...] = self._column
+        return tiles[0], tiles[1]
 
     def __getstate__(self) -> dict:
         return {"gain": self.gain, "base": self.base, "factor": self.factor}
@@ -189,12 +206,12 @@ class ResidualDrive:
         if self.mapping is not self._switch_to:  # a gait switch's mapping on its way in
             progress = self.generator.switch_progress
             self._set_mapping(interpolate_mappings(self._switch_from, self._switch_to, progress))
-        offsets, scales = self.residual(action)
+        offsets, scales = self.residual.tiled(action, n_substeps)
         # the legs at the step's end, for the observation (the generator's own leg_outputs to
         # rounding, without recomputing them)
         self.legs_now = legs[-1]
         targets = np.multiply(legs, scales)  # offsets + scales * legs, the second op in place
-        np.add(targets, offsets, out=targets)
+        np.add(targets, offsets, targets)
         return targets
 
     def hip_targets_now(self) -> np.ndarray:
@@ -211,15 +228,16 @@ class ResidualDrive:
         """The gait the generator runs now (a schedule switches it)."""
         return self.generator.gait
 
-    def observe(self, obs: np.ndarray, sources: ObservationSources, height, heading, contacts, phase) -> None:
-        """Write observation rows 0-45: the body's, the rhythm's and the gait encoding."""
-        obs[:38] = sources.read(height, heading, contacts, phase, self.legs_now, self.config.r0)
+    def observe(
+        self, obs: np.ndarray, sources: ObservationSources, height, heading, contacts, phase, action
+    ) -> None:
+        """Write the observation into ``obs``: the body's rows, the rhythm's, the gait encoding and
+        the previous ``action``."""
         gait = self.generator.gait
-        if self._encoded is not gait:  # the encoding changes only at gait switches
-            self._encoding, self._encoded = gait_encoding(gait), gait
-        # written every step all the same: observation noise is added to the rows in place, and
-        # rows left from the last step would carry it on and on
-        obs[38:46] = self._encoding
+        if self._encoded is not gait:  # the encoding changes only at resets and gait switches
+            sources.hold_encoding(gait_encoding(gait))
+            self._encoded = gait
+        sources.observe(obs, height, heading, contacts, phase, self.legs_now, self.config.r0, action)
 
     def info(self, phase: float) -> dict[str, Any]:
         """The rhythm's part of ``info``."""
@@ -272,9 +290,11 @@ class DirectDrive:
         """Zero hip targets: the direct drive holds none before its first action."""
         return np.zeros(4)
 
-    def observe(self, obs: np.ndarray, sources: ObservationSources, height, heading, contacts, phase) -> None:
-        """Write observation rows 0-31, the body's."""
-        obs[:32] = sources.read_body(height, heading, contacts)
+    def observe(
+        self, obs: np.ndarray, sources: ObservationSources, height, heading, contacts, phase, action
+    ) -> None:
+        """Write the observation into ``obs``: the body's rows and the previous ``action``."""
+        sources.observe_body(obs, height, heading, contacts, action)
 
     def info(self, phase: float) -> dict[str, Any]:
         """No rhythm: nothing to add to ``info``."""

@@ -230,7 +230,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self._prev_action = np.zeros(n_actions)
         self._obs = np.zeros(self.observation_space.shape, np.float32)
         """The last finite observation, rewritten in place by :meth:`_observe`; only copies go out."""
-        self._sources = ObservationSources(self.robot)
+        self._sources = ObservationSources(self.robot, self._parts, n_actions)
         self.perturbations = Perturbations(self.robot, self._parts)
         """This episode's kicks, body, servo delay and observation noise (:mod:`cpg_env.core.perturbations`)."""
         self._divergence = DivergenceWatch(self.data)
@@ -274,6 +274,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         # the ground's seed drawn before the reset noise, so that a seed's pose is the same on any ground
         if self.ground.begin_episode(options.get("terrain"), self.np_random):
             self.ground.show(self._frames, self._viewer)
+        self._ground_info = self.ground.info()
         self.robot.reset_to_stand()
         self.ground.place_robot(self.data, self.robot.root_qpos, self.robot.foot_positions())
         self._add_reset_noise()
@@ -323,9 +324,9 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
         self._observe(contacts, height, heading, phase)
         terminated = reason is not None and self.config.terminate_when_unhealthy
         truncated = self.t >= self.config.time_limit_s - 1e-9 and not terminated
-        info = self._info(x_after, y_after, contacts, phase) | terms
-        info |= {"x_velocity": x_velocity, "y_velocity": y_velocity, "mechanical_power_w": power_w}
-        info |= {"termination_reason": reason if terminated else None, "fallen": reason is not None}
+        info = self._info(x_after, y_after, contacts, phase)
+        info.update(terms, x_velocity=x_velocity, y_velocity=y_velocity, mechanical_power_w=power_w)
+        info.update(termination_reason=reason if terminated else None, fallen=reason is not None)
         # a feedback generator's sensory input, after the step's phase is recorded, so a phase reset
         # can never move the phase at which the touchdown that caused it is scored
         self.drive.sense(contacts)
@@ -359,9 +360,8 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
     def _observe(self, contacts: np.ndarray, height: float, heading: float, phase: float) -> None:
         """Write the observation into ``self._obs`` (the env's own array: hand out copies): the
         drive's rows, then the previous action."""
-        self.drive.observe(self._obs, self._sources, height, heading, contacts, phase)
+        self.drive.observe(self._obs, self._sources, height, heading, contacts, phase, self._prev_action)
         self.perturbations.add_noise(self._obs, self.np_random)
-        self._obs[self._n_rows :] = self._prev_action
 
     def _info(self, x: float, y: float, contacts: np.ndarray, phase: float) -> dict[str, Any]:
         """The per-step info (fresh containers), from the torso's x, y, the contacts and the phase."""
@@ -374,7 +374,7 @@ class CPGQuadEnv(MujocoConventions, gym.Env):
             "foot_contacts": contacts,
             "hip_targets": self._last_hip_targets.copy(),
         }
-        info |= self.ground.info() | self.drive.info(phase)
+        info.update(self._ground_info, **self.drive.info(phase))  # (the ground's: the episode's, immutable)
         return info | self.perturbations.info() if self.perturbations.active else info
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -52,49 +53,73 @@ def cos_sin_columns(angles: list[float]) -> np.ndarray:
 
 
 class ObservationSources:
-    """Observation rows 0-37 (see :class:`cpg_env.core.env.CPGQuadEnv`), from as few numpy calls as possible.
+    """The whole observation (see :class:`cpg_env.core.env.CPGQuadEnv`), from as few numpy calls
+    as possible: one float64 buffer holds qpos and qvel (one ``mj_getState``), the step's scalars,
+    contacts and leg outputs, the gait encoding and the previous action, and the rows, the
+    previous action's too, are one gather from it into the env's float32 array.
 
-    One float64 buffer holds qpos and qvel (one ``mj_getState``), the step's scalars and the
-    contacts and leg outputs; the rows are one gather from it.
+    The encoding is held in the buffer from one gait to the next (:meth:`hold_encoding`), so a
+    step writes no rows of it; observation noise goes on the float32 rows, never the buffer.
     """
 
-    def __init__(self, robot: GhostDog) -> None:
-        self._robot = robot
+    def __init__(self, robot: GhostDog, parts: Sequence[tuple[str, int]], n_actions: int) -> None:
+        self._robot, self._parts, self._n_actions = robot, tuple(parts), n_actions
         nq, nv = robot.model.nq, robot.model.nv
         qpos, qvel = 0, nq
         # after qpos and qvel: 11 scalars (gravity direction and linear velocity in the torso
         # frame, height, cos, sin of the heading, cos, sin of the oscillator phase), contacts (4),
-        # leg outputs / r0 (4)
+        # leg outputs / r0 (4), the gait encoding (8), the previous action
         scalars = nq + nv
-        contacts, legs = scalars + 11, scalars + 15
-        self._buffer = np.zeros(legs + 4)
+        contacts, legs, encoding, action = scalars + 11, scalars + 15, scalars + 19, scalars + 27
+        self._buffer = np.zeros(action + n_actions)
         self._qpos_qvel = self._buffer[qpos:scalars]
         self._scalars = self._buffer[scalars : scalars + 11]
         self._contacts = self._buffer[contacts : contacts + 4]
         self._legs = self._buffer[legs : legs + 4]
+        self._encoding = self._buffer[encoding : encoding + 8]
+        self._action = self._buffer[action:]
         ang_vel = qvel + robot.root_dof + 3
-        rows = [
-            range(scalars, scalars + 6),  # 0-5 gravity direction, linear velocity (torso frame)
-            range(ang_vel, ang_vel + 3),  # 6-8 angular velocity (torso frame)
-            range(scalars + 6, scalars + 9),  # 9-11 height, cos, sin of the heading
-            qpos + robot.joint_qpos_ids,  # 12-19 hip and knee angles
-            qvel + robot.joint_dof_ids,  # 20-27 hip and knee velocities
-            range(contacts, contacts + 4),  # 28-31 foot contacts
-            range(scalars + 9, scalars + 11),  # 32-33 cos, sin of the oscillator phase
-            range(legs, legs + 4),  # 34-37 leg outputs / r0
-        ]
-        self._gather = np.concatenate([np.asarray(r) for r in rows]).astype(np.intp)
-        self._gather_body = self._gather[:32]  # rows 0-31: what direct mode observes
+        rows = {
+            "gravity_in_torso": range(scalars, scalars + 3),
+            "torso_linear_velocity": range(scalars + 3, scalars + 6),
+            "torso_angular_velocity": range(ang_vel, ang_vel + 3),
+            "torso_height": range(scalars + 6, scalars + 7),
+            "heading_cos_sin": range(scalars + 7, scalars + 9),
+            "hip_angles": qpos + robot.joint_qpos_ids[:4],
+            "knee_angles": qpos + robot.joint_qpos_ids[4:],
+            "hip_velocities": qvel + robot.joint_dof_ids[:4],
+            "knee_velocities": qvel + robot.joint_dof_ids[4:],
+            "foot_contacts": range(contacts, contacts + 4),
+            "oscillator_phase_cos_sin": range(scalars + 9, scalars + 11),
+            "leg_outputs": range(legs, legs + 4),
+            "gait_encoding": range(encoding, encoding + 8),
+            "previous_action": range(action, action + n_actions),
+        }
+        names = [name for name, _ in self._parts] + ["previous_action"]
+        self._gather = np.concatenate([np.asarray(rows[name]) for name in names]).astype(np.intp)
 
     def __getstate__(self) -> dict:
         # views into data and into the buffer: rebuild them (pickling would turn them into copies)
-        return {"robot": self._robot}
+        return {
+            "robot": self._robot,
+            "parts": self._parts,
+            "n_actions": self._n_actions,
+            "buffer": self._buffer,
+        }
 
     def __setstate__(self, state: dict) -> None:
-        self.__init__(state["robot"])
+        self.__init__(state["robot"], state["parts"], state["n_actions"])
+        self._buffer[...] = state["buffer"]
 
-    def read_body(self, height: float, heading: float, foot_contacts: np.ndarray) -> np.ndarray:
-        """Rows 0-31 now (the body's, without the rhythm's), (32,) float64."""
+    def hold_encoding(self, encoding: np.ndarray) -> None:
+        """The gait encoding's rows (8,) from now on (a new episode's or a gait switch's)."""
+        self._encoding[...] = encoding
+
+    def observe_body(
+        self, obs: np.ndarray, height: float, heading: float, foot_contacts: np.ndarray, action: np.ndarray
+    ) -> None:
+        """Write the observation now into ``obs`` (float32): the body's rows (direct mode's), then
+        the previous action; the arguments are what the caller has already."""
         robot = self._robot
         robot.read_qpos_qvel(self._qpos_qvel)
         self._scalars[:9] = (
@@ -104,18 +129,22 @@ class ObservationSources:
             math.sin(heading),
         )
         self._contacts[...] = foot_contacts
-        return self._buffer[self._gather_body]
+        self._action[...] = action
+        obs[...] = self._buffer[self._gather]
 
-    def read(
+    def observe(
         self,
+        obs: np.ndarray,
         height: float,
         heading: float,
         foot_contacts: np.ndarray,
         phase: float,
         legs: np.ndarray,
         r0: float,
-    ) -> np.ndarray:
-        """Rows 0-37 now, (38,) float64; the arguments are what the caller has already."""
+        action: np.ndarray,
+    ) -> None:
+        """Write the observation now into ``obs`` (float32): every row, the gait encoding as held;
+        the arguments are what the caller has already."""
         robot = self._robot
         robot.read_qpos_qvel(self._qpos_qvel)
         self._scalars[:] = (
@@ -127,7 +156,8 @@ class ObservationSources:
             self._legs[...] = legs
         else:
             np.divide(legs, r0, out=self._legs)
-        return self._buffer[self._gather]
+        self._action[...] = action
+        obs[...] = self._buffer[self._gather]
 
 
 __all__ = [

@@ -59,7 +59,7 @@ class Reward:
             "reward_forward": self.forward(x_velocity),
             "reward_healthy": w.healthy if healthy else 0.0,
             "reward_energy": -w.energy * power_w,
-            "reward_action": -w.action * float(action @ action),
+            "reward_action": -w.action * float(action.dot(action)),  # (a @ a's ddot, cheaper called)
             "reward_drift": -w.drift * y_velocity**2,
             "reward_yaw": -w.yaw * heading**2,
         }

@@ -54,13 +54,18 @@ class _Substeps:
         self._warnings = data.warning.number  # a view into data
         self._buffers: dict[int, tuple] = {}
         self._rollout = rollout.Rollout(nthread=0)  # no thread pool: it runs on this thread
+        # The C++ runner's own method, with the arguments _allocate lays out once: what
+        # Rollout.rollout(..., skip_checks=True) passes it, without that wrapper's frame and
+        # keywords (the buffers have the shapes rollout wants, so its shape inference and output
+        # allocation, which skip_checks skips, would only repeat themselves every step)
+        self._run_rollout = self._rollout.rollout_.rollout
         self._timestep = float(model.opt.timestep)
 
     def run(self, targets: np.ndarray) -> float | None:
         """Step once per row of hip targets; return the energy sum |tau * qdot| * dt (J), or None
         after a MuJoCo warning, with ``data`` back at the start."""
         buffers = self._buffers.get(len(targets)) or self._allocate(len(targets))
-        inputs, hip_rows, sensors, torque, speed, products, flat = buffers
+        inputs, hip_rows, arguments, torque, speed, products, flat = buffers
         if self._one_read:
             mujoco.mj_getState(self.model, self.data, self._snapshot, self._SNAPSHOT)
         else:
@@ -70,13 +75,7 @@ class _Substeps:
         warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
         inputs[0] = self._inputs0
         hip_rows[...] = targets  # an input row starts with ctrl (mjtState order)
-        # skip_checks: the buffers are allocated once with the shapes rollout wants, so its
-        # shape inference and output allocation would only repeat themselves every step
-        self._rollout.rollout(
-            self._models, self._datas, self._state0, inputs, control_spec=self._INPUTS,
-            skip_checks=True, nstep=len(targets), initial_warmstart=self._warmstart0,
-            sensordata=sensors, chunk_size=1,
-        )  # fmt: skip
+        self._run_rollout(*arguments)
         if any(self._warnings.tolist()):
             self._restore_start(warnings0)
             return None
@@ -96,8 +95,14 @@ class _Substeps:
         else:  # a fancy index writes through __setitem__, so hand that a writer
             hip_rows = _FancyRows(inputs[0], self._hips)
         products = np.empty((n, len(POWER_ACTUATORS)), order="F")  # .T.reshape(-1): a 1-D view
+        # rollout_.rollout(models, datas, nstep, control_spec, state0, warmstart0, control,
+        # state, sensordata, chunk_size): no state output, one rollout per chunk
+        arguments = (
+            self._models, self._datas, n, self._INPUTS, self._state0, self._warmstart0,
+            inputs, None, sensors, 1,
+        )  # fmt: skip
         self._buffers[n] = (
-            inputs, hip_rows, sensors, sensors[0, :, self._torque],
+            inputs, hip_rows, arguments, sensors[0, :, self._torque],
             sensors[0, :, self._speed], products, products.T.reshape(-1),
         )  # fmt: skip
         return self._buffers[n]
