@@ -154,6 +154,9 @@ class GhostDog:
         self._lin_vel = data.qvel[self._root_dof : self._root_dof + 3]
         self._ang_vel = data.qvel[self._root_dof + 3 : self._root_dof + 6]
         self._foot_touch = data.sensordata[_as_slice(self._touch_adr)]
+        # compared with an array of its shape: numpy's plain loop, not a Python float's conversion
+        # and broadcasting (0.75 against 1.15 us)
+        self._touch_threshold = np.full(len(LEGS), FOOT_TOUCH_THRESHOLD_N)
         self._body_touch = _as_slice(self._body_touch_adr)
         self._sensordata = data.sensordata
 
@@ -376,7 +379,7 @@ class GhostDog:
 
     def foot_contacts(self) -> np.ndarray:
         """Whether each foot's touch sensor reads a contact, (4,) bool."""
-        return self._foot_touch > FOOT_TOUCH_THRESHOLD_N
+        return self._foot_touch > self._touch_threshold
 
     def foot_forces_n(self) -> np.ndarray:
         """Each foot's touch-sensor reading (the normal force of its contacts), N, (4,)."""
