@@ -10,10 +10,11 @@ import pytest
 
 import cpg_env
 import cpg_env.core.mujoco_conventions as mujoco_conventions
-from cpg_env.core.env import CPGQuadEnv, HealthLimits
+from cpg_env.core.env import OBSERVATION_SLICES, CPGQuadEnv, HealthLimits
 from cpg_env.core.gaits import phase_vector, resolve_gait
 from cpg_env.core.generators import CPGGenerator, SineGenerator
 from cpg_env.core.mapping import HipMapping
+from cpg_env.core.observation import gait_encoding
 from cpg_env.lab.metrics import LEGS
 
 
@@ -444,6 +445,24 @@ def test_out_of_range_actions_are_clipped():
     a, _, _ = rollout(CPGQuadEnv(), np.full((20, 8), 5.0), 20)
     b, _, _ = rollout(CPGQuadEnv(), np.full((20, 8), 1.0), 20)
     np.testing.assert_array_equal(a, b)
+
+
+def test_the_gait_encoding_rows_follow_a_schedules_gait_switch():
+    # the encoding (of the phases the CPG is commanded) is held between gait switches, not
+    # rewritten every step: a switch must move it, and a new episode bring its own back
+    env = CPGQuadEnv(gait="trot")
+    obs, _ = env.reset(seed=0, options={"schedule": [{"time_s": 0.1, "gait": "pace"}]})
+    rows = OBSERVATION_SLICES["gait_encoding"]
+    trot = gait_encoding(env.generator.gait).astype(np.float32)
+    np.testing.assert_array_equal(obs[rows], trot)
+    for _ in range(10):
+        obs, *_ = env.step(np.zeros(8))
+    assert env.generator.gait.name == "pace"
+    pace = gait_encoding(env.generator.gait).astype(np.float32)
+    assert not np.array_equal(trot, pace)
+    np.testing.assert_array_equal(obs[rows], pace)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs[rows], trot)
 
 
 def test_env_pickles_and_continues_identically():
