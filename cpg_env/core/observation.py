@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 
 import numpy as np
@@ -73,8 +74,13 @@ class ObservationSources:
         contacts, legs, encoding, action = scalars + 11, scalars + 15, scalars + 19, scalars + 27
         self._buffer = np.zeros(action + n_actions)
         self._qpos_qvel = self._buffer[qpos:scalars]
-        self._scalars = self._buffer[scalars : scalars + 11]
-        self._contacts = self._buffer[contacts : contacts + 4]
+        # The scalars and the contacts (True as 1.0), 15 doubles, written by struct into the
+        # buffer's bytes: the same IEEE doubles as numpy's assignment of a tuple and of the bool
+        # array, without numpy's sequence discovery and casting (0.72 against 0.98 us; bench_env:
+        # the step 0.7% faster)
+        self._bytes = memoryview(self._buffer).cast("B")
+        self._values_at = scalars * self._buffer.itemsize
+        self._write_values = struct.Struct("=15d")
         self._legs = self._buffer[legs : legs + 4]
         self._encoding = self._buffer[encoding : encoding + 8]
         self._action = self._buffer[action:]
@@ -122,13 +128,16 @@ class ObservationSources:
         the previous action; the arguments are what the caller has already."""
         robot = self._robot
         robot.read_qpos_qvel(self._qpos_qvel)
-        self._scalars[:9] = (
+        # (the phase's two slots unused: direct mode has none)
+        values = (
             *robot.gravity_and_velocity_in_body(),
             height,
             math.cos(heading),
             math.sin(heading),
+            0.0,
+            0.0,
         )
-        self._contacts[...] = foot_contacts
+        self._write_values.pack_into(self._bytes, self._values_at, *values, *foot_contacts.tolist())
         self._action[...] = action
         obs[...] = self._buffer[self._gather]
 
@@ -147,11 +156,11 @@ class ObservationSources:
         the arguments are what the caller has already."""
         robot = self._robot
         robot.read_qpos_qvel(self._qpos_qvel)
-        self._scalars[:] = (
-            *robot.gravity_and_velocity_in_body(),
+        self._write_values.pack_into(
+            self._bytes, self._values_at, *robot.gravity_and_velocity_in_body(),
             height, math.cos(heading), math.sin(heading), math.cos(phase), math.sin(phase),
+            *foot_contacts.tolist(),
         )  # fmt: skip
-        self._contacts[...] = foot_contacts
         if r0 == 1.0:  # x / 1.0 is x, and a copy is cheaper
             self._legs[...] = legs
         else:
