@@ -76,8 +76,8 @@ class ObservationSources:
         self._qpos_qvel = self._buffer[qpos:scalars]
         # The scalars and the contacts (True as 1.0), 15 doubles, written by struct into the
         # buffer's bytes: the same IEEE doubles as numpy's assignment of a tuple and of the bool
-        # array, without numpy's sequence discovery and casting (0.72 against 0.98 us; bench_env:
-        # the step 0.7% faster)
+        # array, without numpy's sequence discovery and casting (0.72 against 0.98 us; in the
+        # env's step, timed as bench_env times it, about 0.7% of the step)
         self._bytes = memoryview(self._buffer).cast("B")
         self._values_at = scalars * self._buffer.itemsize
         self._write_values = struct.Struct("=15d")

@@ -59,7 +59,8 @@ class Reward:
             "reward_forward": self.forward(x_velocity),
             "reward_healthy": w.healthy if healthy else 0.0,
             "reward_energy": -w.energy * power_w,
-            "reward_action": -w.action * float(action.dot(action)),  # (a @ a's ddot, cheaper called)
+            # ndarray.dot: the BLAS ddot of action @ action (the same bits) at half its dispatch cost
+            "reward_action": -w.action * float(action.dot(action)),
             "reward_drift": -w.drift * y_velocity**2,
             "reward_yaw": -w.yaw * heading**2,
         }

@@ -82,8 +82,8 @@ class _Substeps:
         # summed as the loop sums them: its products[:, acts] is Fortran-ordered, actuator-major,
         # and a sum over all of it runs over memory order, as over these 1-D products does. One
         # gather of both readings, then 1-D products: numpy's contiguous loop, where the product of
-        # the strided (n, 5) views ran its 2-D iterator (2.7 against 3.1 us; bench_env: the step
-        # 1.5% faster)
+        # the strided (n, 5) views ran its 2-D iterator (2.7 against 3.1 us; in the env's step,
+        # timed as bench_env times it, about 1.5% of the step)
         torque_speed = sensors[readings]
         powers = torque_speed[0] * torque_speed[1]
         return float(np.add.reduce(np.abs(powers, powers))) * self._timestep
