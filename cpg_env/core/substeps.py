@@ -7,8 +7,6 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from cpg_env.core.ghostdog_model import POWER_ACTUATORS
-
 
 class _Substeps:
     """A control step's physics steps, run in C by ``mujoco.rollout``: the same, bit for bit, as
@@ -54,13 +52,18 @@ class _Substeps:
         self._warnings = data.warning.number  # a view into data
         self._buffers: dict[int, tuple] = {}
         self._rollout = rollout.Rollout(nthread=0)  # no thread pool: it runs on this thread
+        # The C++ runner's own method, with the arguments _allocate lays out once: what
+        # Rollout.rollout(..., skip_checks=True) passes it, without that wrapper's frame and
+        # keywords (the buffers have the shapes rollout wants, so its shape inference and output
+        # allocation, which skip_checks skips, would only repeat themselves every step)
+        self._run_rollout = self._rollout.rollout_.rollout
         self._timestep = float(model.opt.timestep)
 
     def run(self, targets: np.ndarray) -> float | None:
         """Step once per row of hip targets; return the energy sum |tau * qdot| * dt (J), or None
         after a MuJoCo warning, with ``data`` back at the start."""
         buffers = self._buffers.get(len(targets)) or self._allocate(len(targets))
-        inputs, hip_rows, sensors, torque, speed, products, flat = buffers
+        inputs, hip_rows, arguments, readings, sensors = buffers
         if self._one_read:
             mujoco.mj_getState(self.model, self.data, self._snapshot, self._SNAPSHOT)
         else:
@@ -70,22 +73,20 @@ class _Substeps:
         warnings0 = self._warnings.tolist()  # (a list: cheaper than an array copy, for 8 ints)
         inputs[0] = self._inputs0
         hip_rows[...] = targets  # an input row starts with ctrl (mjtState order)
-        # skip_checks: the buffers are allocated once with the shapes rollout wants, so its
-        # shape inference and output allocation would only repeat themselves every step
-        self._rollout.rollout(
-            self._models, self._datas, self._state0, inputs, control_spec=self._INPUTS,
-            skip_checks=True, nstep=len(targets), initial_warmstart=self._warmstart0,
-            sensordata=sensors, chunk_size=1,
-        )  # fmt: skip
+        self._run_rollout(*arguments)
         if any(self._warnings.tolist()):
             self._restore_start(warnings0)
             return None
         if any(warnings0):  # else the counters rollout zeroed are as they were
             self._warnings[:] = warnings0
         # summed as the loop sums them: its products[:, acts] is Fortran-ordered, actuator-major,
-        # and a sum over all of it runs over memory order, as the 1-D view ``flat`` does
-        np.multiply(torque, speed, out=products)
-        return float(np.add.reduce(np.abs(flat, out=flat))) * self._timestep
+        # and a sum over all of it runs over memory order, as over these 1-D products does. One
+        # gather of both readings, then 1-D products: numpy's contiguous loop, where the product of
+        # the strided (n, 5) views ran its 2-D iterator (2.7 against 3.1 us; in the env's step,
+        # timed as bench_env times it, about 1.5% of the step)
+        torque_speed = sensors[readings]
+        powers = torque_speed[0] * torque_speed[1]
+        return float(np.add.reduce(np.abs(powers, powers))) * self._timestep
 
     def _allocate(self, n: int) -> tuple:
         """Input and sensor rows for n steps, and views into them for the hip targets and the
@@ -95,11 +96,23 @@ class _Substeps:
             hip_rows = inputs[0, :, self._hips]
         else:  # a fancy index writes through __setitem__, so hand that a writer
             hip_rows = _FancyRows(inputs[0], self._hips)
-        products = np.empty((n, len(POWER_ACTUATORS)), order="F")  # .T.reshape(-1): a 1-D view
-        self._buffers[n] = (
-            inputs, hip_rows, sensors, sensors[0, :, self._torque],
-            sensors[0, :, self._speed], products, products.T.reshape(-1),
+        # the torque and the speed readings of the n substeps, each actuator-major (an actuator's
+        # n substeps in a row), as indices into the flat sensor rows
+        columns = np.arange(self.model.nsensordata)
+        readings = np.array(
+            [
+                [step * len(columns) + i for i in columns[c] for step in range(n)]
+                for c in (self._torque, self._speed)
+            ],
+            dtype=np.intp,
+        )
+        # rollout_.rollout(models, datas, nstep, control_spec, state0, warmstart0, control,
+        # state, sensordata, chunk_size): no state output, one rollout per chunk
+        arguments = (
+            self._models, self._datas, n, self._INPUTS, self._state0, self._warmstart0,
+            inputs, None, sensors, 1,
         )  # fmt: skip
+        self._buffers[n] = (inputs, hip_rows, arguments, readings, sensors.reshape(-1))
         return self._buffers[n]
 
     def _restore_start(self, warnings0: list[int]) -> None:
