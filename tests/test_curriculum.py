@@ -71,7 +71,9 @@ def test_the_same_seed_draws_the_same_ground_and_another_seed_other_ground():
 
 def kick_sizes(level: float, seed: int) -> list[float]:
     pushes = {"interval_s": 0.1, "size_m_s": [0.0, 2.0], "first_s": 0.0}
-    env = TerrainCurriculum(cpg_env.make(terrain={"kind": "flat"}, pushes=pushes, time_limit_s=1.0), level=level)
+    env = TerrainCurriculum(
+        cpg_env.make(terrain={"kind": "flat"}, pushes=pushes, time_limit_s=1.0), level=level
+    )
     env.reset(seed=seed)
     sizes = []
     for _ in range(50):

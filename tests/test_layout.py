@@ -122,6 +122,17 @@ def test_no_modules_import_each_other_in_a_circle():
     assert not circles, f"import circles: {[' -> '.join(c) for c in circles]}"
 
 
+def test_no_module_is_over_500_lines_and_the_env_under_400():
+    sizes = {
+        str(path.relative_to(REPO)): len(path.read_text().splitlines())
+        for root in (*PACKAGES, "scripts")
+        for path in sorted((REPO / root).rglob("*.py"))
+    }
+    assert len(sizes) > 100  # the walk saw the packages
+    assert {path: n for path, n in sizes.items() if n > 500} == {}
+    assert sizes["cpg_env/core/env.py"] < 400
+
+
 def test_a_spec_saved_with_the_old_entry_point_loads():
     import gymnasium as gym
 

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import cpg_env
+from cpg_env.core.body import BodySettings, HipLatency
 from cpg_env.core.env import CPGQuadEnv
 from cpg_env.core.env_config import CPGQuadConfig
 from cpg_env.core.observation import OBSERVATION_SLICES
-from cpg_env.core.perturbations import BodySettings, HipLatency, Kick, PushSettings
+from cpg_env.core.perturbations import Kick, PushSettings
 from cpg_env.core.robot import load_model
 
 EVERY_BODY_CHANGE = {

@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from cpg_env.core.body import BodySettings
 from cpg_env.core.checks import dataclass_from, is_real_number, real_number
 from cpg_env.core.cpg import (
     MAX_FREQUENCY_HZ,
@@ -28,7 +29,7 @@ from cpg_env.core.cpg import (
 from cpg_env.core.gaits import GaitSpec, resolve_gait
 from cpg_env.core.generators import CPG_STARTS, GENERATORS
 from cpg_env.core.mapping import HipMapping
-from cpg_env.core.perturbations import BodySettings, PushSettings, settings_from
+from cpg_env.core.perturbations import PushSettings, settings_from
 from cpg_env.core.robot import DEFAULT_XML, HIP_RANGE_RAD, SPINE_RANGE_RAD
 from cpg_env.core.terrain import TerrainSettings
 
@@ -182,7 +183,7 @@ class CPGQuadConfig:
     pushes: PushSettings | None = None
     """Kicks on the torso (:class:`cpg_env.core.perturbations.PushSettings`); None: none."""
     body: BodySettings | None = None
-    """The wrong body, drawn at each reset (:class:`cpg_env.core.perturbations.BodySettings`); None: the model's own."""
+    """The wrong body, drawn at each reset (:class:`cpg_env.core.body.BodySettings`); None: the model's own."""
     terrain: TerrainSettings | None = None
     """None: the MJCF's own flat floor, untouched. Settings (or a mapping of their fields): the
     model gets a heightfield beside its floor, and each episode stands on flat ground, a slope (the
