@@ -44,7 +44,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--gaits", nargs="+", default=None,
                    help=f"default: {' '.join(KICKED_GAITS)} (--flat: all)")  # fmt: skip
-    p.add_argument("--generators", nargs="+", default=["sine", "cpg", "cpg_reset", "cpg_feedback"],
+    p.add_argument("--generators", nargs="+", default=["sine", "cpg", "cpg_reset", "cpg_feedback", "cpg_leg_feedback"],
                    choices=GENERATORS)  # fmt: skip
     p.add_argument("--kicks", nargs="+", type=float, default=[0.0, 0.5, 1.0, 1.5],
                    help="kick sizes, m/s; 0 is the unkicked control (default: %(default)s)")  # fmt: skip

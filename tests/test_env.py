@@ -425,7 +425,7 @@ def test_bad_inputs_raise_naming_the_value():
         env.reset(options={"gait": "trott"})
     with pytest.raises(
         ValueError,
-        match=r"generator must be one of \('cpg', 'sine', 'cpg_reset', 'cpg_feedback'\), got 'cosine'",
+        match=r"generator must be one of \('cpg', 'sine', 'cpg_reset', 'cpg_feedback', 'cpg_leg_feedback'\), got 'cosine'",
     ):
         CPGQuadEnv(generator="cosine")
     with pytest.raises(ValueError, match=r"action_mode must be one of \('residual', 'direct'\), got 'delta'"):

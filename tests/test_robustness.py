@@ -97,8 +97,8 @@ def test_the_command_writes_its_tables_and_refuses_an_unknown_ladder(tmp_path, c
     with open(out / "robustness.csv", newline="") as file:
         rows = list(csv.DictReader(file))
     assert (
-        len(rows) == (len(LADDERS["kick"].quick) + len(LADDERS["mass"].quick)) * 3
-    )  # sine, cpg, cpg_feedback
+        len(rows) == (len(LADDERS["kick"].quick) + len(LADDERS["mass"].quick)) * 4
+    )  # sine, cpg, cpg_feedback, cpg_leg_feedback
     assert "falls (95 % interval)" in (out / "robustness.md").read_text()
     assert (out / "summary.csv").is_file()
     with pytest.raises(SystemExit):

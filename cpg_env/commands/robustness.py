@@ -4,7 +4,7 @@
     cpgquad robustness --full                # 10 fresh seeds x 20 s, trot pace bound pronk, every rung
     cpgquad robustness --ladders kick slope --pretrained --robust
 
-Agents: the sine table, the open-loop CPG and the feedback CPG (zero residuals), and the trained
+Agents: the sine table, the open-loop CPG and the two feedback CPGs (whole-network and per-leg; zero residuals), and the trained
 agents of the installed sources (``--pretrained``: the flat-ground residuals; ``--robust``: the
 robust ones; ``--ppo RUN``), each policy on its own gait. Writes into ``--out`` (default
 ``results/robustness/``): ``robustness.csv`` (one row per episode), ``summary.csv``,
@@ -45,6 +45,7 @@ FULL = {"seeds": 10, "first_seed": 3000, "episode_s": 20.0, "gaits": ("trot", "p
 """``--full``: seeds 3000-3009, which neither the tuner (0..., 1000...) nor the gait benchmark
 (2000...) has used; the issue's four gaits."""
 FEEDBACK_CPG = "cpg_feedback"
+LEG_FEEDBACK_CPG = "cpg_leg_feedback"
 KICKED_DIAGRAM_M_S = 1.0
 """The kick of the footfall diagrams (``kicked_<gait>.png``): legged_gym's largest push."""
 FLAGS = EpisodeFlags(seeds=None, first_seed=None, episode_s=None, out=Path("results/robustness"))
@@ -90,6 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         SineBaseline(),
         CPGBaseline(),
         NamedAgent(CPGBaseline(), FEEDBACK_CPG, {"generator": FEEDBACK_CPG}),
+        NamedAgent(CPGBaseline(), LEG_FEEDBACK_CPG, {"generator": LEG_FEEDBACK_CPG}),
     ]
     own_gait: dict[str, list[Agent]] = {}
     for source in sources:

@@ -134,9 +134,10 @@ class CPGQuadConfig:
     """A zero-lag chain: ``exact`` (no lag) or ``seed`` (the seed's formula, a small lag)."""
     mapping: HipMapping | None = None
     """Hip offsets, scales and the hind footfall delay; None: the gait's tuned set in cpg_env/configs/mapping.yaml."""
-    generator: Literal["cpg", "sine", "cpg_reset", "cpg_feedback"] = "cpg"
+    generator: Literal["cpg", "sine", "cpg_reset", "cpg_feedback", "cpg_leg_feedback"] = "cpg"
     """The seed's open-loop CPG, the procedural sine gait, the CPG with phase resetting at LF touchdown,
-    or the CPG with touchdown phase feedback on every foot (cpg_env/core/feedback.py)."""
+    the CPG with touchdown phase feedback on every foot, or the CPG with touchdown feedback that
+    moves each hind leg's rhythm on its own (both in cpg_env/core/feedback.py)."""
     cpg_start: Literal["settled", "cold"] = "settled"
     """``settled``: the CPG starts on its limit cycle; ``cold``: the seed's start (y0 = 0.1), which grows at rate g."""
     switch_ramp_cycles: float = 0.0

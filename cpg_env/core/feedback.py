@@ -54,6 +54,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from cpg_env.core.checks import is_real_number
 
 _TWO_PI = 2.0 * math.pi
@@ -183,3 +185,105 @@ class TouchdownPhaseFeedback:
                     self.expected_phase[leg] = (math.atan2(mean.imag, mean.real) / _TWO_PI) % 1.0
         self._listening = sum(e is not None for e in self.expected_phase)
         self._learnt = True
+
+
+_NEGLIGIBLE_SHIFT_CYCLES = 1e-4
+LEG_FEEDBACK_LEGS: dict[str, tuple[bool, bool, bool, bool]] = {
+    "hind": (False, True, True, False),
+    "all": (True, True, True, True),
+    "front": (True, False, False, True),
+}
+"""Which legs :class:`LegPhaseFeedback` may move, as masks in LEGS order (LF, LH, RH, RF)."""
+
+
+@dataclass(frozen=True)
+class LegFeedbackSettings:
+    """The per-leg law's gains (see :class:`LegPhaseFeedback`); every value is checked here."""
+
+    gain: float = 0.5
+    """Fraction of a touchdown's phase error beyond the dead band by which that leg's hip rhythm
+    is moved, the other way (a late foot's rhythm is advanced), in (0, 1]."""
+    deadband_cycles: float = 0.1
+    """Touchdown phase errors up to this many cycles are the gait's own jitter, in [0, 0.5)."""
+    decay_cycles: float = 1.0
+    """Time constant, in cycles of the rhythm, with which each leg's offset returns to 0, > 0."""
+    max_shift_cycles: float = 0.4
+    """Largest offset of a leg's rhythm, cycles, in (0, 0.5]."""
+    legs: str = "hind"
+    """The legs the law moves: ``hind``, ``all`` or ``front`` (:data:`LEG_FEEDBACK_LEGS`)."""
+    touchdowns: TouchdownFeedbackSettings = TouchdownFeedbackSettings()
+    """How touchdowns are told from bounces and stray steps and the expected phases learnt (its
+    ``calibration_*``, ``refractory_cycles``, ``min_locking`` and ``max_error_cycles``; its
+    ``gain`` and ``deadband_cycles`` belong to the whole-network law and are not used here)."""
+
+    def __post_init__(self) -> None:
+        _check("gain", self.gain, 0.0, 1.0, low_open=True, meaning="a fraction of the error")
+        _check("deadband_cycles", self.deadband_cycles, 0.0, 0.5, high_open=True, meaning="a phase in cycles")
+        _check("decay_cycles", self.decay_cycles, 0.0, math.inf, low_open=True, meaning="cycles")
+        _check(
+            "max_shift_cycles", self.max_shift_cycles, 0.0, 0.5, low_open=True, meaning="a phase in cycles"
+        )
+        if self.legs not in LEG_FEEDBACK_LEGS:
+            raise ValueError(f"feedback legs must be one of {tuple(LEG_FEEDBACK_LEGS)}, got {self.legs!r}")
+        if not isinstance(self.touchdowns, TouchdownFeedbackSettings):
+            raise ValueError(
+                f"feedback touchdowns must be a TouchdownFeedbackSettings, got {self.touchdowns!r}"
+            )
+
+
+class LegPhaseFeedback:
+    """Each leg's phase offset delta_i (cycles) through an episode, from that leg's own touchdowns.
+
+    The touchdowns, the expected phases e_i and the legs that listen are those of a
+    :class:`TouchdownPhaseFeedback` run alongside (its whole-network shift is not used). At a
+    touchdown of a listening leg the law may move, at oscillator phase p, the footfall's error
+    d_i = wrap(p - e_i) moves that leg's offset by ``gain`` times its part beyond the dead band:
+    a foot that lands late gets its hip rhythm advanced, so that its next swing comes sooner and
+    its next footfall closer to e_i; an early one is held back. Repeated at each touchdown, this
+    integrates the footfall's error away. Between touchdowns the offset decays towards 0 with
+    ``decay_cycles``, so that once the body is back the leg rejoins the open loop's pattern (and,
+    once the offset is negligible, is the open loop bit for bit). An error beyond
+    ``max_error_cycles`` is a stray step (a double step lands half a cycle off) and moves nothing.
+    """
+
+    def __init__(self, settings: LegFeedbackSettings | None = None) -> None:
+        self.settings = settings if settings is not None else LegFeedbackSettings()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode: every offset 0, nothing learnt."""
+        self.touchdowns = TouchdownPhaseFeedback(self.settings.touchdowns)
+        self.shift_cycles = [0.0] * 4
+        """Each leg's offset now, cycles (positive: that leg's rhythm runs ahead of the network's)."""
+        self._correction = [0.0] * 4
+
+    def advance(self, cycles: float, n_substeps: int) -> np.ndarray | None:
+        """Move the offsets on by ``cycles`` of the rhythm; return them at each substep's end,
+        (n_substeps, 4) cycles, or None while every one is and stays 0 (the open loop)."""
+        start = np.array(self.shift_cycles)
+        cap = self.settings.max_shift_cycles
+        end = np.clip(start * math.exp(-cycles / self.settings.decay_cycles) + self._correction, -cap, cap)
+        # an offset this small moves a hip by under a milliradian: snapped to 0, the leg is the
+        # open loop's again, bit for bit, instead of approaching it for ever
+        end[np.abs(end) < _NEGLIGIBLE_SHIFT_CYCLES] = 0.0
+        self._correction = [0.0] * 4
+        self.shift_cycles = end.tolist()
+        if not start.any() and not end.any():
+            return None
+        # a touchdown's correction spread over the step, not a jump of the hip target
+        fraction = np.arange(1, n_substeps + 1)[:, None] / n_substeps
+        return start + (end - start) * fraction
+
+    def update(self, contacts: Sequence[bool], phase_rad: float, cycle: float) -> None:
+        """Take a control step's contacts, the oscillator phase then and the cycles since reset;
+        the corrections they call for apply over the next step."""
+        s = self.settings
+        observer = self.touchdowns
+        observer.last_error_cycles = [math.nan] * 4
+        observer.update(contacts, phase_rad, cycle)
+        for leg, moves in enumerate(LEG_FEEDBACK_LEGS[s.legs]):
+            error = observer.last_error_cycles[leg]
+            if not moves or not math.isfinite(error) or abs(error) > s.touchdowns.max_error_cycles:
+                continue
+            beyond = error - min(s.deadband_cycles, max(-s.deadband_cycles, error))
+            self._correction[leg] += s.gain * beyond

@@ -15,10 +15,15 @@ from typing import Protocol
 import numpy as np
 
 from cpg_env.core.cpg import CPG, SINE_ALIGNED_PHASE_RAD, ZeroLagMode
-from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback
+from cpg_env.core.feedback import (
+    LegFeedbackSettings,
+    LegPhaseFeedback,
+    TouchdownFeedbackSettings,
+    TouchdownPhaseFeedback,
+)
 from cpg_env.core.gaits import Gait, GaitSpec, resolve_gait
 
-GENERATORS: tuple[str, ...] = ("cpg", "sine", "cpg_reset", "cpg_feedback")
+GENERATORS: tuple[str, ...] = ("cpg", "sine", "cpg_reset", "cpg_feedback", "cpg_leg_feedback")
 
 
 class RhythmGenerator(Protocol):
@@ -407,6 +412,92 @@ class FeedbackCPGGenerator(CPGGenerator):
             self.network.shift_phase(shift)
 
 
+class LegFeedbackCPGGenerator(CPGGenerator):
+    """The seed's CPG with per-leg touchdown feedback (:class:`cpg_env.core.feedback.LegPhaseFeedback`).
+
+    The network runs as the seed has it; the feedback acts on each leg's output on its way to the
+    hip mapping: leg i's output is moved along its own limit cycle by its offset delta_i,
+
+        y_i' = y_i + r0 [cos(phi + 2 pi delta_i - L_i) - cos(phi - L_i)],
+
+    phi the oscillator's phase and L_i the chains' accumulated lag to that leg (on the limit cycle
+    y_i = r0 cos(phi - L_i), :func:`cpg_env.core.cpg.settled_state`; the deviation from it is kept,
+    as :meth:`cpg_env.core.cpg.CPG.shift_phase` keeps it). So one leg's footfall can be moved
+    without moving the rhythm or the other legs, which a shift of the one oscillator cannot do.
+    While every offset is 0 (every listening foot lands within the dead band) the outputs are the
+    open loop's, bit for bit. The oscillator's phase advances at omega exactly (its angular
+    equation has no amplitude term), so phi at each substep is known from the step's start.
+    """
+
+    name = "cpg_leg_feedback"
+    takes_feedback = True
+
+    def __init__(
+        self,
+        gait: GaitSpec | Gait,
+        frequency_hz: float,
+        g: float,
+        r0: float,
+        zero_lag: ZeroLagMode = "exact",
+        start: str = "settled",
+        switch_ramp_cycles: float = 0.0,
+        feedback: LegFeedbackSettings | None = None,
+    ) -> None:
+        super().__init__(gait, frequency_hz, g, r0, zero_lag, start, switch_ramp_cycles)
+        self.feedback = LegPhaseFeedback()
+        self.set_feedback(feedback)
+        self._cycles = 0.0
+        self._legs_now: np.ndarray | None = None
+
+    def set_feedback(self, settings: LegFeedbackSettings | None) -> None:
+        """Use these gains (None: the defaults) from the next reset on."""
+        if settings is not None and not isinstance(settings, LegFeedbackSettings):
+            raise ValueError(f"feedback must be a LegFeedbackSettings or None, got {settings!r}")
+        self.feedback.settings = settings if settings is not None else LegFeedbackSettings()
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Settle the network; forget the expected touchdown phases and every leg's offset."""
+        super().reset(gait, frequency_hz)
+        self.feedback.reset()
+        self._cycles = 0.0
+        self._legs_now = None
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """The open-loop network's outputs, each leg moved along its limit cycle by its offset."""
+        phase_before = self.oscillator_phase
+        cycles = duration_s * self.frequency_hz
+        self._cycles += cycles
+        legs = super().advance(duration_s, n_substeps)
+        shifts = self.feedback.advance(cycles, n_substeps)
+        if shifts is None:
+            self._legs_now = None
+            return legs
+        chain = self.network.params.effective_lags()
+        lags_rad = 2.0 * math.pi * np.cumsum([0.0, *chain])  # LF, LH, RH, RF down the chains
+        substep = np.arange(1, n_substeps + 1)[:, None] / n_substeps
+        phi = phase_before + 2.0 * math.pi * cycles * substep - lags_rad[None, :]
+        legs = legs + self.r0 * (np.cos(phi + 2.0 * math.pi * shifts) - np.cos(phi))
+        self._legs_now = legs[-1].copy()
+        return legs
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """As the open loop; a new gait puts its feet elsewhere, so the law learns again (every
+        offset back to 0)."""
+        super().switch(gait, frequency_hz)
+        if gait is not None:
+            self.feedback.reset()
+            self._cycles = 0.0
+
+    def sense(self, foot_contacts: np.ndarray) -> None:
+        """Correct the offset of each listening leg that has just landed off its expected phase."""
+        self.feedback.update(foot_contacts, self.oscillator_phase, self._cycles)
+
+    @property
+    def leg_outputs(self) -> np.ndarray:
+        """The four leg outputs now, each with its offset."""
+        return self._legs_now.copy() if self._legs_now is not None else self.network.leg_outputs
+
+
 def make_generator(
     kind: str,
     gait: GaitSpec | Gait,
@@ -419,11 +510,12 @@ def make_generator(
 ) -> CPGGenerator | SineGenerator:
     """Build the generator named ``kind`` (one of :data:`GENERATORS`); ``cpg_start`` and
     ``switch_ramp_cycles`` are the CPG's (see :class:`CPGGenerator`)."""
-    if kind in ("cpg", "cpg_reset", "cpg_feedback"):
+    if kind in ("cpg", "cpg_reset", "cpg_feedback", "cpg_leg_feedback"):
         cls = {
             "cpg": CPGGenerator,
             "cpg_reset": PhaseResetCPGGenerator,
             "cpg_feedback": FeedbackCPGGenerator,
+            "cpg_leg_feedback": LegFeedbackCPGGenerator,
         }[kind]
         return cls(gait, frequency_hz, g, r0, zero_lag, cpg_start, switch_ramp_cycles)
     if cpg_start != "settled":

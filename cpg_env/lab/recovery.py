@@ -22,9 +22,9 @@ import numpy as np
 
 from cpg_env.batch.tables import MISSING, CellFormat, Column, cell, column, from_row, markdown_table, values
 from cpg_env.core.contacts import DEFAULT_CONTACT_DEBOUNCE_S, debounce_samples
-from cpg_env.core.feedback import TouchdownFeedbackSettings, TouchdownPhaseFeedback
+from cpg_env.core.feedback import LegFeedbackSettings, TouchdownFeedbackSettings, TouchdownPhaseFeedback
 from cpg_env.core.gaits import LEGS, resolve_gait
-from cpg_env.core.generators import FeedbackCPGGenerator
+from cpg_env.core.generators import FeedbackCPGGenerator, LegFeedbackCPGGenerator
 from cpg_env.core.perturbations import Kick, PushSettings
 from cpg_env.lab.baselines import ZeroResidual
 from cpg_env.lab.footfalls import cycles_until_entrained, footfall_fidelity
@@ -48,6 +48,11 @@ DIAGNOSTIC_CYCLES = 3
 out (the diagnostics, not the recovery count)."""
 _EPS_S = 1e-9
 """Slack on times: a kick at t is given at the control step that starts at t, despite rounding."""
+_FEEDBACK_GENERATORS: dict[type, tuple[str, type]] = {
+    TouchdownFeedbackSettings: ("generator='cpg_feedback'", FeedbackCPGGenerator),
+    LegFeedbackSettings: ("generator='cpg_leg_feedback'", LegFeedbackCPGGenerator),
+}
+"""Each feedback law's settings and the generator that runs that law."""
 _ENV_KWARGS_SET_HERE = ("gait", "generator", "time_limit_s", "pushes")
 """Env settings :func:`recovery_episode` takes as its own arguments (refused in ``env_kwargs``)."""
 
@@ -172,13 +177,14 @@ def recovery_episode(
     env_kwargs: Mapping[str, Any] | None = None,
     agent: Agent | None = None,
     contact_debounce_s: float = DEFAULT_CONTACT_DEBOUNCE_S,
-    feedback: TouchdownFeedbackSettings | None = None,
+    feedback: TouchdownFeedbackSettings | LegFeedbackSettings | None = None,
     every_s: float = KICK_EVERY_S,
 ) -> RecoveryResult:
     """Run one episode of ``gait`` on ``generator`` (a zero residual unless ``agent``) with
     ``kicks`` as the env's ``pushes``, and measure the recovery after each kick that has
     ``every_s`` to recover in (:func:`kick_recoveries`). ``feedback`` sets the gains of
-    ``generator="cpg_feedback"`` (None: its defaults).
+    ``generator="cpg_feedback"`` (a :class:`TouchdownFeedbackSettings`) or of
+    ``generator="cpg_leg_feedback"`` (a :class:`LegFeedbackSettings`); None: their defaults.
 
     Kicks of size 0 leave the env unkicked (no ``pushes`` at all, so the episode is the
     undisturbed one), and are scored at their times all the same: the control."""
@@ -198,9 +204,12 @@ def recovery_episode(
         | {"gait": gait, "generator": generator, "time_limit_s": duration_s, "pushes": pushes},
     )
     if feedback is not None:
-        if not isinstance(env.unwrapped.generator, FeedbackCPGGenerator):
+        needs = _FEEDBACK_GENERATORS.get(type(feedback))
+        if needs is None or not isinstance(env.unwrapped.generator, needs[1]):
             env.close()
-            raise ValueError(f"feedback settings need generator='cpg_feedback', got generator={generator!r}")
+            wanted = "a TouchdownFeedbackSettings or a LegFeedbackSettings" if needs is None else needs[0]
+            raise ValueError(f"feedback settings need {wanted}, got generator={generator!r} "
+                             f"and feedback={feedback!r}")  # fmt: skip
         env.unwrapped.generator.set_feedback(feedback)
     try:
         trace, extras = rollout(env, agent, seed)
@@ -305,7 +314,7 @@ def recovery_rows(
     duration_s: float = 20.0,
     direction: str = "sideways",
     env_kwargs: Mapping[str, Any] | None = None,
-    feedback: TouchdownFeedbackSettings | None = None,
+    feedback: TouchdownFeedbackSettings | LegFeedbackSettings | None = None,
     first_s: float = FIRST_KICK_S,
     every_s: float = KICK_EVERY_S,
 ) -> list[dict[str, Any]]:
@@ -319,7 +328,8 @@ def recovery_rows(
                 rng = np.random.default_rng(seed)
                 kicks = kick_schedule(size, duration_s, direction, rng, first_s, every_s)
                 for generator in generators:
-                    settings = feedback if generator == "cpg_feedback" else None
+                    runs_it = _FEEDBACK_GENERATORS.get(type(feedback), ("", None))[1]
+                    settings = feedback if runs_it is not None and runs_it.name == generator else None
                     result = recovery_episode(
                         gait, generator, kicks, seed, duration_s, env_kwargs, feedback=settings,
                         every_s=every_s,
