@@ -1,7 +1,10 @@
-"""Touchdown phase feedback: how far a CPG's phase should move when the feet land off their phase.
+"""Touchdown phase feedback: how far a CPG's phase, or one leg's, should move when the feet land off their phase.
 
 Plain arithmetic on the oscillator phase and four foot contacts (nothing here knows about MuJoCo),
-so a recorded or synthetic contact trace drives it as the env does. The law, per control step:
+so a recorded or synthetic contact trace drives it as the env does. Two laws: the whole-network
+law (:class:`TouchdownPhaseFeedback`, ``generator="cpg_feedback"``) and the per-leg law
+(:class:`LegPhaseFeedback`, ``generator="cpg_leg_feedback"``, below), which learns the touchdowns
+the same way. The whole-network law, per control step:
 
 * a *touchdown* of leg i is a contact after a sample without one, at least ``refractory_cycles``
   after that leg's previous touchdown (sooner is a bounce, not a footfall);
@@ -46,6 +49,44 @@ sideways kicks of 0.5 and 1.0 m/s every 3 s from t = 4 s; and ``--flat`` on all 
   oscillator the seed's network has cannot mend a pattern. On the trot the errors are larger
   (median 0.24 cycle with the open loop, 0.20 with the feedback) and the law corrects them, but
   the footfalls come back no sooner.
+
+The per-leg law (:class:`LegPhaseFeedback`) aims at the pattern instead: it moves each hind leg's
+hip rhythm on its own, by an offset delta_i that the leg's own touchdown errors (the same d_i,
+same dead band and stray-step bound) build up and that decays back to 0; the generator shifts
+that leg's output along its limit cycle by delta_i (:class:`cpg_env.core.generators.LegFeedbackCPGGenerator`),
+so the oscillator, the chains and the other legs run as the seed has them. What the measurements
+chose (sideways kicks as above, seeds 3000-3019 unless said; "recovered": entrained again within
+2 cycles; sine table for reference):
+
+* on flat ground it keeps all nine gaits as the open loop does (10 seeds each, the same episodes
+  entrained), bit for bit on walk_diagonal, trot, bound and rotary_gallop;
+* the hind legs only (``legs="hind"``), gain 0.5, decay 1 cycle: after 1.0 m/s kicks trot 61/100
+  kicks recovered (sine 63), bound 79/100 (74), pace after 0.5 m/s 11/100 (5); the 0.5 m/s kicks
+  on trot, bound and pronk are recovered from within 2 cycles by every generator (98-100/100);
+  pace and pronk at 1.0 m/s fall (17-18/20 and 20/20 episodes) whatever drives them. Gaps of a
+  few kicks are within what the start-up alone makes: the open-loop CPG, the sine table's twin
+  once settled, recovers 77 of the bound's 100 kicks to the table's 74. Gains 0.25-1.0
+  and decays of 1-2 cycles gave trot 50-66 and bound 74-79 of 100: no setting is clearly better
+  than the sine table on the trot. On 20 fresh seeds (3020-3039), chosen after the settings were,
+  it and the sine table are level: trot 66 and 65, bound 76 and 77 (sine falls once), pace 5 and
+  5 of 100, and it recovers 93 of the pronk's 0.5 m/s kicks to the table's 96;
+* all four legs instead: trot 46-50/100 (gains 0.25-0.5), and with gain 1.0 the trot falls on
+  10-16 of 20 episodes; adding the whole-network law on top: trot 58, bound 71 of 100;
+* not kept (seeds 3000-3004 or 3000-3009, 1.0 m/s; sine 16/25 and 35/50 on trot, 19/25 and
+  37/50 on bound): holding a hind foot that is late at its touchdown posture until it lands (up to
+  0.3 cycle) let the pace survive (2/5 falls against 5/5) but made the trot fall (2-3/5) and,
+  when it also held feet that were down, the unkicked pronk (4/5); the opposite, running a late
+  leg's rhythm ahead at 1.5-2x until it lands: trot 15/25 and 10/25; resetting a leg's rhythm to
+  where its foot landed (the per-leg ``cpg_feedback``): trot 8/17 with 2 falls, 22/42 with 2
+  falls when slewed over half a cycle; measuring the error on the leg's offset rhythm instead of
+  the oscillator's cycle: trot 28/50, bound 41/50;
+* why it cannot do more: in the two 2-cycle windows after each 1.0 m/s kick (sine, seeds
+  3000-3009, 80 windows per gait), the legs that fail their bounds mostly miss a step or step
+  twice, or land off their cycle's clean window: on the trot 47 missed steps, 20 extra ones and
+  48 unclean cycles against 18 lags off the table; on the bound 47 unlocked legs, 39 unclean, 25
+  missed, 18 extra and 12 lags; on the pace after 0.5 m/s kicks 76 missed and 76 lags. A phase
+  offset moves when a foot lands; it cannot make a foot that does not reach the ground land, or
+  keep one that bounces down, which is most of what the kicks break.
 """
 
 from __future__ import annotations
