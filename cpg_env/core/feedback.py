@@ -73,13 +73,18 @@ chose (sideways kicks as above, seeds 3000-3019 unless said; "recovered": entrai
 * all four legs instead: trot 46-50/100 (gains 0.25-0.5), and with gain 1.0 the trot falls on
   10-16 of 20 episodes; adding the whole-network law on top: trot 58, bound 71 of 100;
 * not kept (seeds 3000-3004 or 3000-3009, 1.0 m/s; sine 16/25 and 35/50 on trot, 19/25 and
-  37/50 on bound): holding a hind foot that is late at its touchdown posture until it lands (up to
-  0.3 cycle) let the pace survive (2/5 falls against 5/5) but made the trot fall (2-3/5) and,
-  when it also held feet that were down, the unkicked pronk (4/5); the opposite, running a late
-  leg's rhythm ahead at 1.5-2x until it lands: trot 15/25 and 10/25; resetting a leg's rhythm to
+  37/50 on bound; every listening leg): holding a leg whose foot is late at its touchdown posture
+  until it lands (up to 0.3 cycle), while it also held legs whose feet were down, let the pace
+  survive 1.0 m/s kicks (2/5 falls against 5/5) but made the kicked trot fall (2-3/5) and the
+  unkicked pronk (4/5); holding only feet in the air, the trot and the pace fell on 2/5 and 4/5;
+  the opposite, running a late leg's rhythm ahead at 1.5-2x until it lands: trot 15/25 and 10/25;
+  resetting a leg's rhythm to
   where its foot landed (the per-leg ``cpg_feedback``): trot 8/17 with 2 falls, 22/42 with 2
   falls when slewed over half a cycle; measuring the error on the leg's offset rhythm instead of
-  the oscillator's cycle: trot 28/50, bound 41/50;
+  the oscillator's cycle (all legs, gain 0.25): trot 28/50, bound 41/50; on top of the law, a
+  reach reflex that moves the output of any foot still in the air 0.1 cycle after it was due by
+  +-0.3 or +-1.0 r0 until it lands: trot 4/24 (8 falls in 10), 17/40 (3), 19/42 (2) and 30/50,
+  bound 37-40/50;
 * why it cannot do more: in the two 2-cycle windows after each 1.0 m/s kick (sine, seeds
   3000-3009, 80 windows per gait), the legs that fail their bounds mostly miss a step or step
   twice, or land off their cycle's clean window: on the trot 47 missed steps, 20 extra ones and
