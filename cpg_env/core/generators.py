@@ -9,7 +9,6 @@ state the two give the same hip targets and any difference comes from start-up a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -22,6 +21,7 @@ from cpg_env.core.feedback import (
     TouchdownPhaseFeedback,
 )
 from cpg_env.core.gaits import Gait, GaitSpec, resolve_gait
+from cpg_env.core.lag_ramp import LagRamp
 
 GENERATORS: tuple[str, ...] = ("cpg", "sine", "cpg_reset", "cpg_feedback", "cpg_leg_feedback")
 
@@ -70,69 +70,6 @@ CPG_STARTS: tuple[str, ...] = ("settled", "cold")
 """How :class:`CPGGenerator` starts each episode (see :func:`cpg_env.core.cpg.start_state`)."""
 
 
-@dataclass(frozen=True)
-class _RampGait(Gait):
-    """A gait part-way along a lag ramp: its chain lags are given, not derived from the phases.
-
-    Rebuilding them from the phases with the wrap rule could turn a lag just above 0 into one just
-    below 1 cycle by rounding, and a chain's time constant tan(phi / 4) / omega diverges there.
-    """
-
-    lags: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    @property
-    def chain_lags(self) -> tuple[float, float, float]:
-        """The ramp's lags as they are."""
-        return self.lags
-
-
-@dataclass
-class _LagRamp:
-    """Chain lags and frequency moving linearly from ``start`` and ``start_hz`` to ``target``'s
-    lags and ``target_hz`` over ``cycles`` cycles of the rhythm.
-
-    Linear within [0, 1) cycle, never across the wrap: a lag going from 0.9 to 0.1 sweeps down
-    through 0.5 rather than through the singular full-cycle lag. The frequency moves linearly in
-    time, so the ramp's cycles are its duration times the mean of the two frequencies.
-    """
-
-    start: tuple[float, float, float]
-    target: Gait
-    cycles: float
-    start_hz: float
-    target_hz: float
-    elapsed_s: float = 0.0
-
-    def __post_init__(self) -> None:
-        self.duration_s = 2.0 * self.cycles / (self.start_hz + self.target_hz)
-
-    def advance(self, duration_s: float) -> tuple[Gait, float]:
-        """The gait and frequency to run the next ``duration_s`` with: those at the end of that interval."""
-        self.elapsed_s += duration_s
-        s = self.progress
-        if s >= 1.0:
-            return self.target, self.target_hz
-        frequency_hz = (1.0 - s) * self.start_hz + s * self.target_hz
-        lags = tuple((1.0 - s) * a + s * b for a, b in zip(self.start, self.target.chain_lags, strict=True))
-        lh = lags[0]
-        rh = (lh + lags[1]) % 1.0
-        rf = (rh + lags[2]) % 1.0
-        target = self.target
-        phases = (0.0, lh, rh, rf)
-        gait = _RampGait(target.name, phases, target.min_duty, target.named, lags=lags)  # type: ignore[arg-type]
-        return gait, frequency_hz
-
-    @property
-    def progress(self) -> float:
-        """How far the ramp has got, in [0, 1]."""
-        return min(self.elapsed_s / self.duration_s, 1.0)
-
-    @property
-    def done(self) -> bool:
-        """Whether the lags have reached the target's."""
-        return self.elapsed_s >= self.duration_s
-
-
 class CPGGenerator:
     """The seed's CPG network (:class:`cpg_env.core.cpg.CPG`), started settled (default) or cold.
 
@@ -170,7 +107,7 @@ class CPGGenerator:
             raise ValueError(f"switch_ramp_cycles must be a finite number >= 0, got {switch_ramp_cycles!r}")
         self.start = start
         self.switch_ramp_cycles = ramp
-        self._ramp: _LagRamp | None = None
+        self._ramp: LagRamp | None = None
         self.network = CPG(gait, frequency_hz=frequency_hz, g=g, r0=r0, zero_lag=zero_lag)
 
     gait = property(lambda self: self.network.gait)
@@ -211,7 +148,7 @@ class CPGGenerator:
         # from where the lags and frequency are now, part-way along a ramp if one is running
         start_hz = self.frequency_hz
         target_hz = start_hz if frequency_hz is None else float(frequency_hz)
-        self._ramp = _LagRamp(
+        self._ramp = LagRamp(
             self.network.gait.chain_lags, target, self.switch_ramp_cycles, start_hz, target_hz
         )
 
