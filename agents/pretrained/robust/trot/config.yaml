@@ -47,7 +47,7 @@ env:
     - 4.0
     size_m_s:
     - 0.0
-    - 1.0
+    - 2.0
     first_s: null
   body:
     mass_scale:
@@ -113,19 +113,20 @@ ppo:
   zero_init_action_mean: true
   device: cpu
 train:
-  exp_name: ppo_robust
-  total_timesteps: 2000000
+  exp_name: ppo_robust_c
+  total_timesteps: 1000000
   seed: 0
   checkpoint_every_steps: 100000
   log_every_steps: 20000
-  run_root: /work/runs_robust
+  run_root: /work/runs2
   progress_bar: false
   tensorboard: true
   stats_window_episodes: 20
   torch_threads: 1
   variant: robust
+  init_from: pretrained
 eval:
-  every_steps: 200000
+  every_steps: 100000
   seeds:
   - 200
   - 201
