@@ -92,7 +92,7 @@ class RolloutExtras:
     frequency_hz: float
     """The frequency the episode started at."""
     generator: str | None
-    """The env's rhythm generator ("cpg", "sine" or "cpg_reset"; None in direct mode, which runs none)."""
+    """The env's rhythm generator (one of cpg_env.core.generators.GENERATORS; None in direct mode, which runs none)."""
     termination_reason: str | None
     """Why the env terminated the episode, or None if it ran to its time limit."""
     control_dt_s: float
