@@ -143,7 +143,7 @@ def train(
         raise ValueError("train() needs a config, or resume= a run folder")
     else:
         config = pin_gait_settings(config)
-        init_checkpoint(config)  # a bad train.init_from fails here, before a run folder is made
+        source = init_checkpoint(config)  # a bad train.init_from fails here, before a run folder is made
         run_dir = Path(run_dir) if run_dir is not None else new_run_dir(config)
         run_dir.mkdir(parents=True, exist_ok=True)
     checkpoints = checkpoint_dir(run_dir)
@@ -164,7 +164,6 @@ def train(
         seed = config.train.seed
         vec_normalize = normalize(make_vec_env(config.env, seed=seed), config)
         model = build_model(config, vec_normalize, seed=seed)
-        source = init_checkpoint(config)
         if source is not None:
             warm_start(model, vec_normalize, source)
             print(f"[{run_dir.name}] starting from the policy of {source}")

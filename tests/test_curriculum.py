@@ -90,7 +90,7 @@ def test_the_kicks_grow_with_the_level_within_the_envs_range():
     assert len(low) >= 5 and len(high) >= 5
     assert max(low) <= 0.25 * 2.0 + 1e-12
     assert max(high) > 0.5 and max(high) <= 2.0 + 1e-12
-    assert kick_sizes(0.0, seed=7) == [] or max(kick_sizes(0.0, seed=7)) == 0.0
+    assert kick_sizes(0.0, seed=7) == []  # level 0: every kick drawn is of size 0, so none lands
 
 
 def test_a_terrain_option_given_by_the_caller_wins_over_the_draw():

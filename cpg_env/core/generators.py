@@ -283,7 +283,59 @@ class PhaseResetCPGGenerator(CPGGenerator):
         self.network.shift_phase(PHASE_RESET_GAIN * math.remainder(self._reset_phase - phase, 2.0 * math.pi))
 
 
-class FeedbackCPGGenerator(CPGGenerator):
+class _TouchdownFeedbackCPG(CPGGenerator):
+    """What the two touchdown-feedback CPGs share: their law (``law_type``, configured by a
+    ``settings_type``), started afresh at every reset and at a switch to another gait (whose feet
+    land elsewhere), and the cycles counted since, over which the law learns where each foot lands."""
+
+    takes_feedback = True
+    settings_type: type
+    law_type: type
+
+    def __init__(
+        self,
+        gait: GaitSpec | Gait,
+        frequency_hz: float,
+        g: float,
+        r0: float,
+        zero_lag: ZeroLagMode = "exact",
+        start: str = "settled",
+        switch_ramp_cycles: float = 0.0,
+        feedback: object | None = None,
+    ) -> None:
+        super().__init__(gait, frequency_hz, g, r0, zero_lag, start, switch_ramp_cycles)
+        self.feedback = self.law_type()
+        self.set_feedback(feedback)
+        self._cycles = 0.0
+
+    def set_feedback(self, settings: object | None) -> None:
+        """Use these gains (None: the defaults) from the next reset on."""
+        kind = self.settings_type
+        if settings is not None and not isinstance(settings, kind):
+            raise ValueError(f"feedback must be a {kind.__name__} or None, got {settings!r}")
+        self.feedback.settings = settings if settings is not None else kind()
+
+    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
+        """Settle the network; the law forgets what it learnt."""
+        super().reset(gait, frequency_hz)
+        self.feedback.reset()
+        self._cycles = 0.0
+
+    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
+        """The open-loop network's outputs; counts the cycles since the law started."""
+        self._cycles += duration_s * self.frequency_hz
+        return super().advance(duration_s, n_substeps)
+
+    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
+        """As the open loop; a new gait puts its feet elsewhere, so the law learns again from the
+        cycles after the switch."""
+        super().switch(gait, frequency_hz)
+        if gait is not None:
+            self.feedback.reset()
+            self._cycles = 0.0
+
+
+class FeedbackCPGGenerator(_TouchdownFeedbackCPG):
     """The seed's CPG with touchdown phase feedback on every foot (:mod:`cpg_env.core.feedback`).
 
     Between touchdowns, and at every touchdown within the dead band of where the undisturbed gait
@@ -299,48 +351,8 @@ class FeedbackCPGGenerator(CPGGenerator):
     """
 
     name = "cpg_feedback"
-    takes_feedback = True
-
-    def __init__(
-        self,
-        gait: GaitSpec | Gait,
-        frequency_hz: float,
-        g: float,
-        r0: float,
-        zero_lag: ZeroLagMode = "exact",
-        start: str = "settled",
-        switch_ramp_cycles: float = 0.0,
-        feedback: TouchdownFeedbackSettings | None = None,
-    ) -> None:
-        super().__init__(gait, frequency_hz, g, r0, zero_lag, start, switch_ramp_cycles)
-        self.feedback = TouchdownPhaseFeedback()
-        self.set_feedback(feedback)
-        self._cycles = 0.0
-
-    def set_feedback(self, settings: TouchdownFeedbackSettings | None) -> None:
-        """Use these gains (None: the defaults) from the next reset on."""
-        if settings is not None and not isinstance(settings, TouchdownFeedbackSettings):
-            raise ValueError(f"feedback must be a TouchdownFeedbackSettings or None, got {settings!r}")
-        self.feedback.settings = settings if settings is not None else TouchdownFeedbackSettings()
-
-    def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
-        """Settle the network; forget the expected touchdown phases (the settled cycles set them)."""
-        super().reset(gait, frequency_hz)
-        self.feedback.reset()
-        self._cycles = 0.0
-
-    def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
-        """The open-loop network's outputs; counts the cycles since reset."""
-        self._cycles += duration_s * self.frequency_hz
-        return super().advance(duration_s, n_substeps)
-
-    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
-        """As the open loop; a new gait puts its feet elsewhere, so the expected phases are learnt
-        again from the cycles after the switch."""
-        super().switch(gait, frequency_hz)
-        if gait is not None:
-            self.feedback.reset()
-            self._cycles = 0.0
+    settings_type = TouchdownFeedbackSettings
+    law_type = TouchdownPhaseFeedback
 
     def sense(self, foot_contacts: np.ndarray) -> None:
         """Move the phase if a foot has just landed off its expected phase."""
@@ -349,7 +361,7 @@ class FeedbackCPGGenerator(CPGGenerator):
             self.network.shift_phase(shift)
 
 
-class LegFeedbackCPGGenerator(CPGGenerator):
+class LegFeedbackCPGGenerator(_TouchdownFeedbackCPG):
     """The seed's CPG with per-leg touchdown feedback (:class:`cpg_env.core.feedback.LegPhaseFeedback`).
 
     The network runs as the seed has it; the feedback acts on each leg's output on its way to the
@@ -367,44 +379,21 @@ class LegFeedbackCPGGenerator(CPGGenerator):
     """
 
     name = "cpg_leg_feedback"
-    takes_feedback = True
-
-    def __init__(
-        self,
-        gait: GaitSpec | Gait,
-        frequency_hz: float,
-        g: float,
-        r0: float,
-        zero_lag: ZeroLagMode = "exact",
-        start: str = "settled",
-        switch_ramp_cycles: float = 0.0,
-        feedback: LegFeedbackSettings | None = None,
-    ) -> None:
-        super().__init__(gait, frequency_hz, g, r0, zero_lag, start, switch_ramp_cycles)
-        self.feedback = LegPhaseFeedback()
-        self.set_feedback(feedback)
-        self._cycles = 0.0
-        self._legs_now: np.ndarray | None = None
-
-    def set_feedback(self, settings: LegFeedbackSettings | None) -> None:
-        """Use these gains (None: the defaults) from the next reset on."""
-        if settings is not None and not isinstance(settings, LegFeedbackSettings):
-            raise ValueError(f"feedback must be a LegFeedbackSettings or None, got {settings!r}")
-        self.feedback.settings = settings if settings is not None else LegFeedbackSettings()
+    settings_type = LegFeedbackSettings
+    law_type = LegPhaseFeedback
+    _legs_now: np.ndarray | None = None
+    """The four outputs with their offsets after the last advance; None while every offset is 0."""
 
     def reset(self, gait: GaitSpec | Gait, frequency_hz: float) -> None:
         """Settle the network; forget the expected touchdown phases and every leg's offset."""
         super().reset(gait, frequency_hz)
-        self.feedback.reset()
-        self._cycles = 0.0
         self._legs_now = None
 
     def advance(self, duration_s: float, n_substeps: int) -> np.ndarray:
         """The open-loop network's outputs, each leg moved along its limit cycle by its offset."""
         phase_before = self.oscillator_phase
         cycles = duration_s * self.frequency_hz
-        self._cycles += cycles
-        legs = super().advance(duration_s, n_substeps)
+        legs = super().advance(duration_s, n_substeps)  # (counts the cycles too)
         shifts = self.feedback.advance(cycles, n_substeps)
         if shifts is None:
             self._legs_now = None
@@ -416,14 +405,6 @@ class LegFeedbackCPGGenerator(CPGGenerator):
         legs = legs + self.r0 * (np.cos(phi + 2.0 * math.pi * shifts) - np.cos(phi))
         self._legs_now = legs[-1].copy()
         return legs
-
-    def switch(self, gait: GaitSpec | Gait | None = None, frequency_hz: float | None = None) -> None:
-        """As the open loop; a new gait puts its feet elsewhere, so the law learns again (every
-        offset back to 0)."""
-        super().switch(gait, frequency_hz)
-        if gait is not None:
-            self.feedback.reset()
-            self._cycles = 0.0
 
     def sense(self, foot_contacts: np.ndarray) -> None:
         """Correct the offset of each listening leg that has just landed off its expected phase."""
